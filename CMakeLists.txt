@@ -1,0 +1,92 @@
+cmake_minimum_required(VERSION 3.18)
+project(smarl VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(BUILD_SHARED_LIBS "Build the smarl libraries as shared libraries (plugins link against them)" ON)
+option(SMARL_BUILD_TESTS "Build the GoogleTest binaries" ON)
+option(SMARL_BUILD_BENCHMARKS "Build the Google Benchmark based figures" ON)
+option(SMARL_USE_TCMALLOC "Link tcmalloc_minimal into every executable (see DESIGN §11)" ON)
+
+# ---- dependencies (Debian packages by default; any LibTorch via CMAKE_PREFIX_PATH) ----
+find_package(Torch REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Bullet REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
+if(SMARL_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+endif()
+if(SMARL_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+endif()
+if(SMARL_USE_TCMALLOC)
+  find_library(TCMALLOC_MINIMAL_LIB NAMES tcmalloc_minimal libtcmalloc_minimal.so.4 REQUIRED)
+endif()
+
+# Bullet's CMake config gives plain variables; wrap them in one imported target.
+add_library(smarl_bullet INTERFACE)
+target_include_directories(smarl_bullet SYSTEM INTERFACE ${BULLET_INCLUDE_DIRS})
+target_link_libraries(smarl_bullet INTERFACE ${BULLET_LIBRARIES})
+
+# LibTorch headers are SYSTEM so that our warnings stay about our code.
+add_library(smarl_torch INTERFACE)
+target_include_directories(smarl_torch SYSTEM INTERFACE ${TORCH_INCLUDE_DIRS})
+target_link_libraries(smarl_torch INTERFACE ${TORCH_LIBRARIES})
+target_compile_options(smarl_torch INTERFACE ${TORCH_CXX_FLAGS_LIST})
+
+# ---- build info (git commit for --version) ----
+execute_process(COMMAND git rev-parse --short=12 HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+                OUTPUT_VARIABLE SMARL_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT SMARL_GIT_COMMIT)
+  set(SMARL_GIT_COMMIT "unknown")
+endif()
+configure_file(core/build_info.h.in ${CMAKE_BINARY_DIR}/generated/core/build_info.h @ONLY)
+
+# ---- common settings of our own targets ----
+# Every target shares the same compile flags and definitions so that they can reuse one precompiled
+# header of <torch/torch.h>; defines that differ per target go into generated headers instead.
+function(smarl_target_settings target)
+  target_include_directories(${target} PUBLIC ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wno-unused-parameter)
+  if(NOT target STREQUAL "smarl_pch")
+    target_precompile_headers(${target} REUSE_FROM smarl_pch)
+  endif()
+endfunction()
+
+function(smarl_executable target)
+  smarl_target_settings(${target})
+  # Compile executables like the libraries (-fPIC, not -fPIE) so they can reuse the one PCH.
+  set_target_properties(${target} PROPERTIES POSITION_INDEPENDENT_CODE OFF)
+  target_compile_options(${target} PRIVATE -fPIC)
+  if(SMARL_USE_TCMALLOC)
+    target_link_libraries(${target} PRIVATE ${TCMALLOC_MINIMAL_LIB})
+  endif()
+endfunction()
+
+add_library(smarl_pch OBJECT tools/pch.cc)
+target_link_libraries(smarl_pch PUBLIC smarl_torch nlohmann_json::nlohmann_json Eigen3::Eigen)
+smarl_target_settings(smarl_pch)
+target_precompile_headers(smarl_pch PUBLIC tools/pch.h)
+
+add_subdirectory(core)
+add_subdirectory(models)
+add_subdirectory(envs)
+add_subdirectory(algos)
+add_subdirectory(experiments)
+add_subdirectory(tools)
+
+if(SMARL_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,13 @@
+add_library(smarl_core
+  atomic_file.cc
+  config.cc
+  errors.cc
+  graph.cc
+  metrics.cc
+  progress.cc
+  registry.cc
+  rng.cc
+  thread_pool.cc
+)
+target_link_libraries(smarl_core PUBLIC smarl_torch nlohmann_json::nlohmann_json Threads::Threads)
+smarl_target_settings(smarl_core)

@@ -1,0 +1,84 @@
+#include "core/thread_pool.h"
+
+#include <algorithm>
+
+namespace smarl::core {
+
+ThreadPool::ThreadPool(int num_threads)
+    : num_threads_(num_threads > 0 ? num_threads
+                                   : std::max(1u, std::thread::hardware_concurrency())) {
+  errors_.resize(num_threads_);
+  for (int w = 1; w < num_threads_; ++w) threads_.emplace_back([this, w] { worker_loop(w); });
+}
+
+ThreadPool::~ThreadPool() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stop_ = true;
+  }
+  start_cv_.notify_all();
+  for (auto& t : threads_) t.join();
+}
+
+std::pair<int64_t, int64_t> ThreadPool::block(int64_t n, int workers, int w) {
+  const int64_t begin = n * w / workers;
+  const int64_t end = n * (w + 1) / workers;
+  return {begin, end};
+}
+
+void ThreadPool::parallel_for(int64_t n, const BlockFn& fn) {
+  if (n <= 0) return;
+  if (num_threads_ == 1) {
+    fn(0, n, 0);
+    return;
+  }
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    job_ = &fn;
+    job_n_ = n;
+    pending_ = num_threads_ - 1;
+    std::fill(errors_.begin(), errors_.end(), nullptr);
+    ++generation_;
+  }
+  start_cv_.notify_all();
+  const auto [begin, end] = block(n, num_threads_, 0);
+  try {
+    if (begin < end) fn(begin, end, 0);
+  } catch (...) {
+    errors_[0] = std::current_exception();
+  }
+  std::unique_lock<std::mutex> lock(mutex_);
+  done_cv_.wait(lock, [this] { return pending_ == 0; });
+  job_ = nullptr;
+  for (auto& error : errors_) {
+    if (error) std::rethrow_exception(error);
+  }
+}
+
+void ThreadPool::worker_loop(int worker) {
+  uint64_t seen = 0;
+  while (true) {
+    const BlockFn* job;
+    int64_t n;
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      start_cv_.wait(lock, [&] { return stop_ || generation_ != seen; });
+      if (stop_) return;
+      seen = generation_;
+      job = job_;
+      n = job_n_;
+    }
+    const auto [begin, end] = block(n, num_threads_, worker);
+    try {
+      if (begin < end) (*job)(begin, end, worker);
+    } catch (...) {
+      errors_[worker] = std::current_exception();
+    }
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (--pending_ == 0) done_cv_.notify_one();
+    }
+  }
+}
+
+}  // namespace smarl::core

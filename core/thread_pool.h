@@ -1,0 +1,52 @@
+// A fixed pool of worker threads with a deterministic static partition: parallel_for(n, fn) splits
+// [0, n) into `num_threads` contiguous blocks, block w always covering the same items, so work that
+// writes only its own items gives bitwise the same result for every thread count.
+#pragma once
+
+#include <condition_variable>
+#include <cstdint>
+#include <exception>
+#include <functional>
+#include <mutex>
+#include <thread>
+#include <utility>
+#include <vector>
+
+namespace smarl::core {
+
+class ThreadPool {
+ public:
+  // fn(begin, end, worker) handles items [begin, end) on worker `worker` in [0, num_threads).
+  using BlockFn = std::function<void(int64_t begin, int64_t end, int worker)>;
+
+  // num_threads <= 0 means one per hardware core. The calling thread acts as worker 0.
+  explicit ThreadPool(int num_threads = 1);
+  ~ThreadPool();
+  ThreadPool(const ThreadPool&) = delete;
+  ThreadPool& operator=(const ThreadPool&) = delete;
+
+  int num_threads() const { return num_threads_; }
+
+  // Runs fn over [0, n) and waits for every block. If blocks throw, the exception of the lowest
+  // worker index is rethrown (after all blocks finished).
+  void parallel_for(int64_t n, const BlockFn& fn);
+
+  // The block [begin, end) of worker w when n items are split over `workers`.
+  static std::pair<int64_t, int64_t> block(int64_t n, int workers, int w);
+
+ private:
+  void worker_loop(int worker);
+
+  int num_threads_;
+  std::vector<std::thread> threads_;
+  std::mutex mutex_;
+  std::condition_variable start_cv_, done_cv_;
+  const BlockFn* job_ = nullptr;
+  int64_t job_n_ = 0;
+  uint64_t generation_ = 0;
+  int pending_ = 0;
+  bool stop_ = false;
+  std::vector<std::exception_ptr> errors_;
+};
+
+}  // namespace smarl::core

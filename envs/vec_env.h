@@ -1,0 +1,60 @@
+// The batched environment interface (DESIGN §6). One VecEnv holds B independent envs of one kind;
+// reset and step act on all B at once and return tensors with B as the leading axis.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <torch/torch.h>
+
+#include "core/graph.h"
+
+namespace smarl::envs {
+
+struct EnvSpec {
+  std::string id;                       // registry id, e.g. "LidarSpread"
+  int num_agents = 0;                   // N
+  int num_nodes = 0;                    // V (agents first)
+  int num_slots = 0;                    // K neighbour slots per agent
+  int node_dim = 0;                     // F
+  int edge_dim = 0;                     // E
+  int action_dim = 0;                   // A
+  int num_costs = 0;                    // H
+  int max_steps = 0;                    // T, the episode length
+  float dt = 0.0f;
+  std::vector<std::string> cost_names;  // H names, e.g. {"agent", "obstacle"}
+};
+
+struct StepResult {
+  core::GraphBatch graph;  // the graph of the new state
+  torch::Tensor reward;    // [B] float32, reward of the pre-step state and the action
+  torch::Tensor cost;      // [B,N,H] float32, cost of the pre-step state; > 0 means unsafe
+  torch::Tensor done;      // [B] bool
+};
+
+// An RGB image, row-major, 3 bytes per pixel.
+struct Frame {
+  int width = 0;
+  int height = 0;
+  std::vector<uint8_t> rgb;
+};
+
+class VecEnv {
+ public:
+  virtual ~VecEnv() = default;
+
+  virtual const EnvSpec& spec() const = 0;
+  virtual int num_envs() const = 0;
+
+  // Resets env i from seeds[i] (seeds.size() == num_envs()).
+  virtual core::GraphBatch reset(const std::vector<uint64_t>& seeds) = 0;
+  // actions [B,N,A] float32 in [-1, 1] (clipped if outside).
+  virtual StepResult step(const torch::Tensor& actions) = 0;
+  // The cost of the current state, [B,N,H] float32 (what step reports for the pre-step state).
+  virtual torch::Tensor cost() const = 0;
+
+  virtual Frame render_frame(int env_index) const = 0;
+};
+
+}  // namespace smarl::envs

@@ -1,0 +1,7 @@
+add_library(smarl_experiments
+  experiment_spec.cc
+  registries.cc
+)
+target_link_libraries(smarl_experiments PUBLIC smarl_core smarl_models smarl_envs smarl_algos
+                      ${CMAKE_DL_LIBS})
+smarl_target_settings(smarl_experiments)

@@ -1,0 +1,58 @@
+// An experiment file (DESIGN §7) resolved and validated against the registries:
+//   { "name": ..., "extends": "base/x.json", "env": {"id": ..., ...}, "algo": {"id": ..., ...},
+//     "train": {...}, "sweep": {"dotted.path": [v1, v2, ...], ...} }
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "core/config.h"
+#include "experiments/registries.h"
+#include "experiments/train_config.h"
+
+namespace smarl::experiments {
+
+struct ExperimentSpec {
+  std::string name;
+  std::string description;
+  std::string env_id;
+  core::Json env_config;   // the env's full config (defaults filled in), without "id"
+  std::string algo_id;
+  core::Json algo_config;  // the algorithm's full config, without "id"
+  TrainConfig train;
+  core::Json sweep;        // the "sweep" block (an object, possibly empty)
+
+  // The document this spec reproduces exactly: name, env, algo, train with every default written
+  // out and no sweep (what a run writes as resolved_config.json).
+  core::Json resolved() const;
+};
+
+// Validates one document (extends already merged). With `allow_sweep`, a "sweep" block is kept
+// and each of its expansions is validated too.
+ExperimentSpec parse_experiment(const core::Json& doc, const Registries& registries);
+
+// Reads an experiment file (resolving "extends"), applies the --set overrides, and parses it.
+// Errors name the file.
+ExperimentSpec load_experiment(const std::string& file, const std::vector<std::string>& overrides,
+                               const Registries& registries);
+
+// The runs of a sweep: the cartesian product of the sweep block's value lists (keys in sorted
+// order, the last key varying fastest), each applied onto `doc` without its "sweep". A value that is
+// an object is merged into the object at its path, unless it names a different "id" than the one
+// there, in which case it replaces it (so {"id": "informarl"} does not inherit DGPPO's keys). A doc
+// without a sweep expands to itself.
+std::vector<core::Json> expand_sweep(const core::Json& doc);
+
+// Where experiment names are looked up: $SMARL_EXPERIMENTS_DIR, else ./experiments if it exists,
+// else the source tree's experiments/ folder.
+std::string experiments_dir();
+
+// A file path as given if it exists, else <experiments_dir>/<name>.json. Throws ConfigError when
+// neither exists, listing the known experiment names.
+std::string find_experiment_file(const std::string& name_or_path);
+
+// Names of the runnable experiment files under experiments_dir() ("quickstart", "compare/X"), sorted;
+// files under a "base" folder are building blocks for "extends" and are not listed.
+std::vector<std::string> list_experiments();
+
+}  // namespace smarl::experiments

@@ -1,0 +1,12 @@
+include(GoogleTest)
+
+# One GoogleTest binary per library (DESIGN §2); tests/testing/ holds shared helpers.
+function(smarl_test_binary target)
+  add_executable(${target} ${ARGN})
+  target_link_libraries(${target} PRIVATE GTest::gtest GTest::gmock GTest::gtest_main)
+  smarl_executable(${target})
+  gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600
+                       WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+endfunction()
+
+add_subdirectory(core)

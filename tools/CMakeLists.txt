@@ -1,0 +1,11 @@
+add_executable(smarl
+  smarl.cc
+  bench/bench_runner.cc
+  cli/bench_command.cc
+  cli/check_command.cc
+  cli/list_command.cc
+)
+target_link_libraries(smarl PRIVATE smarl_experiments CLI11::CLI11 benchmark::benchmark)
+smarl_executable(smarl)
+# The CLI binary sits at build/smarl, as the README says.
+set_target_properties(smarl PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

@@ -1,0 +1,28 @@
+// The smarl CLI is a set of subcommands; each file in tools/cli/ adds one to the app. A command's
+// `add` declares its options on a CLI11 subcommand and returns the function that runs it once the
+// command line is parsed and the plugins are loaded.
+#pragma once
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "experiments/registries.h"
+
+namespace smarl::cli {
+
+// Runs a parsed command; returns the process exit code.
+using RunFn = std::function<int(Registries& registries)>;
+
+struct Command {
+  CLI::App* app = nullptr;
+  RunFn run;
+};
+
+Command add_list_command(CLI::App& root);
+Command add_check_command(CLI::App& root);
+Command add_bench_command(CLI::App& root);
+
+}  // namespace smarl::cli
