@@ -10,3 +10,4 @@ function(smarl_test_binary target)
 endfunction()
 
 add_subdirectory(core)
+add_subdirectory(experiments)

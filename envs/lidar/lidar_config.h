@@ -1,0 +1,39 @@
+// Configuration of the LiDAR env family (spec/envs.md §1, §6.1). The defaults are the reference's
+// PARAMS as make_env resolves them; max_neighbors is ours (the reference connects every pair within
+// comm_radius, which our dense K slots cap; with num_agents - 1 <= max_neighbors the graph equals
+// the reference's).
+#pragma once
+
+#include "core/config.h"
+
+namespace smarl::envs::lidar {
+
+// kMinAgents / kMaxAgents bound num_agents (LidarLine needs 2..7, spec Q08).
+template <int kMinAgents, int kMaxAgents>
+struct LidarConfigT {
+  int num_agents = 3;
+  int num_obstacles = 3;        // n_obs: random rectangles
+  int n_rays = 32;              // LiDAR beams per agent
+  double area_size = 1.5;       // A: the arena is [0, A]^2
+  double comm_radius = 0.5;     // R_c, also the LiDAR range
+  int max_neighbors = 16;       // agent-agent slots per agent (nearest kept)
+  bool full_observation = false;  // R_c = 10 x default area (15), as make_env does
+  int max_steps = 128;          // T
+
+  template <class V>
+  void visit(V& v) {
+    v("num_agents", num_agents, core::Range<int>{kMinAgents, kMaxAgents});
+    v("num_obstacles", num_obstacles, core::Range<int>{0, 100000});
+    v("n_rays", n_rays, core::Range<int>{8, 4096});
+    v("area_size", area_size, core::Range<double>{0.1, 1e4});
+    v("comm_radius", comm_radius, core::Range<double>{0.11, 1e4});
+    v("max_neighbors", max_neighbors, core::Range<int>{1, 100000});
+    v("full_observation", full_observation);
+    v("max_steps", max_steps, core::Range<int>{1, 1000000});
+  }
+};
+
+using LidarConfig = LidarConfigT<1, 1000000>;
+using LidarLineConfig = LidarConfigT<2, 7>;
+
+}  // namespace smarl::envs::lidar

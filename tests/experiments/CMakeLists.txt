@@ -1,0 +1,16 @@
+add_library(smarl_test_plugin MODULE ${CMAKE_SOURCE_DIR}/tests/testing/test_plugin.cc)
+target_link_libraries(smarl_test_plugin PRIVATE smarl_experiments)
+smarl_target_settings(smarl_test_plugin)
+
+configure_file(${CMAKE_SOURCE_DIR}/tests/testing/test_paths.h.in
+               ${CMAKE_BINARY_DIR}/generated/tests/testing/test_paths.h.pre @ONLY)
+file(GENERATE OUTPUT ${CMAKE_BINARY_DIR}/generated/tests/testing/test_paths.h
+     INPUT ${CMAKE_BINARY_DIR}/generated/tests/testing/test_paths.h.pre)
+
+smarl_test_binary(smarl_experiments_tests
+  cli_test.cc
+  experiment_spec_test.cc
+  plugin_test.cc
+)
+target_link_libraries(smarl_experiments_tests PRIVATE smarl_experiments)
+add_dependencies(smarl_experiments_tests smarl smarl_test_plugin)

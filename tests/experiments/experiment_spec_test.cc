@@ -1,0 +1,120 @@
+#include "experiments/experiment_spec.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "tests/testing/test_paths.h"
+
+namespace smarl::experiments {
+namespace {
+
+using core::ConfigError;
+using core::Json;
+using ::testing::HasSubstr;
+
+class ExperimentSpecTest : public ::testing::Test {
+ protected:
+  void SetUp() override { load_plugin(testing::kTestPlugin, registries_); }
+
+  ConfigError error_of(const std::string& text) {
+    try {
+      parse_experiment(Json::parse(text), registries_);
+    } catch (const ConfigError& e) {
+      return e;
+    }
+    ADD_FAILURE() << "no error for " << text;
+    return ConfigError("", "");
+  }
+
+  Registries registries_;
+};
+
+TEST_F(ExperimentSpecTest, FillsDefaultsAndKeepsOverrides) {
+  const auto spec = parse_experiment(Json::parse(R"({
+      "name": "t", "env": {"id": "PluginEnv", "num_agents": 8},
+      "algo": {"id": "plugin_algo", "lr": 0.01}, "train": {"iterations": 3, "seed": 5}})"),
+                                     registries_);
+  EXPECT_EQ(spec.name, "t");
+  EXPECT_EQ(spec.env_id, "PluginEnv");
+  EXPECT_EQ(spec.env_config, Json::parse(R"({"num_agents": 8})"));
+  EXPECT_EQ(spec.algo_config, Json::parse(R"({"layers": 2, "lr": 0.01})"));
+  EXPECT_EQ(spec.train.iterations, 3);
+  EXPECT_EQ(spec.train.seed, 5);
+  EXPECT_EQ(spec.train.num_envs, TrainConfig{}.num_envs);
+  // The resolved document parses back to the same spec.
+  const auto again = parse_experiment(spec.resolved(), registries_);
+  EXPECT_EQ(again.resolved(), spec.resolved());
+  EXPECT_EQ(spec.resolved()["algo"]["id"], "plugin_algo");
+  EXPECT_EQ(spec.resolved()["train"]["iterations"], 3);
+}
+
+TEST_F(ExperimentSpecTest, ErrorsNameTheKey) {
+  EXPECT_EQ(error_of(R"({"name": "t", "env": {"id": "PluginEnv", "num_agent": 8},
+                         "algo": {"id": "plugin_algo"}})")
+                .path(),
+            "env.num_agent");
+  EXPECT_THAT(error_of(R"({"name": "t", "env": {"id": "PluginEnv"},
+                           "algo": {"id": "plugin_algo", "lr_actr": 1}})")
+                  .what(),
+              HasSubstr("algo.lr_actr: unknown key; allowed: lr, layers"));
+  EXPECT_THAT(error_of(R"({"name": "t", "env": {"id": "PlugnEnv"}, "algo": {"id": "plugin_algo"}})")
+                  .what(),
+              HasSubstr("env.id: unknown env id 'PlugnEnv'; did you mean 'PluginEnv'?"));
+  EXPECT_EQ(error_of(R"({"name": "t", "env": {"id": "PluginEnv"}, "algo": {"id": "plugin_algo"},
+                         "trian": {}})")
+                .path(),
+            "trian");
+  EXPECT_EQ(error_of(R"({"name": "t", "env": {"id": "PluginEnv"}, "algo": {"id": "plugin_algo"},
+                         "train": {"num_envs": 0}})")
+                .path(),
+            "train.num_envs");
+  EXPECT_EQ(error_of(R"({"env": {"id": "PluginEnv"}, "algo": {"id": "plugin_algo"}})").path(),
+            "name");
+  EXPECT_EQ(error_of(R"({"name": "t", "algo": {"id": "plugin_algo"}})").path(), "env");
+  // A bad value inside a sweep is found even though the base document is valid.
+  EXPECT_EQ(error_of(R"({"name": "t", "env": {"id": "PluginEnv"}, "algo": {"id": "plugin_algo"},
+                         "sweep": {"algo.layers": [1, 99]}})")
+                .path(),
+            "algo.layers");
+}
+
+TEST_F(ExperimentSpecTest, SweepExpandsTheCartesianProduct) {
+  const Json doc = Json::parse(R"({
+      "name": "s", "env": {"id": "PluginEnv"}, "algo": {"id": "plugin_algo", "lr": 0.5},
+      "train": {"seed": 0},
+      "sweep": {"algo.layers": [1, 2], "train.seed": [0, 1, 2]}})");
+  const auto runs = expand_sweep(doc);
+  ASSERT_EQ(runs.size(), 6u);
+  std::vector<std::pair<int, int>> seen;
+  for (const auto& run : runs) {
+    EXPECT_FALSE(run.contains("sweep"));
+    EXPECT_EQ(run["algo"]["lr"], 0.5);
+    seen.emplace_back(run["algo"]["layers"].get<int>(), run["train"]["seed"].get<int>());
+  }
+  EXPECT_EQ(seen, (std::vector<std::pair<int, int>>{{1, 0}, {1, 1}, {1, 2}, {2, 0}, {2, 1}, {2, 2}}));
+  EXPECT_NO_THROW(parse_experiment(doc, registries_));
+}
+
+TEST_F(ExperimentSpecTest, SweepObjectMergesSameIdAndReplacesOtherId) {
+  const Json doc = Json::parse(R"({
+      "name": "s", "env": {"id": "PluginEnv"}, "algo": {"id": "a", "alpha": 10, "beta": 1},
+      "sweep": {"algo": [{"beta": 2}, {"id": "a", "beta": 3}, {"id": "b", "gamma": 4}]}})");
+  const auto runs = expand_sweep(doc);
+  ASSERT_EQ(runs.size(), 3u);
+  EXPECT_EQ(runs[0]["algo"], Json::parse(R"({"id": "a", "alpha": 10, "beta": 2})"));
+  EXPECT_EQ(runs[1]["algo"], Json::parse(R"({"id": "a", "alpha": 10, "beta": 3})"));
+  EXPECT_EQ(runs[2]["algo"], Json::parse(R"({"id": "b", "gamma": 4})"));
+  EXPECT_THROW(expand_sweep(Json::parse(R"({"sweep": {"train.seed": []}})")), ConfigError);
+  EXPECT_THROW(expand_sweep(Json::parse(R"({"sweep": {"train.seed": 3}})")), ConfigError);
+}
+
+TEST(ExperimentFiles, ShippedExperimentsAreFoundByName) {
+  for (const auto& name : list_experiments()) {
+    EXPECT_EQ(name.rfind("base/", 0), std::string::npos) << name;
+    EXPECT_NO_THROW(find_experiment_file(name)) << name;
+  }
+  EXPECT_THROW(find_experiment_file("no_such_experiment_name"), ConfigError);
+}
+
+}  // namespace
+}  // namespace smarl::experiments
