@@ -1,5 +1,10 @@
 add_library(smarl_algos
+  advantage.cc
   builtin_algos.cc
+  dec_ocp_gae.cc
+  network_optimizer.cc
+  ppo_loss.cc
+  schedule.cc
 )
 target_link_libraries(smarl_algos PUBLIC smarl_core smarl_models smarl_envs)
 smarl_target_settings(smarl_algos)

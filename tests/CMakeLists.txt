@@ -11,3 +11,4 @@ endfunction()
 
 add_subdirectory(core)
 add_subdirectory(experiments)
+add_subdirectory(algos)

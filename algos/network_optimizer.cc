@@ -1,0 +1,45 @@
+#include "algos/network_optimizer.h"
+
+#include <cmath>
+
+namespace smarl::algos {
+
+NetworkOptimizer::NetworkOptimizer(std::vector<torch::Tensor> parameters,
+                                   const NetworkOptimizerConfig& config)
+    : parameters_(std::move(parameters)),
+      config_(config),
+      adam_(parameters_, torch::optim::AdamOptions(config.lr).betas({0.9, 0.999}).eps(1e-8)) {}
+
+void NetworkOptimizer::zero_grad() { adam_.zero_grad(); }
+
+OptimizerStepInfo NetworkOptimizer::step() {
+  torch::NoGradGuard no_grad;
+  OptimizerStepInfo info;
+  // One fused reduction: the sum of squares is non-finite iff some entry is (or it overflows).
+  torch::Tensor sum_squares;
+  for (const auto& p : parameters_) {
+    if (!p.grad().defined()) continue;
+    const auto s = p.grad().to(torch::kFloat64).pow(2).sum();
+    sum_squares = sum_squares.defined() ? sum_squares + s : s;
+  }
+  info.grad_norm = sum_squares.defined() ? std::sqrt(sum_squares.item<double>()) : 0.0;
+  if (!std::isfinite(info.grad_norm)) {
+    info.skipped = true;
+    ++skipped_total_;
+    ++skipped_in_a_row_;
+    zero_grad();
+    return info;
+  }
+  skipped_in_a_row_ = 0;
+  if (info.grad_norm > config_.max_grad_norm) {
+    const double scale = config_.max_grad_norm / info.grad_norm;
+    for (auto& p : parameters_) {
+      if (p.grad().defined()) p.grad().mul_(scale);
+    }
+  }
+  adam_.step();
+  ++steps_taken_;
+  return info;
+}
+
+}  // namespace smarl::algos

@@ -1,0 +1,44 @@
+// One optimiser per network, as in the reference (spec/algos.md §3.0 "Gradient step"): Adam with
+// bias correction and eps outside the sqrt, global-norm clipping of that network's gradient, and a
+// skipped step (no parameter change, Adam moments untouched) when any gradient entry is non-finite.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include <torch/torch.h>
+
+namespace smarl::algos {
+
+struct NetworkOptimizerConfig {
+  double lr = 3e-4;
+  double max_grad_norm = 2.0;  // global L2 norm over all of the network's gradients
+};
+
+struct OptimizerStepInfo {
+  double grad_norm = 0.0;  // before clipping (what the reference logs)
+  bool skipped = false;    // a gradient entry was non-finite
+};
+
+class NetworkOptimizer {
+ public:
+  NetworkOptimizer(std::vector<torch::Tensor> parameters, const NetworkOptimizerConfig& config);
+
+  void zero_grad();
+  // Call after loss.backward(): clip and step, or skip if the gradient is not finite.
+  OptimizerStepInfo step();
+
+  int64_t steps_taken() const { return steps_taken_; }
+  int64_t skipped_total() const { return skipped_total_; }
+  int64_t skipped_in_a_row() const { return skipped_in_a_row_; }
+  torch::optim::Adam& adam() { return adam_; }
+  const std::vector<torch::Tensor>& parameters() const { return parameters_; }
+
+ private:
+  std::vector<torch::Tensor> parameters_;
+  NetworkOptimizerConfig config_;
+  torch::optim::Adam adam_;
+  int64_t steps_taken_ = 0, skipped_total_ = 0, skipped_in_a_row_ = 0;
+};
+
+}  // namespace smarl::algos
