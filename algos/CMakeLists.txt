@@ -3,6 +3,7 @@ add_library(smarl_algos
   builtin_algos.cc
   dec_ocp_gae.cc
   network_optimizer.cc
+  rollout.cc
   ppo_loss.cc
   schedule.cc
 )

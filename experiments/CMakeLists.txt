@@ -1,4 +1,5 @@
 add_library(smarl_experiments
+  episode_metrics.cc
   experiment_spec.cc
   registries.cc
 )

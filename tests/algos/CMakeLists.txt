@@ -2,5 +2,6 @@ smarl_test_binary(smarl_algos_tests
   advantage_test.cc
   dec_ocp_gae_test.cc
   network_optimizer_test.cc
+  rollout_test.cc
 )
 target_link_libraries(smarl_algos_tests PRIVATE smarl_algos)

@@ -9,6 +9,7 @@ file(GENERATE OUTPUT ${CMAKE_BINARY_DIR}/generated/tests/testing/test_paths.h
 
 smarl_test_binary(smarl_experiments_tests
   cli_test.cc
+  episode_metrics_test.cc
   experiment_spec_test.cc
   plugin_test.cc
 )

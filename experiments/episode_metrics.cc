@@ -1,0 +1,50 @@
+#include "experiments/episode_metrics.h"
+
+#include "core/errors.h"
+
+namespace smarl::experiments {
+
+EpisodeMetrics compute_episode_metrics(const torch::Tensor& rewards_in,
+                                       const torch::Tensor& costs_in) {
+  SMARL_CHECK(rewards_in.dim() == 2, "rewards must be [E,T], got " << rewards_in.sizes());
+  SMARL_CHECK(costs_in.dim() == 4 && costs_in.size(0) == rewards_in.size(0) &&
+                  costs_in.size(1) == rewards_in.size(1),
+              "costs must be [E,T,N,H] matching rewards " << rewards_in.sizes() << ", got "
+                                                          << costs_in.sizes());
+  const auto rewards = rewards_in.to(torch::kFloat64);
+  const auto costs = costs_in.to(torch::kFloat64);
+  const int64_t T = rewards.size(1);
+  EpisodeMetrics m;
+  m.episodes = rewards.size(0);
+  const auto returns = rewards.sum(1);  // [E]
+  m.reward = returns.mean().item<double>();
+  m.reward_min = returns.min().item<double>();
+  m.reward_max = returns.max().item<double>();
+  m.reward_final = rewards.select(1, T - 1).mean().item<double>();
+  const auto step_cost = costs.clamp_min(0).amax({2, 3});  // [E,T]
+  m.cost = step_cost.sum(1).mean().item<double>();
+  const auto agent_max = costs.amax({1, 3});  // [E,N] max over t and c
+  m.unsafe_frac = agent_max.ge(1e-6).to(torch::kFloat64).mean().item<double>();
+  const auto episode_max = costs.amax({1, 2, 3});  // [E]
+  m.max_cost = episode_max.mean().item<double>();
+  m.max_cost_min = episode_max.min().item<double>();
+  m.max_cost_max = episode_max.max().item<double>();
+  const auto safe = agent_max.lt(0.0).to(torch::kFloat64);  // [E,N]
+  m.safe_rate = safe.mean().item<double>();
+  m.safe_rate_std = safe.std(/*unbiased=*/false).item<double>();
+  return m;
+}
+
+void EpisodeMetrics::add_to(core::MetricsRow& row, const std::string& prefix) const {
+  row.set(prefix + "reward", reward)
+      .set(prefix + "reward_min", reward_min)
+      .set(prefix + "reward_max", reward_max)
+      .set(prefix + "reward_final", reward_final)
+      .set(prefix + "cost", cost)
+      .set(prefix + "unsafe_frac", unsafe_frac)
+      .set(prefix + "max_cost", max_cost)
+      .set(prefix + "safe_rate", safe_rate)
+      .set(prefix + "safe_rate_std", safe_rate_std);
+}
+
+}  // namespace smarl::experiments

@@ -1,0 +1,35 @@
+// Safety and task metrics of evaluation episodes, computed exactly as the reference does
+// (spec/envs.md §11, spec/algos.md §4.2 and §4.5).
+#pragma once
+
+#include <torch/torch.h>
+
+#include "core/metrics.h"
+
+namespace smarl::experiments {
+
+struct EpisodeMetrics {
+  // Trainer eval (spec/algos.md §4.2).
+  double reward = 0.0;        // mean over episodes of Σ_t r_t
+  double reward_min = 0.0;    // min / max over episodes of Σ_t r_t
+  double reward_max = 0.0;
+  double reward_final = 0.0;  // mean over episodes of r_{T-1}
+  double cost = 0.0;          // mean over episodes of Σ_t max_i max_c max(h, 0)
+  double unsafe_frac = 0.0;   // mean over (episode, agent) of [max_t max_c h >= 1e-6]
+  // test.py (spec/algos.md §4.5).
+  double max_cost = 0.0;       // mean over episodes of max_{t,i,c} h (the raw cost; may be < 0)
+  double max_cost_min = 0.0;   // min / max over episodes of that
+  double max_cost_max = 0.0;
+  double safe_rate = 0.0;      // mean over (episode, agent) of [no t, c with h >= 0]
+  double safe_rate_std = 0.0;  // population std of that indicator over (episode, agent)
+  int64_t episodes = 0;
+
+  // "eval/reward", "eval/cost", "eval/safe_rate", ... (prefix + name).
+  void add_to(core::MetricsRow& row, const std::string& prefix) const;
+};
+
+// rewards [E,T], costs [E,T,N,H] (E episodes, time-major or not: only the axes' meaning matters,
+// so pass time as dim 1).
+EpisodeMetrics compute_episode_metrics(const torch::Tensor& rewards, const torch::Tensor& costs);
+
+}  // namespace smarl::experiments
