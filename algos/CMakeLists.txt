@@ -2,7 +2,9 @@ add_library(smarl_algos
   advantage.cc
   builtin_algos.cc
   dec_ocp_gae.cc
+  dgppo/dgppo.cc
   network_optimizer.cc
+  on_policy_core.cc
   rollout.cc
   ppo_loss.cc
   schedule.cc

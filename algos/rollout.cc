@@ -88,6 +88,7 @@ Rollout collect_rollout(envs::VecEnv& env, const std::vector<uint64_t>& seeds,
 
   torch::Tensor state = initial_state;
   for (int64_t t = 0; t < T; ++t) {
+    if (options.observer) options.observer(env, t);
     auto slot = r.graph_at(t);
     slot.nodes.copy_(graph.nodes);
     slot.node_type.copy_(graph.node_type);
@@ -112,6 +113,7 @@ Rollout collect_rollout(envs::VecEnv& env, const std::vector<uint64_t>& seeds,
     graph = result.graph;
     state = step.rnn_state;
   }
+  if (options.observer) options.observer(env, T);
   r.final_graph = graph.clone();
   return r;
 }

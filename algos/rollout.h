@@ -49,6 +49,9 @@ enum class StoredState { kPreStep, kPostStep };
 struct CollectOptions {
   int64_t steps = 0;                   // T (0: the env's max_steps)
   StoredState stored_state = StoredState::kPreStep;
+  // Called with the env in state x_t for t = 0..T (before each step and after the last), e.g. to
+  // render frames.
+  std::function<void(const envs::VecEnv& env, int64_t t)> observer;
 };
 
 // Resets env i from seeds[i], then runs T steps with one policy call per step for all envs.

@@ -70,9 +70,10 @@ void ProgressBar::update(int64_t done, const Figures& figures) {
   const auto now = Clock::now();
   const double since = std::chrono::duration<double>(now - last_draw_).count();
   const double interval = terminal_ ? config_.redraw_interval_s : config_.plain_interval_s;
-  if (drawn_ && since < interval && done_ < total_) return;
+  if (drawn_ && since < interval && (done_ < total_ || drawn_done_ == done_)) return;
   last_draw_ = now;
   drawn_ = true;
+  drawn_done_ = done_;
   if (terminal_) {
     out_ << "\r\033[K" << render(now) << std::flush;
   } else {
@@ -83,6 +84,7 @@ void ProgressBar::update(int64_t done, const Figures& figures) {
 void ProgressBar::finish() {
   if (finished_) return;
   finished_ = true;
+  if (!terminal_ && drawn_done_ == done_) return;  // the final state is already printed
   if (terminal_) {
     out_ << "\r\033[K" << render(Clock::now()) << "\n" << std::flush;
   } else {

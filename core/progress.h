@@ -48,6 +48,7 @@ class ProgressBar {
   Figures figures_;
   Clock::time_point start_, last_draw_;
   bool drawn_ = false, finished_ = false;
+  int64_t drawn_done_ = -1;  // `done` at the last draw
 };
 
 bool stdout_is_terminal();

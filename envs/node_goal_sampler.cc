@@ -39,8 +39,9 @@ NodesAndGoals sample_nodes_and_goals(core::Rng& rng, const NodeGoalSampling& s,
   out.nodes.assign(s.num, Eigen::Vector2f::Zero());
   out.goals.assign(s.num, Eigen::Vector2f::Zero());
   const float inflate = 0.5f * s.min_dist;
-  auto draw = [&] { return Eigen::Vector2f(uniform_float(rng, 0.0f, s.side_x),
-                                           uniform_float(rng, 0.0f, s.side_y)); };
+  auto draw = [&] {
+    return Eigen::Vector2f(uniform_float(rng, 0.0f, s.side_x), uniform_float(rng, 0.0f, s.side_y));
+  };
   for (int restart = 0; restart <= s.max_restarts; ++restart) {
     bool failed = false;
     for (int id = 0; id < s.num && !failed; ++id) {

@@ -16,11 +16,11 @@ namespace smarl::envs {
 float uniform_float(core::Rng& rng, float lo, float hi);
 
 struct NodeGoalSampling {
-  int num = 0;               // n agents and n goals
-  float side_x = 1.5f;       // sampling box [0, side_x) x [0, side_y)
+  int num = 0;          // n agents and n goals
+  float side_x = 1.5f;  // sampling box [0, side_x) x [0, side_y)
   float side_y = 1.5f;
-  float min_dist = 0.11f;    // strict: a candidate within min_dist of another is redrawn
-  int max_iter = 1024;       // failed draws of one candidate before a restart
+  float min_dist = 0.11f;  // strict: a candidate within min_dist of another is redrawn
+  int max_iter = 1024;     // failed draws of one candidate before a restart
   // The reference restarts forever when the arena cannot hold the agents; we give up with a
   // core::Error after this many restarts (a deviation that turns a hang into a message).
   int max_restarts = 200;

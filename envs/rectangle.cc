@@ -9,7 +9,8 @@ std::array<Eigen::Vector2f, 4> Rectangle::corners() const {
   const float c = std::cos(theta), s = std::sin(theta);
   const float hw = 0.5f * width, hh = 0.5f * height;
   const std::array<Eigen::Vector2f, 4> local = {Eigen::Vector2f(hw, hh), Eigen::Vector2f(-hw, hh),
-                                                Eigen::Vector2f(-hw, -hh), Eigen::Vector2f(hw, -hh)};
+                                                Eigen::Vector2f(-hw, -hh),
+                                                Eigen::Vector2f(hw, -hh)};
   std::array<Eigen::Vector2f, 4> out;
   for (int k = 0; k < 4; ++k) {
     out[k] = center + Eigen::Vector2f(c * local[k].x() - s * local[k].y(),
@@ -42,7 +43,8 @@ float Rectangle::raytrace(const Eigen::Vector2f& start, const Eigen::Vector2f& e
     det = det > 0.0f ? mag : -mag;
     const float alpha = ((y4 - y3) * (x1 - x3) - (x4 - x3) * (y1 - y3)) / det;
     const float beta = (-(y1 - y2) * (x1 - x3) + (x1 - x2) * (y1 - y3)) / det;
-    if (alpha >= 0.0f && alpha <= 1.0f && beta >= 0.0f && beta <= 1.0f) best = std::min(best, alpha);
+    if (alpha >= 0.0f && alpha <= 1.0f && beta >= 0.0f && beta <= 1.0f)
+      best = std::min(best, alpha);
   }
   return best;
 }

@@ -1,7 +1,10 @@
 add_library(smarl_experiments
   episode_metrics.cc
+  evaluate.cc
   experiment_spec.cc
   registries.cc
+  run_folder.cc
+  trainer.cc
 )
 target_link_libraries(smarl_experiments PUBLIC smarl_core smarl_models smarl_envs smarl_algos
                       ${CMAKE_DL_LIBS})

@@ -4,20 +4,20 @@
 
 namespace smarl::models {
 
-void init_orthogonal(torch::nn::Linear& linear, double scale) {
+void init_orthogonal(const torch::nn::Linear& linear, double scale) {
   torch::NoGradGuard no_grad;
   torch::nn::init::orthogonal_(linear->weight, scale);
   if (linear->bias.defined()) linear->bias.zero_();
 }
 
-void init_orthogonal_rows(torch::Tensor& weight, int64_t begin, int64_t rows, double scale) {
+void init_orthogonal_rows(torch::Tensor weight, int64_t begin, int64_t rows, double scale) {
   torch::NoGradGuard no_grad;
   auto block = torch::empty({rows, weight.size(1)}, weight.options());
   torch::nn::init::orthogonal_(block, scale);
   weight.narrow(0, begin, rows).copy_(block);
 }
 
-void init_lecun_normal_rows(torch::Tensor& weight, int64_t begin, int64_t rows) {
+void init_lecun_normal_rows(torch::Tensor weight, int64_t begin, int64_t rows) {
   torch::NoGradGuard no_grad;
   // flax variance_scaling(1, fan_in, "truncated_normal"): the std of a unit normal truncated to
   // [-2, 2] is 0.8796256610342398, so the sample is divided by it to reach std 1/sqrt(fan_in).

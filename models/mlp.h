@@ -1,6 +1,6 @@
 // The reference MLP (spec/algos.md §1.1): for every hidden size, Dense (orthogonal init, zero bias)
-// -> LayerNorm (eps 1e-6, learnable scale and bias) -> activation, except that the last layer has no
-// LayerNorm and activation when act_final is false. Every network of the repo uses ReLU.
+// -> LayerNorm (eps 1e-6, learnable scale and bias) -> activation, except that the last layer has
+// no LayerNorm and activation when act_final is false. Every network of the repo uses ReLU.
 #pragma once
 
 #include <cstdint>

@@ -5,10 +5,12 @@ function(smarl_test_binary target)
   add_executable(${target} ${ARGN})
   target_link_libraries(${target} PRIVATE GTest::gtest GTest::gmock GTest::gtest_main)
   smarl_executable(${target})
-  gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600
+  gtest_discover_tests(${target} TEST_PREFIX "${target}." DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600
                        WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
 endfunction()
 
 add_subdirectory(core)
+add_subdirectory(envs)
 add_subdirectory(experiments)
 add_subdirectory(algos)
+add_subdirectory(models)

@@ -2,10 +2,14 @@ add_executable(smarl
   smarl.cc
   bench/bench_runner.cc
   cli/bench_command.cc
+  cli/bench_env.cc
+  cli/bench_models.cc
   cli/check_command.cc
+  cli/eval_command.cc
   cli/list_command.cc
+  cli/train_command.cc
 )
-target_link_libraries(smarl PRIVATE smarl_experiments CLI11::CLI11 benchmark::benchmark)
+target_link_libraries(smarl PRIVATE smarl_experiments smarl_models CLI11::CLI11 benchmark::benchmark)
 smarl_executable(smarl)
 # The CLI binary sits at build/smarl, as the README says.
 set_target_properties(smarl PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

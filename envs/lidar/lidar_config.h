@@ -12,13 +12,13 @@ namespace smarl::envs::lidar {
 template <int kMinAgents, int kMaxAgents>
 struct LidarConfigT {
   int num_agents = 3;
-  int num_obstacles = 3;        // n_obs: random rectangles
-  int n_rays = 32;              // LiDAR beams per agent
-  double area_size = 1.5;       // A: the arena is [0, A]^2
-  double comm_radius = 0.5;     // R_c, also the LiDAR range
-  int max_neighbors = 16;       // agent-agent slots per agent (nearest kept)
+  int num_obstacles = 3;          // n_obs: random rectangles
+  int n_rays = 32;                // LiDAR beams per agent
+  double area_size = 1.5;         // A: the arena is [0, A]^2
+  double comm_radius = 0.5;       // R_c, also the LiDAR range
+  int max_neighbors = 16;         // agent-agent slots per agent (nearest kept)
   bool full_observation = false;  // R_c = 10 x default area (15), as make_env does
-  int max_steps = 128;          // T
+  int max_steps = 128;            // T
 
   template <class V>
   void visit(V& v) {

@@ -14,29 +14,29 @@ namespace smarl::envs::lidar {
 
 // The resolved parameters of one LiDAR env: the config plus the reference's fixed PARAMS.
 struct LidarParams {
-  int num_agents = 3;             // N
-  int num_obstacles = 3;          // n_obs
+  int num_agents = 3;     // N
+  int num_obstacles = 3;  // n_obs
   int n_rays = 32;
-  float area_size = 1.5f;         // A
-  float comm_radius = 0.5f;       // R_c, also the LiDAR range
+  float area_size = 1.5f;    // A
+  float comm_radius = 0.5f;  // R_c, also the LiDAR range
   int max_neighbors = 16;
   int max_steps = 128;
   float dt = 0.03f;
-  float car_radius = 0.05f;       // r
-  float obs_len_min = 0.1f;       // obstacle sides ~ U[obs_len_min, obs_len_max)
+  float car_radius = 0.05f;  // r
+  float obs_len_min = 0.1f;  // obstacle sides ~ U[obs_len_min, obs_len_max)
   float obs_len_max = 0.3f;
   float dist2goal = 0.01f;
-  int top_k_rays = 8;             // k: LiDAR hits per agent in the graph and the cost
-  float max_speed = 0.5f;         // |vx|, |vy| (double integrator) or |v| (bicycle)
+  int top_k_rays = 8;      // k: LiDAR hits per agent in the graph and the cost
+  float max_speed = 0.5f;  // |vx|, |vy| (double integrator) or |v| (bicycle)
   float accel_gain = 10.0f;
 };
 
 // One env's scene: what reset samples and what the dynamics change.
 struct LidarScene {
-  std::vector<float> agents;            // [N * S] agent states, S = LidarTask::state_dim()
-  std::vector<Eigen::Vector2f> goals;   // [G] goal or landmark nodes of the graph
-  std::vector<Eigen::Vector2f> targets; // reward points: goal i of agent i, or points to cover
-  std::vector<Rectangle> obstacles;     // [n_obs]
+  std::vector<float> agents;             // [N * S] agent states, S = LidarTask::state_dim()
+  std::vector<Eigen::Vector2f> goals;    // [G] goal or landmark nodes of the graph
+  std::vector<Eigen::Vector2f> targets;  // reward points: goal i of agent i, or points to cover
+  std::vector<Rectangle> obstacles;      // [n_obs]
 };
 
 enum class GoalSlots {
@@ -52,7 +52,7 @@ enum class GoalReward {
 class LidarTask {
  public:
   virtual ~LidarTask() = default;
-  virtual int state_dim() const = 0;  // S
+  virtual int state_dim() const = 0;                           // S
   virtual int num_goals(const LidarParams& params) const = 0;  // G
   virtual GoalSlots goal_slots() const = 0;
   virtual GoalReward goal_reward() const = 0;

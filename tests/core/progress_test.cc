@@ -34,13 +34,20 @@ TEST(Progress, PlainOutputPrintsFirstThenOnlyEveryIntervalAndAtTheEnd) {
   ProgressBar bar(10, ProgressConfig{"eval", "ep", 3600.0, 0.2}, out, /*terminal=*/false);
   for (int i = 1; i <= 9; ++i) bar.update(i);
   bar.update(10);  // completion always prints
-  bar.finish();
+  bar.update(10);  // ... once
+  bar.finish();    // already shown: nothing more
   const std::string text = out.str();
-  EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 3);
+  EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 2);
   EXPECT_THAT(text, HasSubstr("eval 1/10 ep"));
   EXPECT_THAT(text, HasSubstr("eval 10/10 ep"));
   EXPECT_EQ(text.find('\r'), std::string::npos);
   EXPECT_EQ(text.find('['), std::string::npos);
+  std::ostringstream stopped;
+  ProgressBar early(10, ProgressConfig{"eval", "ep", 3600.0, 0.2}, stopped, false);
+  early.update(1);
+  early.update(4);
+  early.finish();  // stopped early: the last state is printed
+  EXPECT_THAT(stopped.str(), HasSubstr("eval 4/10 ep"));
 }
 
 }  // namespace

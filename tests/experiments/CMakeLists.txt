@@ -12,6 +12,7 @@ smarl_test_binary(smarl_experiments_tests
   episode_metrics_test.cc
   experiment_spec_test.cc
   plugin_test.cc
+  trainer_test.cc
 )
 target_link_libraries(smarl_experiments_tests PRIVATE smarl_experiments)
 add_dependencies(smarl_experiments_tests smarl smarl_test_plugin)

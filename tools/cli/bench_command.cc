@@ -44,6 +44,8 @@ Command add_bench_command(CLI::App& root) {
   app->require_subcommand(1);
   auto subcommands = std::make_shared<std::vector<Command>>(std::vector<Command>{
       add_bench_matmul(*app),
+      add_bench_env(*app),
+      add_bench_models(*app),
   });
   return {app, [subcommands](Registries& registries) {
             for (auto& command : *subcommands) {

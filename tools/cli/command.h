@@ -24,5 +24,11 @@ struct Command {
 Command add_list_command(CLI::App& root);
 Command add_check_command(CLI::App& root);
 Command add_bench_command(CLI::App& root);
+Command add_train_command(CLI::App& root);
+Command add_eval_command(CLI::App& root);
+// smarl bench env (tools/cli/bench_env.cc), added by add_bench_command.
+Command add_bench_env(CLI::App& bench);
+// smarl bench models (tools/cli/bench_models.cc), added by add_bench_command.
+Command add_bench_models(CLI::App& bench);
 
 }  // namespace smarl::cli

@@ -1,0 +1,160 @@
+#include "algos/dgppo/dgppo.h"
+
+#include <filesystem>
+
+#include "algos/advantage.h"
+#include "algos/dec_ocp_gae.h"
+#include "core/atomic_file.h"
+#include "core/errors.h"
+
+namespace smarl::algos {
+
+namespace {
+PiecewiseConstantSchedule make_cbf_schedule(const DgppoConfig& config, int64_t total) {
+  return config.cbf_schedule
+             ? PiecewiseConstantSchedule::half_and_three_quarters(config.cbf_weight, total, 2.0)
+             : PiecewiseConstantSchedule(config.cbf_weight);
+}
+}  // namespace
+
+Dgppo::Dgppo(const DgppoConfig& config, const AlgoContext& context)
+    : config_(config),
+      core_(config.common, context),
+      cbf_weight_(make_cbf_schedule(config, context.total_iterations)) {
+  models::AgentValueConfig vh_config;
+  vh_config.gnn = models::GnnConfig::with_layers(config.Vh_gnn_layers);
+  // DGPPO's Vh always has a one-layer GRU fed the actor's carry (spec §1.7).
+  vh_config.rnn.enabled = true;
+  vh_config.rnn.cell = "gru";
+  vh_config.rnn.layers = 1;
+  vh_config.use_global_info = false;
+  vh_ = models::AgentValueNet(vh_config, core_.graph_dims(), context.env.num_costs);
+  vh_->to(context.device);
+  vh_optimizer_ = std::make_unique<NetworkOptimizer>(
+      vh_->parameters(), NetworkOptimizerConfig{config.lr_Vh, config.common.max_grad_norm});
+}
+
+Rollout Dgppo::collect(envs::VecEnv& env, const std::vector<uint64_t>& seeds) {
+  return core_.collect(env, seeds);
+}
+
+PolicyFn Dgppo::eval_policy(bool stochastic, torch::Generator generator) {
+  return core_.eval_policy(stochastic, generator);
+}
+
+torch::Tensor Dgppo::initial_state(int64_t num_envs, int64_t num_agents) const {
+  return core_.initial_state(num_envs, num_agents);
+}
+
+torch::Tensor Dgppo::barrier_values(const Rollout& rollout) {
+  const auto device = core_.device();
+  const int64_t T = rollout.steps, B = rollout.num_envs;
+  const auto states = rollout.rnn_states.to(device);  // [T,B,N,L,C,W]
+  const auto flat_states = states.flatten(0, 1);       // [T·B,N,L,C,W]
+  auto values = vh_->forward_with_carry(on_device(rollout.graphs, device),
+                                        models::AgentValueNetImpl::actor_carry(flat_states))
+                    .value;  // [T·B,N,H]
+  const auto final_graph = on_device(rollout.final_graph, device);
+  const auto final_state = core_.actor()->next_state(final_graph, states[T - 1]);
+  const auto final_value =
+      vh_->forward_with_carry(final_graph, models::AgentValueNetImpl::actor_carry(final_state))
+          .value;  // [B,N,H]
+  values = torch::cat({values, final_value}).view({T + 1, B, values.size(1), values.size(2)});
+  return values.transpose(0, 1);  // [B,T+1,N,H]
+}
+
+core::MetricsRow Dgppo::update(const Rollout& rollout, int64_t iteration, envs::VecEnv& env) {
+  const int64_t T = rollout.steps, B = rollout.num_envs;
+  // The deterministic rollout from fresh initial states with the pre-update policy (step 0).
+  std::vector<uint64_t> det_seeds(env.num_envs());
+  for (auto& seed : det_seeds) seed = core::derive_seed(core_.context().seed, "det_rollout", det_rollouts_++);
+  const Rollout det = core_.collect_deterministic(env, det_seeds);
+  SMARL_CHECK(det.num_envs == B && det.steps == T, "the deterministic rollout must match the batch");
+
+  const GaeConfig gae{config_.common.gamma, config_.common.gae_lambda};
+  const CbfConditionConfig cbf{config_.alpha, config_.cbf_eps, env.spec().dt};
+  const double weight = cbf_weight_.value(iteration);
+  core::MetricsRow row;
+  for (int epoch = 0; epoch < config_.common.epoch_ppo; ++epoch) {
+    torch::Tensor vl, ql, advantage, qh_det;
+    double safe_data = 0.0;
+    {
+      torch::NoGradGuard no_grad;
+      vl = core_.scan_vl(rollout);                       // [B,T+1]
+      const auto vh = barrier_values(rollout).to(torch::kCPU);  // [B,T+1,N,H]
+      const auto costs = rollout.costs.transpose(0, 1);  // [B,T,N,H]
+      const auto stage_cost = -rollout.rewards.transpose(0, 1);  // [B,T]
+      ql = compute_dec_ocp_gae(costs, stage_cost, vh, vl, gae).ql;
+      const auto a_l = normalize_over_time(ql - vl.narrow(1, 0, T));
+      const auto merged = cbf_advantage(a_l, vh, weight, cbf);
+      advantage = merged.advantage;  // [B,T,N]
+      safe_data = merged.safe_fraction;
+      const auto vh_det = barrier_values(det).to(torch::kCPU);
+      qh_det = compute_dec_ocp_gae(det.costs.transpose(0, 1), -det.rewards.transpose(0, 1), vh_det,
+                                   vl, gae)
+                   .qh;  // [B,T,N,H]
+    }
+    for (const auto& index : core_.minibatches(B, T)) {
+      const Rollout mb = rollout.select_envs(index);
+      core_.update_vl(mb, ql.index_select(0, index), row);
+
+      const Rollout det_mb = det.select_envs(index);
+      const auto states = det_mb.rnn_states.to(core_.device()).flatten(0, 1);
+      const auto pred = vh_->forward_with_carry(on_device(det_mb.graphs, core_.device()),
+                                                models::AgentValueNetImpl::actor_carry(states))
+                            .value;  // [T·B_mb,N,H]
+      const auto target = qh_det.index_select(0, index).transpose(0, 1).flatten(0, 1).to(core_.device());
+      const auto loss = 0.5 * (pred - target).pow(2).mean();
+      vh_optimizer_->zero_grad();
+      loss.backward();
+      const auto info = vh_optimizer_->step();
+      row.set("Vh/loss_Vh", loss.item<double>())
+          .set("Vh/grad_Vh_norm", info.grad_norm)
+          .set("Vh/grad_Vh_has_nan", info.skipped ? 1.0 : 0.0);
+
+      core_.update_policy(mb, advantage.index_select(0, index), row);
+    }
+    row.set("eval/safe_data", safe_data);
+  }
+  row.set("cbf_weight", weight);
+  core_.check_non_finite_streak();
+  if (vh_optimizer_->skipped_in_a_row() >= 20) {
+    throw core::Error("training stopped: 20 consecutive Vh updates had non-finite gradients");
+  }
+  return row;
+}
+
+std::vector<torch::Tensor> Dgppo::parameters() const {
+  auto out = core_.parameters();
+  for (const auto& p : vh_->parameters()) out.push_back(p);
+  return out;
+}
+
+void Dgppo::save(const std::string& dir) const {
+  core_.save(dir);
+  torch::save(vh_, dir + "/Vh.pt");
+  torch::save(vh_optimizer_->adam(), dir + "/Vh_optimizer.pt");
+  core::write_file_atomic(dir + "/dgppo_state.json",
+                          core::Json{{"det_rollouts", det_rollouts_}}.dump());
+}
+
+void Dgppo::load(const std::string& dir) {
+  core_.load(dir);
+  for (const char* name : {"Vh.pt", "Vh_optimizer.pt", "dgppo_state.json"}) {
+    if (!std::filesystem::exists(dir + "/" + name)) {
+      throw core::CheckpointError(dir + ": checkpoint has no " + name);
+    }
+  }
+  try {
+    torch::load(vh_, dir + "/Vh.pt");
+    torch::load(vh_optimizer_->adam(), dir + "/Vh_optimizer.pt");
+  } catch (const c10::Error& e) {
+    throw core::CheckpointError(dir + ": checkpoint does not match this configuration: " +
+                                e.msg().substr(0, 200));
+  }
+  det_rollouts_ = core::Json::parse(core::read_file(dir + "/dgppo_state.json"))
+                      .at("det_rollouts")
+                      .get<uint64_t>();
+}
+
+}  // namespace smarl::algos

@@ -1,0 +1,44 @@
+// DGPPO (spec/algos.md §3.4): PPO whose advantage is the normalised cost advantage where the
+// learned discrete graph CBF Vh satisfies (Vh(x') − Vh(x))/dt + α·Vh(x) ≤ 0 for every cost
+// component, and the CBF violation otherwise. Vh is fitted on deterministic rollouts to the
+// max-backup targets of the dec-OCP GAE, and reads the actor's hidden state as its GRU carry.
+#pragma once
+
+#include <memory>
+
+#include "algos/algorithm.h"
+#include "algos/dgppo/dgppo_config.h"
+#include "algos/on_policy_core.h"
+#include "algos/schedule.h"
+#include "models/agent_value_net.h"
+
+namespace smarl::algos {
+
+class Dgppo : public Algorithm {
+ public:
+  Dgppo(const DgppoConfig& config, const AlgoContext& context);
+
+  Rollout collect(envs::VecEnv& env, const std::vector<uint64_t>& seeds) override;
+  core::MetricsRow update(const Rollout& rollout, int64_t iteration, envs::VecEnv& env) override;
+  PolicyFn eval_policy(bool stochastic, torch::Generator generator) override;
+  torch::Tensor initial_state(int64_t num_envs, int64_t num_agents) const override;
+  std::vector<torch::Tensor> parameters() const override;
+  void save(const std::string& dir) const override;
+  void load(const std::string& dir) override;
+
+  // Vh(x_0..x_T) [B,T+1,N,H] of a rollout whose stored actor states are `rnn_states`; the final
+  // value uses the actor's state update on x_T from the state stored at T−1 (the reference's
+  // off-by-one for stochastic rollouts; exactly s_T for post-step states).
+  torch::Tensor barrier_values(const Rollout& rollout);
+  double cbf_weight(int64_t iteration) const { return cbf_weight_.value(iteration); }
+
+ private:
+  DgppoConfig config_;
+  OnPolicyCore core_;
+  models::AgentValueNet vh_{nullptr};
+  std::unique_ptr<NetworkOptimizer> vh_optimizer_;
+  PiecewiseConstantSchedule cbf_weight_;
+  uint64_t det_rollouts_ = 0;  // counts deterministic rollouts (their reset seeds)
+};
+
+}  // namespace smarl::algos

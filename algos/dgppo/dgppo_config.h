@@ -1,0 +1,30 @@
+// DGPPO's hyperparameters (spec/algos.md §3.4): the shared on-policy ones plus the learned DGCBF Vh
+// and the discrete CBF condition.
+#pragma once
+
+#include "algos/on_policy_config.h"
+
+namespace smarl::algos {
+
+struct DgppoConfig {
+  OnPolicyConfig common;
+  double lr_Vh = 1e-3;
+  int Vh_gnn_layers = 1;
+  double alpha = 10.0;      // class-K gain: ḣ = (Vh' − Vh)/dt + α·Vh
+  double cbf_eps = 0.01;    // margin of the CBF term max(ḣ + eps, 0)
+  double cbf_weight = 1.0;  // weight of the CBF term
+  bool cbf_schedule = true;  // ×2 at 50% and ×2 at 75% of the iterations
+
+  template <class V>
+  void visit(V& v) {
+    common.visit(v);
+    v("lr_Vh", lr_Vh, core::Range<double>{0.0, 1.0});
+    v("Vh_gnn_layers", Vh_gnn_layers, core::Range<int>{1, 16});
+    v("alpha", alpha, core::Range<double>{0.0, 1e6});
+    v("cbf_eps", cbf_eps, core::Range<double>{0.0, 1e3});
+    v("cbf_weight", cbf_weight, core::Range<double>{0.0, 1e6});
+    v("cbf_schedule", cbf_schedule);
+  }
+};
+
+}  // namespace smarl::algos

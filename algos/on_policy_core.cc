@@ -1,0 +1,240 @@
+#include "algos/on_policy_core.h"
+
+#include <ATen/CPUGeneratorImpl.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "core/atomic_file.h"
+#include "core/errors.h"
+
+namespace smarl::algos {
+
+namespace {
+// Consecutive skipped (non-finite) updates after which a run stops.
+constexpr int64_t kMaxNonFiniteStreak = 20;
+
+torch::Tensor batch_major(const torch::Tensor& time_major) { return time_major.transpose(0, 1); }
+
+void save_generator(const torch::Generator& generator, const std::string& path) {
+  torch::save(generator.get_state(), path);
+}
+void load_generator(torch::Generator& generator, const std::string& path) {
+  torch::Tensor state;
+  torch::load(state, path);
+  generator.set_state(state);
+}
+}  // namespace
+
+core::GraphBatch on_device(const core::GraphBatch& graph, const torch::Device& device) {
+  return graph.nodes.device() == device ? graph : graph.to(device);
+}
+
+OnPolicyCore::OnPolicyCore(const OnPolicyConfig& config, const AlgoContext& context)
+    : config_(config),
+      context_(context),
+      action_generator_(core::make_torch_generator(core::derive_seed(context.seed, "actions"))),
+      minibatch_rng_(core::derive_seed(context.seed, "minibatch")) {
+  // Network initialisation draws from LibTorch's default generator: seed it from the run.
+  torch::manual_seed(core::derive_seed(context.seed, "init"));
+  models::PolicyConfig actor_config;
+  actor_config.gnn = models::GnnConfig::with_layers(config.actor_gnn_layers);
+  actor_config.rnn = rnn_config();
+  actor_config.entropy_noise = config.entropy_noise;
+  actor_config.entropy_noise_seed =
+      static_cast<int64_t>(core::derive_seed(context.seed, "entropy_noise") >> 2);
+  actor_ = models::TanhGaussianPolicy(actor_config,
+                                      models::PolicyDims{graph_dims(), context.env.action_dim});
+  models::GlobalValueConfig vl_config;
+  vl_config.gnn = models::GnnConfig::with_layers(config.Vl_gnn_layers);
+  vl_config.rnn = rnn_config();
+  vl_ = models::GlobalValueNet(vl_config, graph_dims());
+  actor_->to(context.device);
+  vl_->to(context.device);
+  actor_optimizer_ = std::make_unique<NetworkOptimizer>(
+      actor_->parameters(), NetworkOptimizerConfig{config.lr_actor, config.max_grad_norm});
+  vl_optimizer_ = std::make_unique<NetworkOptimizer>(
+      vl_->parameters(), NetworkOptimizerConfig{config.lr_Vl, config.max_grad_norm});
+}
+
+models::RnnConfig OnPolicyCore::rnn_config() const {
+  models::RnnConfig rnn;
+  rnn.enabled = config_.use_rnn;
+  rnn.cell = config_.use_lstm ? "lstm" : "gru";
+  rnn.layers = config_.rnn_layers;
+  return rnn;
+}
+
+models::GraphDims OnPolicyCore::graph_dims() const {
+  return models::GraphDims{context_.env.node_dim, context_.env.edge_dim};
+}
+
+torch::Tensor OnPolicyCore::initial_state(int64_t num_envs, int64_t num_agents) const {
+  return actor_->initial_state(num_envs, num_agents,
+                               torch::TensorOptions().device(context_.device));
+}
+
+Rollout OnPolicyCore::collect(envs::VecEnv& env, const std::vector<uint64_t>& seeds) {
+  torch::NoGradGuard no_grad;
+  auto policy = [this](const core::GraphBatch& graph, const torch::Tensor& state) {
+    const auto out = actor_->sample(on_device(graph, device()), state, action_generator_);
+    return PolicyStep{out.action, out.log_prob.to(torch::kCPU), out.rnn_state};
+  };
+  return collect_rollout(env, seeds, initial_state(env.num_envs(), env.spec().num_agents), policy,
+                         CollectOptions{0, StoredState::kPreStep});
+}
+
+Rollout OnPolicyCore::collect_deterministic(envs::VecEnv& env, const std::vector<uint64_t>& seeds) {
+  torch::NoGradGuard no_grad;
+  auto policy = [this](const core::GraphBatch& graph, const torch::Tensor& state) {
+    const auto out = actor_->act(on_device(graph, device()), state);
+    return PolicyStep{out.action, torch::Tensor(), out.rnn_state};
+  };
+  return collect_rollout(env, seeds, initial_state(env.num_envs(), env.spec().num_agents), policy,
+                         CollectOptions{0, StoredState::kPostStep});
+}
+
+PolicyFn OnPolicyCore::eval_policy(bool stochastic, torch::Generator generator) {
+  if (!stochastic) {
+    return [this](const core::GraphBatch& graph, const torch::Tensor& state) {
+      torch::NoGradGuard no_grad;
+      const auto out = actor_->act(on_device(graph, device()), state);
+      return PolicyStep{out.action, torch::Tensor(), out.rnn_state};
+    };
+  }
+  return [this, generator](const core::GraphBatch& graph, const torch::Tensor& state) mutable {
+    torch::NoGradGuard no_grad;
+    const auto out = actor_->sample(on_device(graph, device()), state, generator);
+    return PolicyStep{out.action, out.log_prob.to(torch::kCPU), out.rnn_state};
+  };
+}
+
+torch::Tensor OnPolicyCore::scan_vl(const Rollout& rollout) {
+  torch::NoGradGuard no_grad;
+  const auto graphs = on_device(rollout.graphs_with_final(), device());
+  const auto out = vl_->evaluate_sequence(graphs, rollout.steps + 1,
+                                          vl_->initial_state(rollout.num_envs, graphs.nodes.options()));
+  return batch_major(out.value).to(torch::kCPU);  // [B,T+1]
+}
+
+int64_t OnPolicyCore::chunk_len(int64_t steps) const {
+  const int64_t chunk = std::min<int64_t>(config_.rnn_step, steps);
+  if (steps % chunk != 0) {
+    throw core::ConfigError("algo.rnn_step", std::to_string(config_.rnn_step) +
+                                                 " does not divide the episode length " +
+                                                 std::to_string(steps));
+  }
+  return chunk;
+}
+
+std::vector<torch::Tensor> OnPolicyCore::minibatches(int64_t num_envs, int64_t steps) {
+  const int64_t envs_per_batch = config_.batch_size / steps;
+  if (envs_per_batch < 1 || envs_per_batch > num_envs) {
+    throw core::ConfigError(
+        "algo.batch_size",
+        std::to_string(config_.batch_size) + " must hold between one episode (" +
+            std::to_string(steps) + " steps) and all num_envs x T = " +
+            std::to_string(num_envs * steps) + " transitions");
+  }
+  std::vector<int64_t> order(num_envs);
+  for (int64_t i = 0; i < num_envs; ++i) order[i] = i;
+  for (int64_t i = num_envs - 1; i > 0; --i) {  // Fisher-Yates with the run's stream
+    std::swap(order[i], order[minibatch_rng_.uniform_int(0, i + 1)]);
+  }
+  std::vector<torch::Tensor> groups;
+  for (int64_t g = 0; g + envs_per_batch <= num_envs; g += envs_per_batch) {
+    groups.push_back(torch::tensor(
+        std::vector<int64_t>(order.begin() + g, order.begin() + g + envs_per_batch)));
+  }
+  return groups;
+}
+
+void OnPolicyCore::update_vl(const Rollout& mb, const torch::Tensor& target, core::MetricsRow& row) {
+  const auto graphs = on_device(mb.graphs, device());
+  const auto out = vl_->evaluate_sequence(graphs, mb.steps,
+                                          vl_->initial_state(mb.num_envs, graphs.nodes.options()),
+                                          chunk_len(mb.steps));
+  const auto target_tm = target.transpose(0, 1).to(device());  // [T,B_mb]
+  const auto loss = 0.5 * (out.value - target_tm).pow(2).mean();
+  vl_optimizer_->zero_grad();
+  loss.backward();
+  const auto info = vl_optimizer_->step();
+  row.set("Vl/loss", loss.item<double>())
+      .set("Vl/grad_norm", info.grad_norm)
+      .set("Vl/has_nan", info.skipped ? 1.0 : 0.0)
+      .set("Vl/max_target", target.max().item<double>())
+      .set("Vl/min_target", target.min().item<double>());
+}
+
+void OnPolicyCore::update_policy(const Rollout& mb, const torch::Tensor& advantage,
+                                 core::MetricsRow& row) {
+  const auto graphs = on_device(mb.graphs, device());
+  torch::Generator* noise = config_.entropy_noise == "resample" ? &action_generator_ : nullptr;
+  const auto out = actor_->evaluate_sequence(
+      graphs, mb.steps, mb.actions.to(device()),
+      initial_state(mb.num_envs, mb.actions.size(2)), chunk_len(mb.steps), noise);
+  const auto loss = ppo_policy_loss(out.log_prob, mb.log_probs.to(device()),
+                                    advantage.transpose(0, 1).to(device()), out.entropy,
+                                    PpoLossConfig{config_.clip_eps, config_.coef_ent});
+  actor_optimizer_->zero_grad();
+  loss.loss.backward();
+  const auto info = actor_optimizer_->step();
+  row.set("policy/loss", loss.loss.item<double>())
+      .set("policy/grad_norm", info.grad_norm)
+      .set("policy/has_nan", info.skipped ? 1.0 : 0.0)
+      .set("policy/log_pi_min", loss.log_pi_min)
+      .set("policy/clip_frac", loss.clip_frac)
+      .set("policy/entropy", loss.entropy)
+      .set("policy/total_variation_dist", loss.total_variation);
+}
+
+void OnPolicyCore::check_non_finite_streak() const {
+  for (const auto* optimizer : {actor_optimizer_.get(), vl_optimizer_.get()}) {
+    if (optimizer->skipped_in_a_row() >= kMaxNonFiniteStreak) {
+      throw core::Error("training stopped: " + std::to_string(optimizer->skipped_in_a_row()) +
+                        " consecutive updates had non-finite gradients");
+    }
+  }
+}
+
+std::vector<torch::Tensor> OnPolicyCore::parameters() const {
+  auto out = actor_->parameters();
+  for (const auto& p : vl_->parameters()) out.push_back(p);
+  return out;
+}
+
+void OnPolicyCore::save(const std::string& dir) const {
+  torch::save(actor_, dir + "/actor.pt");
+  torch::save(vl_, dir + "/Vl.pt");
+  torch::save(actor_optimizer_->adam(), dir + "/actor_optimizer.pt");
+  torch::save(vl_optimizer_->adam(), dir + "/Vl_optimizer.pt");
+  save_generator(action_generator_, dir + "/action_generator.pt");
+  const auto& s = minibatch_rng_.state();
+  core::write_file_atomic(dir + "/minibatch_rng.json",
+                          core::Json{{"state", {s[0], s[1], s[2], s[3]}}}.dump());
+}
+
+void OnPolicyCore::load(const std::string& dir) {
+  for (const char* name : {"actor.pt", "Vl.pt", "actor_optimizer.pt", "Vl_optimizer.pt",
+                           "action_generator.pt", "minibatch_rng.json"}) {
+    if (!std::filesystem::exists(dir + "/" + name)) {
+      throw core::CheckpointError(dir + ": checkpoint has no " + name);
+    }
+  }
+  try {
+    torch::load(actor_, dir + "/actor.pt");
+    torch::load(vl_, dir + "/Vl.pt");
+    torch::load(actor_optimizer_->adam(), dir + "/actor_optimizer.pt");
+    torch::load(vl_optimizer_->adam(), dir + "/Vl_optimizer.pt");
+    load_generator(action_generator_, dir + "/action_generator.pt");
+  } catch (const c10::Error& e) {
+    throw core::CheckpointError(dir + ": checkpoint does not match this configuration: " +
+                                e.msg().substr(0, 200));
+  }
+  const auto rng = core::Json::parse(core::read_file(dir + "/minibatch_rng.json"));
+  core::Rng::State state;
+  for (int i = 0; i < 4; ++i) state[i] = rng.at("state").at(i).get<uint64_t>();
+  minibatch_rng_.set_state(state);
+}
+
+}  // namespace smarl::algos

@@ -1,0 +1,83 @@
+// The machinery every on-policy algorithm shares (spec/algos.md §3.0): the actor and the global
+// value Vl with their optimisers, batched stochastic collection, the full-episode Vl scan, the
+// env-row minibatch split, and the chunked Vl and PPO policy updates. Algorithms compose it and
+// add only what makes them different (DGPPO: Vh and the CBF advantage).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <torch/torch.h>
+
+#include "algos/algorithm.h"
+#include "algos/network_optimizer.h"
+#include "algos/on_policy_config.h"
+#include "algos/ppo_loss.h"
+#include "core/metrics.h"
+#include "core/rng.h"
+#include "models/global_value_net.h"
+#include "models/policy.h"
+
+namespace smarl::algos {
+
+class OnPolicyCore {
+ public:
+  OnPolicyCore(const OnPolicyConfig& config, const AlgoContext& context);
+
+  const OnPolicyConfig& config() const { return config_; }
+  const AlgoContext& context() const { return context_; }
+  models::TanhGaussianPolicy& actor() { return actor_; }
+  models::GlobalValueNet& vl() { return vl_; }
+  torch::Device device() const { return context_.device; }
+
+  // The models' config for the actor's RNN (shared by the value nets).
+  models::RnnConfig rnn_config() const;
+  models::GraphDims graph_dims() const;
+
+  // Stochastic episodes (pre-step actor states stored).
+  Rollout collect(envs::VecEnv& env, const std::vector<uint64_t>& seeds);
+  // Deterministic episodes tanh(μ) (post-step states stored, as the reference's test_rollout).
+  Rollout collect_deterministic(envs::VecEnv& env, const std::vector<uint64_t>& seeds);
+  PolicyFn eval_policy(bool stochastic, torch::Generator generator);
+  torch::Tensor initial_state(int64_t num_envs, int64_t num_agents) const;
+
+  // Vl(x_0..x_T) from a zero state over the whole episode: [B,T+1] (batch-major).
+  torch::Tensor scan_vl(const Rollout& rollout);
+
+  // Groups of env indices for one epoch: a permutation of 0..B-1 split into B / (batch_size / T)
+  // equal groups of whole episodes (spec §6.16).
+  std::vector<torch::Tensor> minibatches(int64_t num_envs, int64_t steps);
+
+  // ½·mean (Vl − target)² with the chunked zero-state recurrence; target [B_mb,T].
+  void update_vl(const Rollout& minibatch, const torch::Tensor& target, core::MetricsRow& row);
+  // The clipped PPO step; advantage [B_mb,T,N], larger = better.
+  void update_policy(const Rollout& minibatch, const torch::Tensor& advantage,
+                     core::MetricsRow& row);
+
+  // Chunk length of the recurrent re-evaluation for episodes of T steps.
+  int64_t chunk_len(int64_t steps) const;
+
+  // The actor's then Vl's parameters.
+  std::vector<torch::Tensor> parameters() const;
+  void save(const std::string& dir) const;
+  void load(const std::string& dir);
+
+  // Stops the run (core::Error) after too many consecutive non-finite updates.
+  void check_non_finite_streak() const;
+
+ private:
+  OnPolicyConfig config_;
+  AlgoContext context_;
+  models::TanhGaussianPolicy actor_{nullptr};
+  models::GlobalValueNet vl_{nullptr};
+  std::unique_ptr<NetworkOptimizer> actor_optimizer_, vl_optimizer_;
+  torch::Generator action_generator_;  // stochastic actions of the training rollouts
+  core::Rng minibatch_rng_;            // env permutations of the epochs
+};
+
+// Copies a GraphBatch of a rollout to `device` (a no-op on the CPU).
+core::GraphBatch on_device(const core::GraphBatch& graph, const torch::Device& device);
+
+}  // namespace smarl::algos

@@ -1,0 +1,492 @@
+#include "envs/lidar/lidar_vec_env.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <sstream>
+
+#include "core/errors.h"
+#include "envs/neighbor_grid.h"
+#include "envs/obstacle_world.h"
+#include "envs/render.h"
+
+namespace smarl::envs::lidar {
+
+namespace {
+constexpr int kActionDim = 2;
+constexpr int kEdgeDim = 4;
+constexpr int kNumCosts = 2;
+
+float norm2(float dx, float dy) { return std::sqrt(dx * dx + dy * dy); }
+
+// The reference's cost margin and clip (spec §0): safe values in [-1, -0.5], unsafe in [0.5, 1].
+float margin(float h) { return std::clamp(h <= 0.0f ? h - 0.5f : h + 0.5f, -1.0f, 1.0f); }
+}  // namespace
+
+struct LidarVecEnv::Instance {
+  LidarScene scene;
+  ObstacleWorld world;
+  int steps = 0;
+  // Derived from the current state by observe().
+  std::vector<Eigen::Vector2f> positions;  // [N]
+  NeighborGrid agent_grid, goal_grid;
+  std::vector<int> neighbor_index;    // [N * Ka]
+  std::vector<int> neighbor_count;    // [N]
+  std::vector<float> nearest_agent;   // [N] distance to the nearest other agent, inf if >= 0.6
+  std::vector<int> goal_index;        // [N * Kg] when goals are picked per agent
+  std::vector<Eigen::Vector2f> hits;  // [N * k] hit points, nearest first
+  std::vector<float> hit_distance;    // [N * k]
+  // Scratch.
+  std::vector<Neighbor> found;
+  std::vector<float> alphas;    // [n_rays]
+  std::vector<int> beam_order;  // [n_rays]
+  std::vector<float> action;    // [N * 2]
+  std::vector<float> feature;   // [N * 4]
+};
+
+struct LidarVecEnv::GraphRows {
+  float* nodes;      // [V,F]
+  int64_t* senders;  // [N,K]
+  float* edges;      // [N,K,E]
+  bool* mask;        // [N,K]
+};
+
+LidarVecEnv::LidarVecEnv(std::string id, std::unique_ptr<LidarTask> task, const LidarParams& params,
+                         const EnvBuildOptions& options)
+    : params_(params), task_(std::move(task)), pool_(options.num_threads) {
+  SMARL_CHECK(options.num_envs >= 1, "num_envs must be >= 1, got " << options.num_envs);
+  const int n = params_.num_agents;
+  state_dim_ = task_->state_dim();
+  num_goals_ = task_->num_goals(params_);
+  agent_slots_ = std::min(params_.max_neighbors, n - 1);
+  goal_slots_ = task_->goal_slots() == GoalSlots::kAssigned
+                    ? 1
+                    : std::min(num_goals_, params_.max_neighbors + 1);
+  lidar_slots_ = params_.num_obstacles > 0 ? params_.top_k_rays : 0;
+  directions_ = lidar_directions(params_.n_rays);
+
+  spec_.id = std::move(id);
+  spec_.num_agents = n;
+  spec_.num_nodes = n + num_goals_ + n * lidar_slots_;
+  spec_.num_slots = agent_slots_ + goal_slots_ + lidar_slots_;
+  spec_.node_dim = state_dim_ + 3;
+  spec_.edge_dim = kEdgeDim;
+  spec_.action_dim = kActionDim;
+  spec_.num_costs = kNumCosts;
+  spec_.max_steps = params_.max_steps;
+  spec_.dt = params_.dt;
+  spec_.cost_names = {"agent collisions", "obs collisions"};
+
+  node_type_row_.assign(spec_.num_nodes, static_cast<int64_t>(core::NodeType::kLidarHit));
+  std::fill(node_type_row_.begin(), node_type_row_.begin() + n,
+            static_cast<int64_t>(core::NodeType::kAgent));
+  std::fill(node_type_row_.begin() + n, node_type_row_.begin() + n + num_goals_,
+            static_cast<int64_t>(core::NodeType::kGoal));
+
+  envs_.resize(options.num_envs);
+  for (auto& env : envs_) {
+    env = std::make_unique<Instance>();
+    env->alphas.resize(params_.n_rays);
+    env->beam_order.resize(params_.n_rays);
+    env->action.resize(n * kActionDim);
+    env->feature.resize(n * kEdgeDim);
+  }
+}
+
+LidarVecEnv::~LidarVecEnv() = default;
+
+void LidarVecEnv::cast_lidar(Instance& env) const {
+  const int n = params_.num_agents, k = lidar_slots_;
+  env.hits.resize(static_cast<size_t>(n) * k);
+  env.hit_distance.resize(static_cast<size_t>(n) * k);
+  if (k == 0) return;
+  const float range = params_.comm_radius;
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector2f p = env.positions[i];
+    // An agent inside an obstacle reads 0 on every beam (spec §5).
+    if (env.world.inside_any(p)) {
+      std::fill(env.alphas.begin(), env.alphas.end(), 0.0f);
+    } else {
+      env.world.scan(p, range, directions_, env.alphas.data());
+    }
+    // A stable ascending sort of the fractions, first k kept (ties to the lower beam).
+    std::iota(env.beam_order.begin(), env.beam_order.end(), 0);
+    const auto& alpha = env.alphas;
+    std::partial_sort(
+        env.beam_order.begin(), env.beam_order.begin() + k, env.beam_order.end(),
+        [&](int a, int b) { return alpha[a] < alpha[b] || (alpha[a] == alpha[b] && a < b); });
+    for (int m = 0; m < k; ++m) {
+      const int beam = env.beam_order[m];
+      const Eigen::Vector2f end = p + range * directions_[beam];
+      const Eigen::Vector2f hit = p + alpha[beam] * (end - p);
+      env.hits[i * k + m] = hit;
+      env.hit_distance[i * k + m] = norm2(p.x() - hit.x(), p.y() - hit.y());
+    }
+  }
+}
+
+void LidarVecEnv::observe(Instance& env) const {
+  const int n = params_.num_agents, s = state_dim_;
+  env.positions.resize(n);
+  for (int i = 0; i < n; ++i) {
+    env.positions[i] = Eigen::Vector2f(env.scene.agents[i * s], env.scene.agents[i * s + 1]);
+    task_->edge_feature(&env.scene.agents[i * s], &env.feature[i * kEdgeDim]);
+  }
+  // Costs saturate at -1 once the nearest agent is 2r + 0.5 away (h <= -0.5), so the search for the
+  // cost's nearest neighbour can stop there and still give the reference's value.
+  const float cost_reach = 2.0f * params_.car_radius + 0.5f;
+  env.agent_grid.build(env.positions, std::max(params_.comm_radius, cost_reach));
+  env.neighbor_index.assign(static_cast<size_t>(n) * agent_slots_, -1);
+  env.neighbor_count.assign(n, 0);
+  env.nearest_agent.assign(n, std::numeric_limits<float>::infinity());
+  for (int i = 0; i < n; ++i) {
+    env.agent_grid.k_nearest(env.positions[i], agent_slots_, params_.comm_radius, i, env.found);
+    env.neighbor_count[i] = static_cast<int>(env.found.size());
+    for (size_t t = 0; t < env.found.size(); ++t) {
+      env.neighbor_index[i * agent_slots_ + t] = env.found[t].index;
+    }
+    if (!env.found.empty()) {
+      env.nearest_agent[i] = env.found[0].distance;
+    } else if (n > 1) {
+      env.agent_grid.k_nearest(env.positions[i], 1, cost_reach, i, env.found);
+      if (!env.found.empty()) env.nearest_agent[i] = env.found[0].distance;
+    }
+  }
+  if (task_->goal_slots() == GoalSlots::kAll && goal_slots_ < num_goals_) {
+    env.goal_index.assign(static_cast<size_t>(n) * goal_slots_, 0);
+    for (int i = 0; i < n; ++i) {
+      env.goal_grid.k_nearest(env.positions[i], goal_slots_, std::numeric_limits<float>::infinity(),
+                              -1, env.found);
+      for (int t = 0; t < goal_slots_; ++t)
+        env.goal_index[i * goal_slots_ + t] = env.found[t].index;
+    }
+  }
+  cast_lidar(env);
+}
+
+float LidarVecEnv::reward_of(const Instance& env, const float* action) const {
+  // reward = -0.01 mean_j d_j - 0.001 mean_j 1[d_j > 0.01] - 0.0001 mean_i |u_i|^2 (spec §0).
+  const int n = params_.num_agents;
+  const auto& targets = env.scene.targets;
+  const int num_targets = static_cast<int>(targets.size());
+  float dist_sum = 0.0f, far_sum = 0.0f;
+  std::vector<Neighbor> nearest;
+  for (int j = 0; j < num_targets; ++j) {
+    float d;
+    if (task_->goal_reward() == GoalReward::kAssigned) {
+      d = norm2(targets[j].x() - env.positions[j].x(), targets[j].y() - env.positions[j].y());
+    } else {
+      env.agent_grid.k_nearest(targets[j], 1, std::numeric_limits<float>::infinity(), -1, nearest);
+      d = nearest[0].distance;
+    }
+    dist_sum += d;
+    far_sum += d > params_.dist2goal ? 1.0f : 0.0f;
+  }
+  float action_sum = 0.0f;
+  for (int i = 0; i < n; ++i) {
+    const float ux = action[i * 2], uy = action[i * 2 + 1];
+    action_sum += ux * ux + uy * uy;
+  }
+  float reward = 0.0f;
+  if (num_targets > 0) {
+    reward -= 0.01f * (dist_sum / num_targets) + 0.001f * (far_sum / num_targets);
+  }
+  reward -= 0.0001f * (action_sum / n);
+  return reward;
+}
+
+void LidarVecEnv::write_cost(const Instance& env, float* cost) const {
+  const int n = params_.num_agents, k = lidar_slots_;
+  const float r = params_.car_radius;
+  for (int i = 0; i < n; ++i) {
+    const float h_agent = 2.0f * r - env.nearest_agent[i];
+    float h_obs = 0.0f;  // the reference's value without obstacles (-0.5 after the margin)
+    if (k > 0) {
+      float nearest_hit = std::numeric_limits<float>::infinity();
+      for (int m = 0; m < k; ++m) nearest_hit = std::min(nearest_hit, env.hit_distance[i * k + m]);
+      h_obs = r - nearest_hit;
+    }
+    cost[i * 2] = margin(h_agent);
+    cost[i * 2 + 1] = margin(h_obs);
+  }
+}
+
+void LidarVecEnv::write_graph(const Instance& env, const GraphRows& rows) const {
+  const int n = params_.num_agents, s = state_dim_, g = num_goals_, k = lidar_slots_;
+  const int f = spec_.node_dim, K = spec_.num_slots;
+  const int hit_col = s, goal_col = s + 1, agent_col = s + 2;
+  // Nodes.
+  std::fill(rows.nodes, rows.nodes + static_cast<size_t>(spec_.num_nodes) * f, 0.0f);
+  for (int i = 0; i < n; ++i) {
+    float* row = rows.nodes + static_cast<size_t>(i) * f;
+    std::copy(&env.scene.agents[i * s], &env.scene.agents[i * s] + s, row);
+    row[agent_col] = 1.0f;
+  }
+  for (int j = 0; j < g; ++j) {
+    float* row = rows.nodes + static_cast<size_t>(n + j) * f;
+    row[0] = env.scene.goals[j].x();
+    row[1] = env.scene.goals[j].y();
+    row[goal_col] = 1.0f;
+  }
+  for (int h = 0; h < n * k; ++h) {
+    float* row = rows.nodes + static_cast<size_t>(n + g + h) * f;
+    row[0] = env.hits[h].x();
+    row[1] = env.hits[h].y();
+    row[hit_col] = 1.0f;
+  }
+  // Slots.
+  std::fill(rows.edges, rows.edges + static_cast<size_t>(n) * K * kEdgeDim, 0.0f);
+  for (int i = 0; i < n; ++i) {
+    const float* fi = &env.feature[i * kEdgeDim];
+    int64_t* senders = rows.senders + static_cast<size_t>(i) * K;
+    bool* mask = rows.mask + static_cast<size_t>(i) * K;
+    float* edges = rows.edges + static_cast<size_t>(i) * K * kEdgeDim;
+    int slot = 0;
+    for (int t = 0; t < agent_slots_; ++t, ++slot) {
+      const bool valid = t < env.neighbor_count[i];
+      const int j = valid ? env.neighbor_index[i * agent_slots_ + t] : i;
+      senders[slot] = j;
+      mask[slot] = valid;
+      if (valid) {
+        const float* fj = &env.feature[j * kEdgeDim];
+        for (int e = 0; e < kEdgeDim; ++e) edges[slot * kEdgeDim + e] = fi[e] - fj[e];
+      }
+    }
+    for (int t = 0; t < goal_slots_; ++t, ++slot) {
+      int goal;
+      if (task_->goal_slots() == GoalSlots::kAssigned) {
+        goal = i;
+      } else if (goal_slots_ == g) {
+        goal = t;
+      } else {
+        goal = env.goal_index[i * goal_slots_ + t];
+      }
+      senders[slot] = n + goal;
+      mask[slot] = true;
+      float* e = &edges[slot * kEdgeDim];
+      e[0] = fi[0] - env.scene.goals[goal].x();
+      e[1] = fi[1] - env.scene.goals[goal].y();
+      e[2] = fi[2];
+      e[3] = fi[3];
+    }
+    const float hit_reach = params_.comm_radius - 0.1f;
+    for (int m = 0; m < k; ++m, ++slot) {
+      const bool valid = env.hit_distance[i * k + m] < hit_reach;
+      senders[slot] = n + g + i * k + m;
+      mask[slot] = valid;
+      if (valid) {
+        const Eigen::Vector2f& hit = env.hits[i * k + m];
+        edges[slot * kEdgeDim] = env.positions[i].x() - hit.x();
+        edges[slot * kEdgeDim + 1] = env.positions[i].y() - hit.y();
+      }
+    }
+  }
+}
+
+core::GraphBatch LidarVecEnv::allocate_graph() const {
+  const int64_t b = num_envs(), v = spec_.num_nodes, n = spec_.num_agents, k = spec_.num_slots;
+  core::GraphBatch graph;
+  graph.nodes = torch::empty({b, v, spec_.node_dim}, torch::kFloat32);
+  graph.node_type = torch::empty({b, v}, torch::kInt64);
+  graph.senders = torch::empty({b, n, k}, torch::kInt64);
+  graph.edges = torch::empty({b, n, k, kEdgeDim}, torch::kFloat32);
+  graph.mask = torch::empty({b, n, k}, torch::kBool);
+  return graph;
+}
+
+namespace {
+struct GraphPointers {
+  float* nodes;
+  int64_t* node_type;
+  int64_t* senders;
+  float* edges;
+  bool* mask;
+};
+GraphPointers pointers_of(core::GraphBatch& graph) {
+  return {graph.nodes.data_ptr<float>(), graph.node_type.data_ptr<int64_t>(),
+          graph.senders.data_ptr<int64_t>(), graph.edges.data_ptr<float>(),
+          graph.mask.data_ptr<bool>()};
+}
+}  // namespace
+
+core::GraphBatch LidarVecEnv::graph() const {
+  core::GraphBatch graph = allocate_graph();
+  const GraphPointers p = pointers_of(graph);
+  const size_t v = spec_.num_nodes, f = spec_.node_dim;
+  const size_t nk = static_cast<size_t>(spec_.num_agents) * spec_.num_slots;
+  pool_.parallel_for(num_envs(), [&](int64_t begin, int64_t end, int) {
+    for (int64_t b = begin; b < end; ++b) {
+      std::copy(node_type_row_.begin(), node_type_row_.end(), p.node_type + b * v);
+      write_graph(*envs_[b], GraphRows{p.nodes + b * v * f, p.senders + b * nk,
+                                       p.edges + b * nk * kEdgeDim, p.mask + b * nk});
+    }
+  });
+  return graph;
+}
+
+core::GraphBatch LidarVecEnv::reset(const std::vector<uint64_t>& seeds) {
+  SMARL_CHECK(static_cast<int>(seeds.size()) == num_envs(),
+              "reset needs " << num_envs() << " seeds, got " << seeds.size());
+  pool_.parallel_for(num_envs(), [&](int64_t begin, int64_t end, int) {
+    for (int64_t b = begin; b < end; ++b) {
+      core::Rng rng(seeds[b]);
+      Instance& env = *envs_[b];
+      env.scene = task_->reset(rng, params_);
+      env.world.set_obstacles(env.scene.obstacles);
+      env.goal_grid.build(env.scene.goals, std::max(params_.comm_radius, 0.1f));
+      env.steps = 0;
+      observe(env);
+    }
+  });
+  return graph();
+}
+
+void LidarVecEnv::set_scene(int env_index, const LidarScene& scene) {
+  SMARL_CHECK(env_index >= 0 && env_index < num_envs(), "env index " << env_index);
+  const size_t n = params_.num_agents;
+  SMARL_CHECK(scene.agents.size() == n * state_dim_,
+              "scene.agents needs " << n * state_dim_ << " values, got " << scene.agents.size());
+  SMARL_CHECK(static_cast<int>(scene.goals.size()) == num_goals_,
+              "scene.goals needs " << num_goals_ << " points, got " << scene.goals.size());
+  SMARL_CHECK((static_cast<int>(scene.obstacles.size()) > 0) == (lidar_slots_ > 0),
+              "scene.obstacles must be non-empty exactly when num_obstacles > 0");
+  Instance& env = *envs_[env_index];
+  env.scene = scene;
+  env.world.set_obstacles(env.scene.obstacles);
+  env.goal_grid.build(env.scene.goals, std::max(params_.comm_radius, 0.1f));
+  env.steps = 0;
+  observe(env);
+}
+
+const LidarScene& LidarVecEnv::scene(int env_index) const {
+  SMARL_CHECK(env_index >= 0 && env_index < num_envs(), "env index " << env_index);
+  return envs_[env_index]->scene;
+}
+
+StepResult LidarVecEnv::step(const torch::Tensor& actions) {
+  const int64_t b_count = num_envs(), n = spec_.num_agents;
+  SMARL_CHECK(actions.dim() == 3 && actions.size(0) == b_count && actions.size(1) == n &&
+                  actions.size(2) == kActionDim,
+              "actions must be [" << b_count << "," << n << "," << kActionDim << "], got "
+                                  << actions.sizes());
+  const torch::Tensor a = actions.to(torch::kCPU, torch::kFloat32).contiguous();
+  const float* action_ptr = a.data_ptr<float>();
+  StepResult result;
+  result.graph = allocate_graph();
+  result.reward = torch::empty({b_count}, torch::kFloat32);
+  result.cost = torch::empty({b_count, n, kNumCosts}, torch::kFloat32);
+  result.done = torch::empty({b_count}, torch::kBool);
+  float* reward = result.reward.data_ptr<float>();
+  float* cost = result.cost.data_ptr<float>();
+  bool* done = result.done.data_ptr<bool>();
+  const GraphPointers p = pointers_of(result.graph);
+  const size_t v = spec_.num_nodes, f = spec_.node_dim;
+  const size_t nk = static_cast<size_t>(n) * spec_.num_slots;
+  const int s = state_dim_;
+  pool_.parallel_for(b_count, [&](int64_t begin, int64_t end, int) {
+    for (int64_t b = begin; b < end; ++b) {
+      Instance& env = *envs_[b];
+      const float* in = action_ptr + b * n * kActionDim;
+      for (int64_t q = 0; q < n * kActionDim; ++q) env.action[q] = std::clamp(in[q], -1.0f, 1.0f);
+      // Reward and cost of the pre-step state (spec §0).
+      reward[b] = reward_of(env, env.action.data());
+      write_cost(env, cost + b * n * kNumCosts);
+      for (int64_t i = 0; i < n; ++i) {
+        task_->integrate(params_, &env.action[i * kActionDim], &env.scene.agents[i * s]);
+      }
+      ++env.steps;
+      done[b] = env.steps >= params_.max_steps;
+      observe(env);
+      std::copy(node_type_row_.begin(), node_type_row_.end(), p.node_type + b * v);
+      write_graph(env, GraphRows{p.nodes + b * v * f, p.senders + b * nk,
+                                 p.edges + b * nk * kEdgeDim, p.mask + b * nk});
+    }
+  });
+  return result;
+}
+
+torch::Tensor LidarVecEnv::cost() const {
+  const int64_t n = spec_.num_agents;
+  torch::Tensor out =
+      torch::empty({static_cast<int64_t>(num_envs()), n, kNumCosts}, torch::kFloat32);
+  float* ptr = out.data_ptr<float>();
+  pool_.parallel_for(num_envs(), [&](int64_t begin, int64_t end, int) {
+    for (int64_t b = begin; b < end; ++b) write_cost(*envs_[b], ptr + b * n * kNumCosts);
+  });
+  return out;
+}
+
+void LidarVecEnv::recast_lidar() {
+  pool_.parallel_for(num_envs(), [&](int64_t begin, int64_t end, int) {
+    for (int64_t b = begin; b < end; ++b) cast_lidar(*envs_[b]);
+  });
+}
+
+Frame LidarVecEnv::render_frame(int env_index) const {
+  SMARL_CHECK(env_index >= 0 && env_index < num_envs(), "env index " << env_index);
+  const Instance& env = *envs_[env_index];
+  const int n = params_.num_agents, k = lidar_slots_, s = state_dim_;
+  std::vector<float> cost(static_cast<size_t>(n) * kNumCosts);
+  write_cost(env, cost.data());
+
+  RenderScene scene;
+  scene.area_size = params_.area_size;
+  for (const auto& o : env.scene.obstacles) {
+    const auto c = o.corners();
+    scene.polygons.push_back({{c[0], c[1], c[2], c[3]}, kObstacleColor});
+  }
+  // Graph edges: green into goals, grey otherwise (as the reference's render_lidar).
+  for (int i = 0; i < n; ++i) {
+    for (int t = 0; t < env.neighbor_count[i]; ++t) {
+      const int j = env.neighbor_index[i * agent_slots_ + t];
+      scene.segments.push_back({env.positions[i], env.positions[j], kEdgeColor});
+    }
+    for (int t = 0; t < goal_slots_; ++t) {
+      int goal = t;
+      if (task_->goal_slots() == GoalSlots::kAssigned)
+        goal = i;
+      else if (goal_slots_ < num_goals_)
+        goal = env.goal_index[i * goal_slots_ + t];
+      scene.segments.push_back({env.positions[i], env.scene.goals[goal], kGoalEdgeColor});
+    }
+    for (int m = 0; m < k; ++m) {
+      if (env.hit_distance[i * k + m] < params_.comm_radius - 0.1f) {
+        scene.segments.push_back({env.positions[i], env.hits[i * k + m], kEdgeColor});
+        scene.points.push_back({env.hits[i * k + m], kHitColor});
+      }
+    }
+  }
+  for (int j = 0; j < num_goals_; ++j) {
+    scene.discs.push_back({env.scene.goals[j], params_.car_radius, kGoalColor, ""});
+  }
+  std::vector<int> unsafe;
+  float max_agent_cost = -1.0f, max_obs_cost = -1.0f;
+  for (int i = 0; i < n; ++i) {
+    const bool is_unsafe = cost[i * 2] > 0.0f || cost[i * 2 + 1] > 0.0f;
+    if (is_unsafe) unsafe.push_back(i);
+    max_agent_cost = std::max(max_agent_cost, cost[i * 2]);
+    max_obs_cost = std::max(max_obs_cost, cost[i * 2 + 1]);
+    scene.discs.push_back({env.positions[i], params_.car_radius,
+                           is_unsafe ? kUnsafeAgentColor : kAgentColor, std::to_string(i)});
+    if (s == 5) {  // the bicycle's heading
+      const Eigen::Vector2f tip =
+          env.positions[i] +
+          1.6f * params_.car_radius *
+              Eigen::Vector2f(env.scene.agents[i * s + 2], env.scene.agents[i * s + 3]);
+      scene.segments.push_back({env.positions[i], tip, kHeadingColor});
+    }
+  }
+  std::ostringstream top_left, top_right;
+  top_left.precision(3);
+  top_left << "Cost: agent " << max_agent_cost << ", obs " << max_obs_cost << "  step "
+           << env.steps;
+  top_right << "Unsafe: [";
+  for (size_t u = 0; u < unsafe.size(); ++u) top_right << (u ? ", " : "") << unsafe[u];
+  top_right << "]";
+  scene.text_top_left = top_left.str();
+  scene.text_top_right = top_right.str();
+  return render_scene(scene);
+}
+
+}  // namespace smarl::envs::lidar

@@ -1,0 +1,36 @@
+// Evaluation of a policy on fixed episodes (spec/algos.md §4.2, §4.5): E envs reset from fixed
+// seeds, one deterministic (or sampled) episode each, safety and task metrics, optional frames.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "algos/algorithm.h"
+#include "envs/vec_env.h"
+#include "experiments/episode_metrics.h"
+
+namespace smarl::experiments {
+
+struct EvalOptions {
+  bool stochastic = false;      // sample actions instead of tanh(μ)
+  uint64_t seed = 0;            // root of the fixed episode seeds (and of sampled actions)
+  int video_episodes = 0;       // render this many episodes (env 0..k-1) frame by frame
+};
+
+struct EvalResult {
+  EpisodeMetrics metrics;
+  std::vector<double> episode_rewards;          // Σ_t r_t per episode
+  std::vector<double> episode_max_costs;        // max_{t,i,c} h per episode
+  std::vector<double> episode_safe_rates;       // fraction of agents never unsafe, per episode
+  std::vector<std::vector<envs::Frame>> videos;  // [video_episodes][T+1] frames
+};
+
+// The seeds of the fixed evaluation episodes: the same at every evaluation of a run.
+std::vector<uint64_t> eval_seeds(uint64_t root, int episodes);
+
+// One episode per env of `env` (its num_envs() is the number of episodes).
+EvalResult evaluate_policy(algos::Algorithm& algorithm, envs::VecEnv& env,
+                           const EvalOptions& options);
+
+}  // namespace smarl::experiments

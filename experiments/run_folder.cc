@@ -1,0 +1,53 @@
+#include "experiments/run_folder.h"
+
+#include <ctime>
+#include <filesystem>
+
+#include "core/errors.h"
+
+namespace smarl::experiments {
+
+namespace fs = std::filesystem;
+
+std::string create_run_folder(const ExperimentSpec& spec) {
+  char stamp[32];
+  const std::time_t now = std::time(nullptr);
+  std::strftime(stamp, sizeof(stamp), "%Y%m%d-%H%M%S", std::localtime(&now));
+  const fs::path parent = fs::path(spec.train.runs_dir) / spec.name / spec.algo_id;
+  fs::create_directories(parent);
+  const std::string base = "seed" + std::to_string(spec.train.seed) + "_" + stamp;
+  for (int suffix = 0;; ++suffix) {
+    const fs::path candidate = parent / (suffix == 0 ? base : base + "_" + std::to_string(suffix));
+    if (fs::create_directory(candidate)) return candidate.string();
+  }
+}
+
+std::string checkpoint_dir(const std::string& run_dir, int64_t iteration) {
+  return (fs::path(run_dir) / "checkpoints" / std::to_string(iteration)).string();
+}
+
+std::optional<int64_t> latest_checkpoint(const std::string& run_dir) {
+  const fs::path root = fs::path(run_dir) / "checkpoints";
+  if (!fs::is_directory(root)) return std::nullopt;
+  std::optional<int64_t> best;
+  for (const auto& entry : fs::directory_iterator(root)) {
+    const std::string name = entry.path().filename().string();
+    if (!entry.is_directory() || name.empty() ||
+        name.find_first_not_of("0123456789") != std::string::npos) {
+      continue;  // temporaries of an interrupted write start with '.'
+    }
+    const int64_t iteration = std::stoll(name);
+    if (!best || iteration > *best) best = iteration;
+  }
+  return best;
+}
+
+core::Json read_resolved_config(const std::string& run_dir) {
+  const fs::path file = fs::path(run_dir) / "resolved_config.json";
+  if (!fs::is_regular_file(file)) {
+    throw core::CheckpointError(run_dir + ": not a run folder (no resolved_config.json)");
+  }
+  return core::read_json_file(file.string());
+}
+
+}  // namespace smarl::experiments

@@ -1,0 +1,29 @@
+// The folder of one training run (DESIGN §8):
+//   runs/<experiment>/<algo>/seed<k>_<YYYYmmdd-HHMMSS>/
+//     resolved_config.json   the experiment with every default written out (retrains the run)
+//     metrics.jsonl, metrics.csv   one row per iteration
+//     checkpoints/<iteration>/     networks, optimisers, random streams, trainer_state.json
+//     eval/, videos/
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include "experiments/experiment_spec.h"
+
+namespace smarl::experiments {
+
+// Creates a new, unique run folder for `spec` under spec.train.runs_dir.
+std::string create_run_folder(const ExperimentSpec& spec);
+
+std::string checkpoint_dir(const std::string& run_dir, int64_t iteration);
+
+// The highest complete checkpoint of a run (folders are renamed into place, so every listed
+// one is complete), or nullopt.
+std::optional<int64_t> latest_checkpoint(const std::string& run_dir);
+
+// Reads <run_dir>/resolved_config.json; throws CheckpointError if the run folder is not one.
+core::Json read_resolved_config(const std::string& run_dir);
+
+}  // namespace smarl::experiments

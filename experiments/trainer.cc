@@ -1,0 +1,176 @@
+#include "experiments/trainer.h"
+
+#include <filesystem>
+#include <fstream>
+#include <ostream>
+#include <thread>
+
+#include "core/atomic_file.h"
+#include "core/errors.h"
+#include "core/metrics.h"
+#include "core/progress.h"
+#include "core/rng.h"
+#include "core/timer.h"
+#include "experiments/evaluate.h"
+#include "experiments/run_folder.h"
+
+namespace smarl::experiments {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+torch::Device parse_device(const std::string& text) {
+  try {
+    torch::Device device(text);
+    if (device.is_cuda() && !torch::cuda::is_available()) {
+      throw core::ConfigError("train.device", "\"" + text + "\": this LibTorch build has no CUDA device");
+    }
+    return device;
+  } catch (const c10::Error&) {
+    throw core::ConfigError("train.device", "\"" + text + "\" is not a device (cpu, cuda, cuda:1)");
+  }
+}
+
+// Drops the rows of iterations >= `from` (written after the checkpoint a resumed run restarts
+// from) so that every iteration appears once.
+void truncate_metrics(const std::string& run_dir, int64_t from) {
+  const std::string jsonl = run_dir + "/metrics.jsonl";
+  if (!fs::exists(jsonl)) return;
+  std::string kept_jsonl;
+  std::vector<core::MetricsRow> kept;
+  for (const auto& row : core::read_jsonl_metrics(jsonl)) {
+    if (row.has("iteration") && row.get("iteration") >= from) continue;
+    kept_jsonl += row.to_json().dump() + "\n";
+    kept.push_back(row);
+  }
+  core::write_file_atomic(jsonl, kept_jsonl);
+  fs::remove(run_dir + "/metrics.csv");
+  core::CsvSink csv(run_dir + "/metrics.csv");
+  for (const auto& row : kept) csv.write(row);
+}
+
+core::ProgressBar::Figures progress_figures(const core::MetricsRow& last_eval) {
+  core::ProgressBar::Figures figures;
+  for (const char* key : {"eval/reward", "eval/cost", "eval/safe_rate"}) {
+    if (last_eval.has(key)) figures.emplace_back(std::string(key).substr(5), last_eval.get(key));
+  }
+  return figures;
+}
+
+}  // namespace
+
+int resolve_threads(int num_threads) {
+  return num_threads > 0 ? num_threads
+                         : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+}
+
+ExperimentSpec load_run_spec(const std::string& run_dir, const Registries& registries) {
+  const std::string file = run_dir + "/resolved_config.json";
+  try {
+    return parse_experiment(read_resolved_config(run_dir), registries);
+  } catch (const core::ConfigError& e) {
+    throw e.in_file(file);
+  }
+}
+
+TrainResult train(const ExperimentSpec& spec, const Registries& registries,
+                  const TrainOptions& options, std::ostream& log) {
+  const auto& env_entry = registries.envs.get(spec.env_id);
+  const auto& algo_entry = registries.algos.get(spec.algo_id);
+  if (!algo_entry.make) {
+    throw core::Error("algorithm '" + spec.algo_id + "' is configuration-only and cannot train");
+  }
+  const torch::Device device = parse_device(spec.train.device);
+  const int threads = resolve_threads(spec.train.num_threads);
+  auto train_env = env_entry.make(spec.env_config, envs::EnvBuildOptions{spec.train.num_envs, threads});
+  auto eval_env = env_entry.make(spec.env_config, envs::EnvBuildOptions{spec.train.eval_episodes, threads});
+  const auto env_spec = train_env->spec();
+  algos::AlgoContext context{env_spec, spec.train.iterations, static_cast<uint64_t>(spec.train.seed),
+                             device};
+  auto algorithm = algo_entry.make(spec.algo_config, context);
+
+  TrainResult result;
+  int64_t start = 0;
+  double env_steps = 0, wall_offset = 0;
+  if (options.resume_dir.empty()) {
+    result.run_dir = create_run_folder(spec);
+    core::write_file_atomic(result.run_dir + "/resolved_config.json", spec.resolved().dump(2) + "\n");
+  } else {
+    result.run_dir = options.resume_dir;
+    if (const auto last = latest_checkpoint(result.run_dir)) {
+      const std::string dir = checkpoint_dir(result.run_dir, *last);
+      algorithm->load(dir);
+      const auto state = core::Json::parse(core::read_file(dir + "/trainer_state.json"));
+      start = state.at("iteration").get<int64_t>();
+      env_steps = state.at("env_steps").get<double>();
+      wall_offset = state.at("wall_time").get<double>();
+      log << "resuming " << result.run_dir << " from iteration " << start << "\n";
+    } else {
+      log << "no checkpoint in " << result.run_dir << ": starting it from iteration 0\n";
+    }
+    truncate_metrics(result.run_dir, start);
+  }
+  log << "run folder: " << result.run_dir << "\n" << std::flush;
+
+  core::MultiSink sink;
+  sink.add(std::make_unique<core::JsonlSink>(result.run_dir + "/metrics.jsonl"));
+  sink.add(std::make_unique<core::CsvSink>(result.run_dir + "/metrics.csv"));
+  core::ProgressBar progress(spec.train.iterations, core::ProgressConfig{"train", "it", 30.0, 0.2},
+                             log, options.show_progress && core::stdout_is_terminal());
+  progress.restart_clock(start);
+  const core::Stopwatch clock;
+  const auto seed = static_cast<uint64_t>(spec.train.seed);
+  const int64_t steps_per_iteration = int64_t{spec.train.num_envs} * env_spec.max_steps;
+  core::MetricsRow last_eval;
+
+  for (int64_t it = start; it <= spec.train.iterations; ++it) {
+    const bool last = it == spec.train.iterations;
+    core::MetricsRow row;
+    row.set("iteration", static_cast<double>(it));
+    torch::set_num_threads(1);  // rollout-sized network calls run fastest on one thread
+    if (last || (spec.train.eval_every > 0 && it % spec.train.eval_every == 0)) {
+      const core::Stopwatch eval_clock;
+      const auto eval = evaluate_policy(*algorithm, *eval_env, EvalOptions{false, seed, 0});
+      eval.metrics.add_to(row, "eval/");
+      eval.metrics.add_to(last_eval, "eval/");
+      row.set("time/eval", eval_clock.seconds());
+      if (it == 0) result.initial_eval = eval.metrics;
+      if (last) result.final_eval = eval.metrics;
+    }
+    const bool resumed_here = !options.resume_dir.empty() && it == start && start > 0;
+    if (!resumed_here && (last || (spec.train.save_every > 0 && it % spec.train.save_every == 0))) {
+      const double wall = wall_offset + clock.seconds();
+      core::write_dir_atomic(checkpoint_dir(result.run_dir, it), [&](const std::string& tmp) {
+        algorithm->save(tmp);
+        core::write_file_atomic(tmp + "/trainer_state.json",
+                                core::Json{{"iteration", it}, {"env_steps", env_steps},
+                                           {"wall_time", wall}}
+                                    .dump());
+      });
+    }
+    if (!last) {
+      std::vector<uint64_t> seeds(spec.train.num_envs);
+      for (int b = 0; b < spec.train.num_envs; ++b) {
+        seeds[b] = core::derive_seed(seed, "train_env", static_cast<uint64_t>(it) * seeds.size() + b);
+      }
+      const core::Stopwatch collect_clock;
+      const auto rollout = algorithm->collect(*train_env, seeds);
+      const double collect_s = collect_clock.seconds();
+      torch::set_num_threads(threads);
+      const core::Stopwatch update_clock;
+      const auto update = algorithm->update(rollout, it, *train_env);
+      row.set("time/collect", collect_s).set("time/update", update_clock.seconds());
+      for (const auto& [key, value] : update.items()) row.set(key, value);
+      env_steps += static_cast<double>(steps_per_iteration);
+    }
+    row.set("env_steps", env_steps).set("wall_time", wall_offset + clock.seconds());
+    sink.write(row);
+    if (!last) progress.update(it + 1, progress_figures(last_eval));
+  }
+  progress.finish();
+  result.iterations = spec.train.iterations;
+  return result;
+}
+
+}  // namespace smarl::experiments

@@ -1,0 +1,63 @@
+// The GraphTransformer layer of the reference (spec/algos.md §1.2), on the dense slot layout of
+// core::GraphBatch. For receiver agent i with real slots k (sender s_k, edge feature e_k):
+//   logit_{k,h} = <q_h(x_i), k_h(x_{s_k})> / sqrt(d)          (d = out_dim, the per-head width)
+//   α_{k,h}     = softmax over the real slots of i, per head
+//   m_i         = mean_h Σ_k α_{k,h} (v_h(x_{s_k}) + W_e,h e_k)
+//   x'_i        = ReLU(W x_i + b + m_i)
+// q, k, v are Dense layers with bias, W_e has none; all kernels orthogonal, biases zero.
+// Non-agent nodes receive nothing, so x'_j = ReLU(W x_j + b): the reference updates every node the
+// same way (its only other receiver is the pad node, on masked edges), so stacking two layers
+// carries two-hop information (agent <- hit <- ...) exactly as it does.
+//
+// k and v are computed once per node by one fused Linear and gathered once with index_select on
+// the flattened [B·V] rows (DESIGN §11: ~3x faster than gather on [B,N,K,...]); q is computed for
+// the N agents only, since nothing else receives.
+#pragma once
+
+#include <cstdint>
+
+#include <torch/torch.h>
+
+#include "core/graph.h"
+
+namespace smarl::models {
+
+// x [B,V,F] -> per-slot sender rows [B,N,K,F]: index_select on the flattened [B·V,F] rows.
+torch::Tensor gather_senders(const torch::Tensor& x, const torch::Tensor& senders);
+
+class GraphTransformerLayerImpl : public torch::nn::Module {
+ public:
+  GraphTransformerLayerImpl(int64_t input_dim, int64_t edge_dim, int64_t out_dim, int64_t heads);
+
+  // x [B,V,input_dim]; graph supplies senders [B,N,K], edges [B,N,K,E], mask [B,N,K].
+  // Returns [B,V,out_dim], or [B,N,out_dim] (the agents only) when agents_only, which a last layer
+  // uses to skip updating nodes nobody reads.
+  torch::Tensor forward(const torch::Tensor& x, const core::GraphBatch& graph,
+                        bool agents_only = false);
+
+  // The attention weights α [B,N,K,heads] for these inputs (for tests and inspection).
+  torch::Tensor attention(const torch::Tensor& x, const core::GraphBatch& graph);
+
+  int64_t out_dim() const { return out_dim_; }
+  int64_t heads() const { return heads_; }
+  // Multiply-accumulates of one forward on one graph of `shape` (softmax not counted).
+  int64_t macs(const core::GraphShape& shape, bool agents_only) const;
+
+  // Parameters, exposed for tests that write the layer out by hand:
+  torch::nn::Linear query{nullptr};      // input_dim -> heads·out_dim
+  torch::nn::Linear key_value{nullptr};  // input_dim -> 2·heads·out_dim, rows [k | v]
+  torch::nn::Linear edge{nullptr};       // edge_dim -> heads·out_dim, no bias
+  torch::nn::Linear update{nullptr};     // input_dim -> out_dim
+
+ private:
+  struct Attention {
+    torch::Tensor alpha;   // [B,N,K,H]
+    torch::Tensor values;  // [B,N,K,H,d], v + W_e e
+  };
+  Attention attend(const torch::Tensor& x, const core::GraphBatch& graph);
+
+  int64_t input_dim_, edge_dim_, out_dim_, heads_;
+};
+TORCH_MODULE(GraphTransformerLayer);
+
+}  // namespace smarl::models

@@ -1,0 +1,7 @@
+smarl_test_binary(smarl_envs_tests
+  env_conformance_test.cc
+  geometry_test.cc
+  lidar_env_test.cc
+  render_test.cc
+)
+target_link_libraries(smarl_envs_tests PRIVATE smarl_envs)

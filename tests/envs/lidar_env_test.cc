@@ -1,0 +1,216 @@
+// Hand-computed numbers of the LiDAR envs: one step of each dynamics model, rewards and both cost
+// components on hand-built scenes, LiDAR slots, and a scripted controller that reaches its goals.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "envs/lidar/lidar_envs.h"
+
+namespace smarl::envs::lidar {
+namespace {
+
+using V2 = Eigen::Vector2f;
+const EnvBuildOptions kOne{1, 1};
+
+LidarConfig config_with(int agents, int obstacles) {
+  LidarConfig c;
+  c.num_agents = agents;
+  c.num_obstacles = obstacles;
+  return c;
+}
+
+LidarScene di_scene(const std::vector<std::array<float, 4>>& agents, std::vector<V2> goals,
+                    std::vector<Rectangle> obstacles) {
+  LidarScene s;
+  for (const auto& a : agents) s.agents.insert(s.agents.end(), a.begin(), a.end());
+  s.goals = goals;
+  s.targets = goals;
+  s.obstacles = std::move(obstacles);
+  return s;
+}
+
+const Rectangle kFarBox{V2(1.4f, 1.4f), 0.1f, 0.1f, 0.0f};
+
+torch::Tensor actions_of(const std::vector<float>& values, int agents) {
+  return torch::tensor(values).reshape({1, agents, 2});
+}
+
+TEST(LidarDynamics, DoubleIntegratorStepByHand) {
+  LidarTarget env(config_with(2, 1), kOne);
+  env.set_scene(0, di_scene({{0.5f, 0.6f, 0.1f, -0.2f}, {1.499f, 0.0f, 0.5f, -0.4f}},
+                            {V2(1, 1), V2(0.2f, 1.2f)}, {kFarBox}));
+  // Agent 1's action is out of range and clipped to (1, 1).
+  StepResult r = env.step(actions_of({0.5f, -1.0f, 3.0f, 2.0f}, 2));
+  const auto nodes = r.graph.nodes[0];
+  // p' = p + v dt; v' = v + 10 u dt, clipped to |v| <= 0.5 and p in [0, 1.5].
+  EXPECT_NEAR(nodes[0][0].item<float>(), 0.5f + 0.1f * 0.03f, 1e-7f);
+  EXPECT_NEAR(nodes[0][1].item<float>(), 0.6f - 0.2f * 0.03f, 1e-7f);
+  EXPECT_NEAR(nodes[0][2].item<float>(), 0.1f + 10 * 0.5f * 0.03f, 1e-7f);
+  EXPECT_NEAR(nodes[0][3].item<float>(), -0.2f - 10 * 1.0f * 0.03f, 1e-7f);
+  EXPECT_EQ(nodes[1][0].item<float>(), 1.5f);  // 1.499 + 0.015 sticks at the wall
+  EXPECT_EQ(nodes[1][1].item<float>(), 0.0f);  // 0 - 0.012 sticks at the wall
+  EXPECT_EQ(nodes[1][2].item<float>(), 0.5f);  // 0.5 + 0.3 clipped
+  EXPECT_NEAR(nodes[1][3].item<float>(), -0.1f, 1e-7f);
+  // Agent row features: [x, y, vx, vy, hit, goal, agent].
+  EXPECT_EQ(nodes[0][4].item<float>(), 0.0f);
+  EXPECT_EQ(nodes[0][5].item<float>(), 0.0f);
+  EXPECT_EQ(nodes[0][6].item<float>(), 1.0f);
+  // The goal slot of agent 0 (after Ka = 1 agent slot) holds x_0 - [g_0, 0, 0].
+  const auto goal_edge = r.graph.edges[0][0][1];
+  EXPECT_NEAR(goal_edge[0].item<float>(), 0.503f - 1.0f, 1e-6f);
+  EXPECT_NEAR(goal_edge[2].item<float>(), 0.25f, 1e-6f);
+  EXPECT_EQ(r.graph.senders[0][0][1].item<int64_t>(), 2);
+}
+
+TEST(LidarDynamics, BicycleStepByHand) {
+  LidarBicycleTarget env(config_with(1, 1), kOne);
+  LidarScene s;
+  s.agents = {0.5f, 0.5f, std::cos(0.3f), std::sin(0.3f), 0.2f};
+  s.goals = s.targets = {V2(1, 1)};
+  s.obstacles = {kFarBox};
+  env.set_scene(0, s);
+  StepResult r = env.step(actions_of({0.5f, 1.0f}, 1));
+  const auto x = r.graph.nodes[0][0];
+  // theta' = 0.3 + 10 v u0 dt = 0.33; x' = x + v cos(theta) dt; v' = v + 10 u1 dt = 0.5.
+  EXPECT_NEAR(x[0].item<float>(), 0.5f + 0.2f * std::cos(0.3f) * 0.03f, 1e-6f);
+  EXPECT_NEAR(x[1].item<float>(), 0.5f + 0.2f * std::sin(0.3f) * 0.03f, 1e-6f);
+  EXPECT_NEAR(x[2].item<float>(), std::cos(0.33f), 1e-6f);
+  EXPECT_NEAR(x[3].item<float>(), std::sin(0.33f), 1e-6f);
+  EXPECT_NEAR(x[4].item<float>(), 0.5f, 1e-6f);
+  EXPECT_EQ(x[7].item<float>(), 1.0f);  // node_dim 8: agent indicator in column 7
+  // Edge features use [x, y, v cos, v sin]: the goal slot (no agent slots with N = 1).
+  const auto e = r.graph.edges[0][0][0];
+  EXPECT_NEAR(e[2].item<float>(), 0.5f * std::cos(0.33f), 1e-6f);
+  EXPECT_NEAR(e[3].item<float>(), 0.5f * std::sin(0.33f), 1e-6f);
+}
+
+TEST(LidarCost, OverlappingAgentsAreUnsafeAndFarAgentsSafe) {
+  LidarTarget env(config_with(2, 1), EnvBuildOptions{2, 1});
+  env.set_scene(0, di_scene({{0.5f, 0.5f, 0, 0}, {0.55f, 0.5f, 0, 0}}, {V2(1, 1), V2(0.2f, 1.2f)},
+                            {kFarBox}));
+  env.set_scene(1, di_scene({{0.2f, 0.2f, 0, 0}, {1.2f, 0.2f, 0, 0}}, {V2(1, 1), V2(0.2f, 1.2f)},
+                            {Rectangle{V2(0.7f, 1.3f), 0.1f, 0.1f, 0.3f}}));
+  const torch::Tensor c = env.cost();
+  // Overlap: h = 2r - 0.05 = 0.05 > 0, plus the 0.5 margin.
+  EXPECT_NEAR(c[0][0][0].item<float>(), 0.55f, 1e-6f);
+  EXPECT_NEAR(c[0][1][0].item<float>(), 0.55f, 1e-6f);
+  EXPECT_GE(c[0][0][0].item<float>(), 0.5f);
+  // No obstacle within LiDAR range: the sentinel hit gives the clipped -1.
+  EXPECT_EQ(c[0][0][1].item<float>(), -1.0f);
+  // 1.0 apart (beyond comm radius, no neighbour slot): clipped at -1.
+  EXPECT_EQ(c[1][0][0].item<float>(), -1.0f);
+  EXPECT_LE(c[1][1][1].item<float>(), -0.5f);
+  // The step reports exactly this pre-step cost.
+  StepResult r = env.step(torch::zeros({2, 2, 2}));
+  EXPECT_TRUE(torch::equal(r.cost, c));
+  // Agent-agent slots: masked when beyond R_c, with zero features and the receiver as sender.
+  EXPECT_TRUE(r.graph.mask[0][0][0].item<bool>());
+  EXPECT_EQ(r.graph.senders[0][0][0].item<int64_t>(), 1);
+  EXPECT_NEAR(r.graph.edges[0][0][0][0].item<float>(), -0.05f, 1e-6f);
+  EXPECT_FALSE(r.graph.mask[1][0][0].item<bool>());
+  EXPECT_EQ(r.graph.senders[1][0][0].item<int64_t>(), 0);
+  EXPECT_EQ(r.graph.edges[1][0][0].abs().sum().item<float>(), 0.0f);
+}
+
+TEST(LidarCost, AgentNearAndInsideAnObstacle) {
+  // Agent 0 is 0.2 in front of a face (beam 16 points along +x); agent 1 sits inside a box.
+  LidarSpread env(config_with(2, 2), kOne);
+  env.set_scene(0,
+                di_scene({{0.5f, 0.5f, 0, 0}, {1.2f, 1.2f, 0, 0}}, {V2(0.2f, 1.3f), V2(1.3f, 0.2f)},
+                         {Rectangle{V2(0.8f, 0.5f), 0.2f, 0.2f, 0.0f},
+                          Rectangle{V2(1.2f, 1.2f), 0.2f, 0.2f, 0.7f}}));
+  const torch::Tensor c = env.cost();
+  EXPECT_NEAR(c[0][0][1].item<float>(), 0.05f - 0.2f - 0.5f, 1e-6f);
+  EXPECT_NEAR(c[0][1][1].item<float>(), 0.05f + 0.5f, 1e-6f);  // hit distance 0: h = r
+  EXPECT_GE(c[0][1][1].item<float>(), 0.5f);
+  const core::GraphBatch g = env.graph();
+  // K = 1 agent slot + 2 goal slots + 8 LiDAR slots; V = 2 + 2 + 16.
+  ASSERT_EQ(env.spec().num_slots, 11);
+  ASSERT_EQ(env.spec().num_nodes, 20);
+  // Agent 0's nearest hit: slot 3, node 4, at (0.7, 0.5), edge [p - H, 0, 0].
+  EXPECT_TRUE(g.mask[0][0][3].item<bool>());
+  EXPECT_EQ(g.senders[0][0][3].item<int64_t>(), 4);
+  EXPECT_NEAR(g.edges[0][0][3][0].item<float>(), -0.2f, 1e-6f);
+  EXPECT_NEAR(g.edges[0][0][3][1].item<float>(), 0.0f, 1e-6f);
+  EXPECT_NEAR(g.nodes[0][4][0].item<float>(), 0.7f, 1e-6f);
+  EXPECT_EQ(g.nodes[0][4][4].item<float>(), 1.0f);  // hit indicator
+  EXPECT_EQ(g.node_type[0][4].item<int64_t>(), static_cast<int64_t>(core::NodeType::kLidarHit));
+  // Agent 1 inside: all 8 hits active, at its own position, zero features.
+  for (int m = 0; m < 8; ++m) {
+    EXPECT_TRUE(g.mask[0][1][3 + m].item<bool>());
+    EXPECT_EQ(g.edges[0][1][3 + m].abs().sum().item<float>(), 0.0f);
+  }
+  // Beams of agent 0 pointing away from the box miss: the hit node sits at the finite sentinel,
+  // the slot is masked.
+  int masked = 0;
+  for (int m = 0; m < 8; ++m) {
+    if (!g.mask[0][0][3 + m].item<bool>()) {
+      ++masked;
+      const float hx = g.nodes[0][4 + m][0].item<float>(), hy = g.nodes[0][4 + m][1].item<float>();
+      EXPECT_TRUE(std::isfinite(hx) && std::isfinite(hy));
+      EXPECT_GT(std::hypot(hx - 0.5f, hy - 0.5f), 1e5f);
+    }
+  }
+  EXPECT_GT(masked, 0);
+  // Goal slots of LidarSpread: every goal, in index order.
+  EXPECT_EQ(g.senders[0][0][1].item<int64_t>(), 2);
+  EXPECT_EQ(g.senders[0][0][2].item<int64_t>(), 3);
+  EXPECT_TRUE(g.mask[0][0][2].item<bool>());
+}
+
+TEST(LidarReward, AssignedCoverageAndLineRewardsByHand) {
+  {
+    LidarTarget env(config_with(2, 1), kOne);
+    env.set_scene(0, di_scene({{0.5f, 0.5f, 0, 0}, {1.0f, 1.0f, 0, 0}},
+                              {V2(0.8f, 0.9f), V2(1.0f, 1.005f)}, {kFarBox}));
+    // d = (0.5, 0.005); one of two beyond 0.01; mean |u|^2 = (0.5 + 1) / 2.
+    const float want = -0.01f * (0.505f / 2) - 0.001f * 0.5f - 0.0001f * 0.75f;
+    EXPECT_NEAR(env.step(actions_of({0.5f, 0.5f, 0.0f, -1.0f}, 2)).reward[0].item<float>(), want,
+                1e-7f);
+  }
+  {
+    LidarSpread env(config_with(2, 1), kOne);
+    env.set_scene(0, di_scene({{0.5f, 0.5f, 0, 0}, {1.0f, 1.0f, 0, 0}},
+                              {V2(0.5f, 0.8f), V2(0.6f, 0.5f)}, {kFarBox}));
+    // Both goals are nearest to agent 0: d = (0.3, 0.1).
+    EXPECT_NEAR(env.step(torch::zeros({1, 2, 2})).reward[0].item<float>(), -0.01f * 0.2f - 0.001f,
+                1e-7f);
+  }
+  {
+    LidarLineConfig config;
+    config.num_agents = 3;
+    config.num_obstacles = 1;
+    LidarLine env(config, kOne);
+    LidarScene s = di_scene({{0.2f, 0.3f, 0, 0}, {0.7f, 0.2f, 0, 0}, {1.2f, 0.6f, 0, 0}},
+                            {V2(0.2f, 0.2f), V2(1.2f, 0.2f)}, {kFarBox});
+    s.targets = {V2(0.2f, 0.2f), V2(0.7f, 0.2f), V2(1.2f, 0.2f)};
+    env.set_scene(0, s);
+    // Line points (0.2, 0.2), (0.7, 0.2), (1.2, 0.2): d = (0.1, 0, 0.4).
+    const float want = -0.01f * (0.5f / 3) - 0.001f * (2.0f / 3);
+    EXPECT_NEAR(env.step(torch::zeros({1, 3, 2})).reward[0].item<float>(), want, 1e-7f);
+  }
+}
+
+TEST(LidarTarget, ScriptedGoToGoalControllerReachesEveryGoal) {
+  constexpr int kEnvs = 8, kAgents = 8;
+  LidarTarget env(config_with(kAgents, 0), EnvBuildOptions{kEnvs, 2});
+  std::vector<uint64_t> seeds;
+  for (int b = 0; b < kEnvs; ++b) seeds.push_back(100 + b);
+  core::GraphBatch g = env.reset(seeds);
+  ASSERT_EQ(env.spec().num_nodes, 2 * kAgents);  // no LiDAR hit nodes without obstacles
+  for (int t = 0; t < env.spec().max_steps; ++t) {
+    const auto agents = g.nodes.narrow(1, 0, kAgents);
+    const auto goals = g.nodes.narrow(1, kAgents, kAgents);
+    const auto pos = agents.narrow(2, 0, 2), vel = agents.narrow(2, 2, 2);
+    // Desired velocity 4 (g - p) within the speed limit, reached in one step when possible.
+    const auto v_des = (4.0 * (goals.narrow(2, 0, 2) - pos)).clamp(-0.5, 0.5);
+    g = env.step(((v_des - vel) / (10 * 0.03)).clamp(-1.0, 1.0)).graph;
+  }
+  const auto error = (g.nodes.narrow(1, 0, kAgents).narrow(2, 0, 2) -
+                      g.nodes.narrow(1, kAgents, kAgents).narrow(2, 0, 2))
+                         .norm(2, {2});
+  EXPECT_LT(error.max().item<float>(), 0.05f);
+}
+
+}  // namespace
+}  // namespace smarl::envs::lidar

@@ -1,0 +1,119 @@
+// Training end to end on a small LidarSpread: reproducibility, checkpoints, resume.
+#include "experiments/trainer.h"
+
+#include <filesystem>
+#include <sstream>
+
+#include <gtest/gtest.h>
+
+#include "algos/dgppo/dgppo.h"
+#include "core/metrics.h"
+#include "experiments/run_folder.h"
+
+namespace smarl::experiments {
+namespace {
+
+namespace fs = std::filesystem;
+
+class TrainerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    root_ = fs::temp_directory_path() /
+            (std::string("smarl_trainer_test_") +
+             ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(root_);
+    registries_ = make_builtin_registries();
+  }
+  void TearDown() override { fs::remove_all(root_); }
+
+  ExperimentSpec spec(const std::string& sub) {
+    core::Json doc = core::Json::parse(R"({
+      "name": "tiny",
+      "env": {"id": "LidarSpread", "num_agents": 2, "num_obstacles": 1, "max_steps": 16},
+      "algo": {"id": "dgppo", "batch_size": 32, "rnn_step": 8},
+      "train": {"iterations": 3, "num_envs": 2, "eval_every": 2, "eval_episodes": 2,
+                "save_every": 1, "seed": 3, "num_threads": 1}})");
+    doc["train"]["runs_dir"] = (root_ / sub).string();
+    return parse_experiment(doc, registries_);
+  }
+
+  fs::path root_;
+  Registries registries_;
+};
+
+std::vector<torch::Tensor> parameters_of(const std::string& checkpoint, const Registries& registries,
+                                         const ExperimentSpec& spec) {
+  auto env = registries.envs.get(spec.env_id).make(spec.env_config, envs::EnvBuildOptions{1, 1});
+  algos::AlgoContext context{env->spec(), spec.train.iterations, 99, torch::kCPU};
+  auto algo = registries.algos.get(spec.algo_id).make(spec.algo_config, context);
+  algo->load(checkpoint);
+  return algo->parameters();
+}
+
+TEST_F(TrainerTest, WritesRunFolderMetricsAndCheckpoints) {
+  std::ostringstream log;
+  const auto result = train(spec("a"), registries_, TrainOptions{"", false}, log);
+  EXPECT_TRUE(fs::exists(result.run_dir + "/resolved_config.json"));
+  for (int k = 0; k <= 3; ++k) {
+    EXPECT_TRUE(fs::exists(checkpoint_dir(result.run_dir, k) + "/actor.pt")) << k;
+  }
+  EXPECT_EQ(latest_checkpoint(result.run_dir), 3);
+  const auto rows = core::read_jsonl_metrics(result.run_dir + "/metrics.jsonl");
+  ASSERT_EQ(rows.size(), 4u);  // iterations 0, 1, 2 and the final evaluation at 3
+  EXPECT_EQ(rows[0].get("iteration"), 0);
+  EXPECT_EQ(rows[2].get("env_steps"), 3 * 2 * 16);
+  EXPECT_TRUE(rows[0].has("eval/safe_rate"));
+  EXPECT_FALSE(rows[1].has("eval/safe_rate"));  // eval_every = 2
+  EXPECT_TRUE(rows[2].has("eval/safe_rate"));
+  EXPECT_TRUE(rows[3].has("eval/safe_rate"));
+  EXPECT_TRUE(rows[1].has("Vh/loss_Vh"));
+  EXPECT_TRUE(rows[1].has("policy/clip_frac"));
+  EXPECT_TRUE(std::isfinite(rows[1].get("Vl/loss")));
+  EXPECT_EQ(result.final_eval.episodes, 2);
+  // The resolved config retrains the same run.
+  const auto again = load_run_spec(result.run_dir, registries_);
+  EXPECT_EQ(again.resolved(), spec("a").resolved());
+}
+
+TEST_F(TrainerTest, SameSeedIsBitwiseReproducibleAndResumeEqualsUninterrupted) {
+  std::ostringstream log;
+  const auto first = train(spec("a"), registries_, TrainOptions{"", false}, log);
+  const auto second = train(spec("b"), registries_, TrainOptions{"", false}, log);
+  const auto rows_a = core::read_jsonl_metrics(first.run_dir + "/metrics.jsonl");
+  const auto rows_b = core::read_jsonl_metrics(second.run_dir + "/metrics.jsonl");
+  ASSERT_EQ(rows_a.size(), rows_b.size());
+  for (size_t i = 0; i < rows_a.size(); ++i) {
+    for (const char* key : {"Vl/loss", "policy/loss", "Vh/loss_Vh", "eval/reward"}) {
+      if (rows_a[i].has(key)) EXPECT_EQ(rows_a[i].get(key), rows_b[i].get(key)) << key << " " << i;
+    }
+  }
+  // A run killed after checkpoint 1 (checkpoints 2, 3 and their rows lost) and resumed.
+  const fs::path killed = root_ / "killed";
+  fs::copy(first.run_dir, killed, fs::copy_options::recursive);
+  fs::remove_all(checkpoint_dir(killed.string(), 2));
+  fs::remove_all(checkpoint_dir(killed.string(), 3));
+  const auto resumed = train(load_run_spec(killed.string(), registries_), registries_,
+                             TrainOptions{killed.string(), false}, log);
+  EXPECT_EQ(resumed.run_dir, killed.string());
+  const auto rows_c = core::read_jsonl_metrics(killed.string() + "/metrics.jsonl");
+  ASSERT_EQ(rows_c.size(), rows_a.size());  // rows after the checkpoint were replaced, not duplicated
+  for (size_t i = 0; i < rows_a.size(); ++i) {
+    EXPECT_EQ(rows_c[i].get("iteration"), rows_a[i].get("iteration"));
+    for (const char* key : {"Vl/loss", "policy/loss", "Vh/loss_Vh", "eval/reward"}) {
+      if (rows_a[i].has(key)) EXPECT_EQ(rows_c[i].get(key), rows_a[i].get(key)) << key << " " << i;
+    }
+  }
+  const auto params_a = parameters_of(checkpoint_dir(first.run_dir, 3), registries_, spec("a"));
+  const auto params_c = parameters_of(checkpoint_dir(killed.string(), 3), registries_, spec("a"));
+  ASSERT_EQ(params_a.size(), params_c.size());
+  ASSERT_FALSE(params_a.empty());
+  for (size_t i = 0; i < params_a.size(); ++i) EXPECT_TRUE(torch::equal(params_a[i], params_c[i])) << i;
+}
+
+TEST_F(TrainerTest, ResumeRejectsAFolderThatIsNotARun) {
+  fs::create_directories(root_ / "empty");
+  EXPECT_THROW(load_run_spec((root_ / "empty").string(), registries_), core::CheckpointError);
+}
+
+}  // namespace
+}  // namespace smarl::experiments

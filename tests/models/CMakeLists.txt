@@ -1,0 +1,7 @@
+smarl_test_binary(smarl_models_tests
+  graph_layers_test.cc
+  networks_test.cc
+  policy_test.cc
+  rnn_test.cc
+)
+target_link_libraries(smarl_models_tests PRIVATE smarl_models)

@@ -1,0 +1,139 @@
+// smarl bench env --env ID: env-steps/s and agent-steps/s of one env over a grid of batch sizes B,
+// agent counts N and stepping threads, plus the share of a step spent in LiDAR ray casts.
+//
+// Scaling: the reference's arena (1.5 x 1.5, 3 obstacles) cannot hold more than a few dozen agents,
+// so for N > 8 the arena side grows as 1.5 sqrt(N / 8) and the obstacle count as 3 N / 8, keeping
+// the density of LidarSpread with 8 agents.
+#include <cmath>
+#include <iostream>
+#include <memory>
+
+#include <torch/torch.h>
+
+#include "core/errors.h"
+#include "core/timer.h"
+#include "envs/lidar/lidar_vec_env.h"
+#include "tools/bench/bench_runner.h"
+#include "tools/cli/command.h"
+
+namespace smarl::cli {
+
+namespace {
+struct EnvBenchOptions {
+  std::string env = "LidarSpread";
+  std::vector<int> batch = {1, 32, 128, 1024};
+  std::vector<int> agents = {3, 8, 64, 512};
+  std::vector<int> threads = {1, 2};
+  double min_time_s = 0.05;
+  int64_t max_agents = 1 << 20;  // skip cases with B x N above this
+};
+
+core::Json scaled_config(core::Json config, int n) {
+  config["num_agents"] = n;
+  if (n > 8) {
+    if (config.contains("area_size")) {
+      config["area_size"] = config["area_size"].get<double>() * std::sqrt(n / 8.0);
+    }
+    if (config.contains("num_obstacles")) {
+      config["num_obstacles"] =
+          static_cast<int>(std::lround(config["num_obstacles"].get<int>() * n / 8.0));
+    }
+  }
+  return config;
+}
+
+// Seconds per call of fn, repeated for at least min_time_s.
+template <class Fn>
+double seconds_per_call(Fn&& fn, double min_time_s) {
+  fn();  // warm up
+  core::Stopwatch watch;
+  int calls = 0;
+  do {
+    fn();
+    ++calls;
+  } while (watch.seconds() < min_time_s);
+  return watch.seconds() / calls;
+}
+
+nlohmann::json run_env_bench(const EnvBenchOptions& o, Registries& registries) {
+  const auto& entry = registries.envs.get(o.env);
+  nlohmann::json rows = nlohmann::json::array();
+  torch::set_num_threads(1);
+  for (int threads : o.threads) {
+    for (int n : o.agents) {
+      for (int b : o.batch) {
+        nlohmann::json labels = {{"env", o.env}, {"B", b}, {"N", n}, {"threads", threads}};
+        if (static_cast<int64_t>(b) * n > o.max_agents) {
+          labels["skipped"] = "B x N above --max-agents";
+          rows.push_back(labels);
+          continue;
+        }
+        const core::Json config = scaled_config(entry.defaults(), n);
+        std::unique_ptr<envs::VecEnv> env;
+        try {
+          entry.validate(config, "env");
+          env = entry.make(config, envs::EnvBuildOptions{b, threads});
+        } catch (const core::ConfigError& e) {
+          labels["skipped"] = e.what();
+          rows.push_back(labels);
+          continue;
+        }
+        for (const char* key : {"area_size", "num_obstacles"}) {
+          if (config.contains(key)) labels[key] = config[key];
+        }
+        std::vector<uint64_t> seeds(b);
+        for (int i = 0; i < b; ++i) seeds[i] = 1000 + i;
+        env->reset(seeds);
+        torch::manual_seed(0);
+        const torch::Tensor actions =
+            torch::rand({b, env->spec().num_agents, env->spec().action_dim}) * 2 - 1;
+        std::vector<bench::BenchCase> cases = {
+            {"env/" + o.env + "/B=" + std::to_string(b) + "/N=" + std::to_string(n) +
+                 "/threads=" + std::to_string(threads),
+             [&](benchmark::State& state) {
+               for (auto _ : state) {
+                 auto result = env->step(actions);
+                 benchmark::DoNotOptimize(result.reward.data_ptr());
+               }
+               state.counters["env_steps_per_s"] =
+                   benchmark::Counter(b, benchmark::Counter::kIsIterationInvariantRate);
+               state.counters["agent_steps_per_s"] = benchmark::Counter(
+                   static_cast<double>(b) * n, benchmark::Counter::kIsIterationInvariantRate);
+             },
+             labels}};
+        nlohmann::json row = bench::run_bench_cases(cases, bench::BenchOptions{o.min_time_s}).at(0);
+        // The ray casts alone: every agent's LiDAR recast from the current states.
+        if (auto* lidar = dynamic_cast<envs::lidar::LidarVecEnv*>(env.get())) {
+          const double ray_s = seconds_per_call([&] { lidar->recast_lidar(); }, o.min_time_s);
+          row["ray_cast_s"] = ray_s;
+          row["ray_cast_fraction"] = ray_s / row["real_time_s"].get<double>();
+        }
+        rows.push_back(row);
+      }
+    }
+  }
+  return rows;
+}
+}  // namespace
+
+Command add_bench_env(CLI::App& bench) {
+  auto options = std::make_shared<EnvBenchOptions>();
+  CLI::App* app = bench.add_subcommand("env", "Env steps/s and agent steps/s over B x N x threads");
+  app->add_option("--env", options->env, "Env id")->capture_default_str();
+  app->add_option("--batch", options->batch, "Batch sizes B (envs per VecEnv)")
+      ->delimiter(',');
+  app->add_option("--agents", options->agents, "Agent counts N")
+      ->delimiter(',');
+  app->add_option("--threads", options->threads, "Stepping thread counts")
+      ->delimiter(',');
+  app->add_option("--min-time", options->min_time_s, "Seconds per case")->capture_default_str();
+  app->add_option("--max-agents", options->max_agents, "Skip cases with B x N above this")
+      ->capture_default_str();
+  return {app, [options](Registries& registries) {
+            const nlohmann::json rows = run_env_bench(*options, registries);
+            std::cout << nlohmann::json{{"benchmark", "env"}, {"results", rows}}.dump(2) << "\n";
+            return 0;
+          }};
+}
+
+}  // namespace smarl::cli

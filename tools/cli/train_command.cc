@@ -1,0 +1,59 @@
+// smarl train EXP [--set k=v]... | smarl train --resume RUN
+#include <iostream>
+#include <memory>
+
+#include "experiments/experiment_spec.h"
+#include "experiments/trainer.h"
+#include "tools/cli/command.h"
+
+namespace smarl::cli {
+
+namespace {
+struct TrainCommandOptions {
+  std::string experiment;
+  std::vector<std::string> overrides;
+  std::string resume;
+  bool no_progress = false;
+};
+
+void print_eval(const char* label, const experiments::EpisodeMetrics& m) {
+  std::printf("%s: reward %.4f (min %.4f, max %.4f), cost %.4f, safe rate %.4f\n", label, m.reward,
+              m.reward_min, m.reward_max, m.cost, m.safe_rate);
+}
+}  // namespace
+
+Command add_train_command(CLI::App& root) {
+  auto options = std::make_shared<TrainCommandOptions>();
+  CLI::App* app = root.add_subcommand("train", "Train an experiment (or resume a run)");
+  app->add_option("experiment", options->experiment, "Experiment name or file");
+  app->add_option("--set", options->overrides, "Override a value: key.path=value (repeatable)");
+  app->add_option("--resume", options->resume, "Continue a run folder from its last checkpoint");
+  app->add_flag("--no-progress", options->no_progress, "Plain periodic lines even on a terminal");
+  return {app, [options](Registries& registries) {
+            experiments::ExperimentSpec spec;
+            if (!options->resume.empty()) {
+              if (!options->experiment.empty() || !options->overrides.empty()) {
+                throw core::Error("--resume takes the run's own config; drop the experiment and --set");
+              }
+              spec = experiments::load_run_spec(options->resume, registries);
+            } else {
+              if (options->experiment.empty()) throw core::Error("train needs an experiment (or --resume RUN)");
+              const std::string file = experiments::find_experiment_file(options->experiment);
+              spec = experiments::load_experiment(file, options->overrides, registries);
+              if (!spec.sweep.empty()) {
+                std::cerr << "smarl: note: " << file
+                          << " has a sweep; train runs its first configuration only\n";
+              }
+            }
+            experiments::TrainOptions train_options;
+            train_options.resume_dir = options->resume;
+            train_options.show_progress = !options->no_progress;
+            const auto result = experiments::train(spec, registries, train_options, std::cout);
+            if (result.initial_eval.episodes > 0) print_eval("initial eval", result.initial_eval);
+            print_eval("final eval", result.final_eval);
+            std::cout << result.run_dir << "\n";
+            return 0;
+          }};
+}
+
+}  // namespace smarl::cli
