@@ -15,8 +15,10 @@ PolicyStep counting_policy(const core::GraphBatch& graph, const torch::Tensor& s
 
 TEST(Rollout, StoresPreStepRewardsCostsGraphsAndStates) {
   testing::CountingEnv env(3, 2, 4);
-  const auto rollout = collect_rollout(env, {0, 10, 20}, torch::zeros({3, 2, 1}), counting_policy,
-                                       CollectOptions{0, StoredState::kPreStep});
+  CollectOptions options;
+  options.stored_state = StoredState::kPreStep;
+  const auto rollout =
+      collect_rollout(env, {0, 10, 20}, torch::zeros({3, 2, 1}), counting_policy, options);
   ASSERT_EQ(rollout.steps, 4);
   ASSERT_EQ(rollout.num_envs, 3);
   EXPECT_EQ(rollout.graphs.num_envs(), 12);
@@ -38,8 +40,11 @@ TEST(Rollout, StoresPreStepRewardsCostsGraphsAndStates) {
 
 TEST(Rollout, PostStepStatesAndEnvSelection) {
   testing::CountingEnv env(3, 2, 4);
-  const auto rollout = collect_rollout(env, {0, 10, 20}, torch::zeros({3, 2, 1}), counting_policy,
-                                       CollectOptions{3, StoredState::kPostStep});
+  CollectOptions options;
+  options.steps = 3;
+  options.stored_state = StoredState::kPostStep;
+  const auto rollout =
+      collect_rollout(env, {0, 10, 20}, torch::zeros({3, 2, 1}), counting_policy, options);
   EXPECT_EQ(rollout.steps, 3);
   EXPECT_EQ(rollout.rnn_states[0][0][0][0].item<float>(), 1);  // state after consuming x_0
   const auto mb = rollout.select_envs(torch::tensor({2, 0}));
