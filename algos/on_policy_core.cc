@@ -80,8 +80,10 @@ Rollout OnPolicyCore::collect(envs::VecEnv& env, const std::vector<uint64_t>& se
     const auto out = actor_->sample(on_device(graph, device()), state, action_generator_);
     return PolicyStep{out.action, out.log_prob.to(torch::kCPU), out.rnn_state};
   };
+  CollectOptions options;
+  options.stored_state = StoredState::kPreStep;
   return collect_rollout(env, seeds, initial_state(env.num_envs(), env.spec().num_agents), policy,
-                         CollectOptions{0, StoredState::kPreStep});
+                         options);
 }
 
 Rollout OnPolicyCore::collect_deterministic(envs::VecEnv& env, const std::vector<uint64_t>& seeds) {
@@ -90,8 +92,10 @@ Rollout OnPolicyCore::collect_deterministic(envs::VecEnv& env, const std::vector
     const auto out = actor_->act(on_device(graph, device()), state);
     return PolicyStep{out.action, torch::Tensor(), out.rnn_state};
   };
+  CollectOptions options;
+  options.stored_state = StoredState::kPostStep;
   return collect_rollout(env, seeds, initial_state(env.num_envs(), env.spec().num_agents), policy,
-                         CollectOptions{0, StoredState::kPostStep});
+                         options);
 }
 
 PolicyFn OnPolicyCore::eval_policy(bool stochastic, torch::Generator generator) {

@@ -58,7 +58,9 @@ if [[ ! -f "$build_dir/build.ninja" ]]; then
 fi
 
 # Show the build only when there is something to build (ninja's "no work to do" stays quiet).
-if ninja -C "$build_dir" -n 2>/dev/null | grep -q '^\['; then
+# (Count with grep -c: a grep -q that stops reading would fail the pipeline under pipefail.)
+pending="$(ninja -C "$build_dir" -n 2>/dev/null | grep -c '^\[' || true)"
+if [[ "$pending" != "0" ]]; then
   echo "smarl setup: building (log: $log)"
   start=$(date +%s)
   if ! cmake --build "$build_dir" -j "$jobs" >"$log" 2>&1; then
