@@ -74,8 +74,22 @@ torch::Tensor OnPolicyCore::initial_state(int64_t num_envs, int64_t num_agents) 
                                torch::TensorOptions().device(context_.device));
 }
 
+namespace {
+// Rollout-sized network calls run fastest on one intra-op thread (DESIGN §11); the env steps on
+// its own pool meanwhile. Restores the caller's thread count.
+class SingleThreadSection {
+ public:
+  SingleThreadSection() : saved_(torch::get_num_threads()) { torch::set_num_threads(1); }
+  ~SingleThreadSection() { torch::set_num_threads(saved_); }
+
+ private:
+  int saved_;
+};
+}  // namespace
+
 Rollout OnPolicyCore::collect(envs::VecEnv& env, const std::vector<uint64_t>& seeds) {
   torch::NoGradGuard no_grad;
+  SingleThreadSection single_thread;
   auto policy = [this](const core::GraphBatch& graph, const torch::Tensor& state) {
     const auto out = actor_->sample(on_device(graph, device()), state, action_generator_);
     return PolicyStep{out.action, out.log_prob.to(torch::kCPU), out.rnn_state};
@@ -88,6 +102,7 @@ Rollout OnPolicyCore::collect(envs::VecEnv& env, const std::vector<uint64_t>& se
 
 Rollout OnPolicyCore::collect_deterministic(envs::VecEnv& env, const std::vector<uint64_t>& seeds) {
   torch::NoGradGuard no_grad;
+  SingleThreadSection single_thread;
   auto policy = [this](const core::GraphBatch& graph, const torch::Tensor& state) {
     const auto out = actor_->act(on_device(graph, device()), state);
     return PolicyStep{out.action, torch::Tensor(), out.rnn_state};
@@ -122,13 +137,15 @@ torch::Tensor OnPolicyCore::scan_vl(const Rollout& rollout) {
 }
 
 int64_t OnPolicyCore::chunk_len(int64_t steps) const {
-  const int64_t chunk = std::min<int64_t>(config_.rnn_step, steps);
-  if (steps % chunk != 0) {
-    throw core::ConfigError("algo.rnn_step", std::to_string(config_.rnn_step) +
-                                                 " does not divide the episode length " +
-                                                 std::to_string(steps));
+  // The reference splits T into T // rnn_step equal chunks.
+  const int64_t chunks = std::max<int64_t>(1, steps / config_.rnn_step);
+  if (steps % chunks != 0) {
+    throw core::ConfigError("algo.rnn_step",
+                            std::to_string(config_.rnn_step) + " splits the episode length " +
+                                std::to_string(steps) + " into " + std::to_string(chunks) +
+                                " chunks of unequal length");
   }
-  return chunk;
+  return steps / chunks;
 }
 
 std::vector<torch::Tensor> OnPolicyCore::minibatches(int64_t num_envs, int64_t steps) {
@@ -140,13 +157,20 @@ std::vector<torch::Tensor> OnPolicyCore::minibatches(int64_t num_envs, int64_t s
             std::to_string(steps) + " steps) and all num_envs x T = " +
             std::to_string(num_envs * steps) + " transitions");
   }
+  if (num_envs % envs_per_batch != 0) {
+    throw core::ConfigError("train.num_envs",
+                            std::to_string(num_envs) + " envs do not split into minibatches of " +
+                                std::to_string(envs_per_batch) + " episodes (algo.batch_size " +
+                                std::to_string(config_.batch_size) + " / T " +
+                                std::to_string(steps) + ")");
+  }
   std::vector<int64_t> order(num_envs);
   for (int64_t i = 0; i < num_envs; ++i) order[i] = i;
   for (int64_t i = num_envs - 1; i > 0; --i) {  // Fisher-Yates with the run's stream
     std::swap(order[i], order[minibatch_rng_.uniform_int(0, i + 1)]);
   }
   std::vector<torch::Tensor> groups;
-  for (int64_t g = 0; g + envs_per_batch <= num_envs; g += envs_per_batch) {
+  for (int64_t g = 0; g < num_envs; g += envs_per_batch) {
     groups.push_back(torch::tensor(
         std::vector<int64_t>(order.begin() + g, order.begin() + g + envs_per_batch)));
   }

@@ -47,7 +47,7 @@ class OnPolicyCore {
   torch::Tensor scan_vl(const Rollout& rollout);
 
   // Groups of env indices for one epoch: a permutation of 0..B-1 split into B / (batch_size / T)
-  // equal groups of whole episodes (spec §6.16).
+  // equal groups of whole episodes (spec §6.16); B must be a multiple of batch_size / T.
   std::vector<torch::Tensor> minibatches(int64_t num_envs, int64_t steps);
 
   // ½·mean (Vl − target)² with the chunked zero-state recurrence; target [B_mb,T].
@@ -56,7 +56,8 @@ class OnPolicyCore {
   void update_policy(const Rollout& minibatch, const torch::Tensor& advantage,
                      core::MetricsRow& row);
 
-  // Chunk length of the recurrent re-evaluation for episodes of T steps.
+  // Chunk length of the recurrent re-evaluation: T split into T // rnn_step equal chunks (an
+  // error when they are unequal, where the reference crashes).
   int64_t chunk_len(int64_t steps) const;
 
   // The actor's then Vl's parameters.

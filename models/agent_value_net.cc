@@ -57,9 +57,11 @@ ValueOutput AgentValueNetImpl::evaluate_sequence(const core::GraphBatch& graphs,
 
 ValueOutput AgentValueNetImpl::forward_with_carry(const core::GraphBatch& graph,
                                                   const torch::Tensor& carry) {
-  SMARL_CHECK(rnn_ && config_.rnn.cell == "gru" && config_.rnn.layers == 1,
-              "forward_with_carry needs a one-layer GRU (DGPPO's Vh)");
   const auto x = embed(graph);  // [G,N,W]
+  // Without RNN (the reference's --no-rnn) Vh has no GRU and the carry is ignored.
+  if (!rnn_) return {out_(x), torch::Tensor()};
+  SMARL_CHECK(config_.rnn.cell == "gru" && config_.rnn.layers == 1,
+              "forward_with_carry needs a one-layer GRU (DGPPO's Vh)");
   SMARL_CHECK(carry.sizes() == x.sizes(),
               "carry must be [G,N,W] = " << x.sizes() << ", got " << carry.sizes());
   const auto out = rnn_->step(x, carry.unsqueeze(-2).unsqueeze(-2));  // state [G,N,1,1,W]

@@ -50,7 +50,8 @@ class AgentValueNetImpl : public torch::nn::Module {
   ValueOutput evaluate_sequence(const core::GraphBatch& graphs, int64_t steps,
                                 const torch::Tensor& rnn_state, int64_t chunk_len = 0);
   // DGPPO: graph [G,...], carry [G,N,W] (any G, e.g. T·B flattened) -> value [G,N,H]. Needs a
-  // one-layer GRU; the returned rnn_state is undefined (the new carry is discarded).
+  // one-layer GRU, or no RNN (then the carry is ignored); the returned rnn_state is undefined
+  // (the new carry is discarded).
   ValueOutput forward_with_carry(const core::GraphBatch& graph, const torch::Tensor& carry);
 
   // actor_state [...,N,L,C,W] -> carry [...,N,W] (layer 0, carry 0).

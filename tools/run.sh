@@ -1,12 +1,18 @@
 #!/usr/bin/env bash
-# The main job. Installs what is missing and builds; then (until training lands) shows what is
-# registered: the envs, algorithms and experiment files.
+# The main job: installs what is missing, builds (Release), trains DGPPO on LidarSpread with
+# experiments/quickstart.json, evaluates the final policy on 32 fixed episodes with a video, draws
+# the learning curve, and prints the run folder. Extra arguments go to `smarl train`
+# (e.g. tools/run.sh --set train.iterations=10).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build_dir="${BUILD_DIR:-$root/build}"
 BUILD_DIR="$build_dir" "$root/tools/setup.sh"
 cd "$root"
-for what in envs algos experiments; do
-  echo "== smarl list $what"
-  "$build_dir/smarl" list "$what"
-done
+smarl="$build_dir/smarl"
+log="$(mktemp)"
+trap 'rm -f "$log"' EXIT
+"$smarl" train quickstart "$@" | tee "$log"
+run_dir="$(tail -n 1 "$log")"
+"$smarl" eval "$run_dir" --episodes 32 --video --video-episodes 2
+python3 "$root/tools/plot.py" "$run_dir"
+echo "run folder: $run_dir"

@@ -23,8 +23,8 @@ Dgppo::Dgppo(const DgppoConfig& config, const AlgoContext& context)
       cbf_weight_(make_cbf_schedule(config, context.total_iterations)) {
   models::AgentValueConfig vh_config;
   vh_config.gnn = models::GnnConfig::with_layers(config.Vh_gnn_layers);
-  // DGPPO's Vh always has a one-layer GRU fed the actor's carry (spec §1.7).
-  vh_config.rnn.enabled = true;
+  // DGPPO's Vh has a one-layer GRU fed the actor's carry (spec §1.7), or none with use_rnn off.
+  vh_config.rnn.enabled = config.common.use_rnn;
   vh_config.rnn.cell = "gru";
   vh_config.rnn.layers = 1;
   vh_config.use_global_info = false;

@@ -84,7 +84,9 @@ TEST_F(TrainerTest, SameSeedIsBitwiseReproducibleAndResumeEqualsUninterrupted) {
   ASSERT_EQ(rows_a.size(), rows_b.size());
   for (size_t i = 0; i < rows_a.size(); ++i) {
     for (const char* key : {"Vl/loss", "policy/loss", "Vh/loss_Vh", "eval/reward"}) {
-      if (rows_a[i].has(key)) EXPECT_EQ(rows_a[i].get(key), rows_b[i].get(key)) << key << " " << i;
+      if (rows_a[i].has(key)) {
+        EXPECT_EQ(rows_a[i].get(key), rows_b[i].get(key)) << key << " " << i;
+      }
     }
   }
   // A run killed after checkpoint 1 (checkpoints 2, 3 and their rows lost) and resumed.
@@ -100,7 +102,9 @@ TEST_F(TrainerTest, SameSeedIsBitwiseReproducibleAndResumeEqualsUninterrupted) {
   for (size_t i = 0; i < rows_a.size(); ++i) {
     EXPECT_EQ(rows_c[i].get("iteration"), rows_a[i].get("iteration"));
     for (const char* key : {"Vl/loss", "policy/loss", "Vh/loss_Vh", "eval/reward"}) {
-      if (rows_a[i].has(key)) EXPECT_EQ(rows_c[i].get(key), rows_a[i].get(key)) << key << " " << i;
+      if (rows_a[i].has(key)) {
+        EXPECT_EQ(rows_c[i].get(key), rows_a[i].get(key)) << key << " " << i;
+      }
     }
   }
   const auto params_a = parameters_of(checkpoint_dir(first.run_dir, 3), registries_, spec("a"));
@@ -108,6 +112,28 @@ TEST_F(TrainerTest, SameSeedIsBitwiseReproducibleAndResumeEqualsUninterrupted) {
   ASSERT_EQ(params_a.size(), params_c.size());
   ASSERT_FALSE(params_a.empty());
   for (size_t i = 0; i < params_a.size(); ++i) EXPECT_TRUE(torch::equal(params_a[i], params_c[i])) << i;
+}
+
+TEST_F(TrainerTest, MinibatchAndChunkMismatchesNameTheKey) {
+  std::ostringstream log;
+  auto bad_envs = spec("a");
+  bad_envs.train.num_envs = 3;  // minibatches of 32 / 16 = 2 episodes
+  try {
+    train(bad_envs, registries_, TrainOptions{"", false}, log);
+    FAIL();
+  } catch (const core::ConfigError& e) {
+    EXPECT_EQ(e.path(), "train.num_envs");
+  }
+  auto bad_chunks = spec("b");
+  bad_chunks.algo_config["rnn_step"] = 7;  // 16 // 7 = 2 chunks of 16 / 2: fine
+  EXPECT_NO_THROW(train(bad_chunks, registries_, TrainOptions{"", false}, log));
+  bad_chunks.algo_config["rnn_step"] = 5;  // 16 // 5 = 3 unequal chunks
+  try {
+    train(bad_chunks, registries_, TrainOptions{"", false}, log);
+    FAIL();
+  } catch (const core::ConfigError& e) {
+    EXPECT_EQ(e.path(), "algo.rnn_step");
+  }
 }
 
 TEST_F(TrainerTest, ResumeRejectsAFolderThatIsNotARun) {
