@@ -14,5 +14,8 @@ trap 'rm -f "$log"' EXIT
 "$smarl" train quickstart "$@" | tee "$log"
 run_dir="$(tail -n 1 "$log")"
 "$smarl" eval "$run_dir" --episodes 32 --video --video-episodes 2
-python3 "$root/tools/plot.py" "$run_dir"
+# Debian's python3 carries python3-matplotlib (another python3 may come first on PATH).
+python=/usr/bin/python3
+[[ -x "$python" ]] || python=python3
+"$python" "$root/tools/plot.py" "$run_dir"
 echo "run folder: $run_dir"
