@@ -1,5 +1,12 @@
 add_library(smarl_envs
   builtin_envs.cc
+  contact/contact_render.cc
+  contact/contact_vec_env.cc
+  contact/planar_world.cc
+  contact/reverse_transport.cc
+  contact/transport.cc
+  contact/wheel.cc
+  line_landmarks.cc
   neighbor_grid.cc
   node_goal_sampler.cc
   obstacle_world.cc
@@ -8,6 +15,9 @@ add_library(smarl_envs
   video.cc
   lidar/lidar_envs.cc
   lidar/lidar_vec_env.cc
+  mpe/mpe_envs.cc
+  mpe/mpe_sampling.cc
+  mpe/mpe_vec_env.cc
 )
 target_link_libraries(smarl_envs PUBLIC smarl_core smarl_bullet Eigen3::Eigen PkgConfig::CAIRO)
 smarl_target_settings(smarl_envs)

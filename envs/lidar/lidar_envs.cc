@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "core/errors.h"
+#include "envs/line_landmarks.h"
 #include "envs/node_goal_sampler.h"
 
 namespace smarl::envs::lidar {
@@ -104,7 +105,7 @@ class LineTask : public DoubleIntegratorTask {
 
   LidarScene reset(core::Rng& rng, const LidarParams& p) const override {
     const int n = p.num_agents;
-    const float a = p.area_size, half = 0.5f * a;
+    const float a = p.area_size;
     // 1. Agents 2r apart, no obstacles yet (the sampled goals are discarded).
     NodeGoalSampling sampling;
     sampling.num = n;
@@ -112,17 +113,10 @@ class LineTask : public DoubleIntegratorTask {
     sampling.min_dist = 2.0f * p.car_radius;
     const NodesAndGoals placed = sample_nodes_and_goals(rng, sampling, {});
     // 2. Landmark 0 in one of four strips along the border (a pinwheel around the centre).
-    const float md = strip(p), side = a - md;
-    Eigen::Vector2f q(uniform_float(rng, 0.0f, md), uniform_float(rng, 0.0f, side));
-    q += Eigen::Vector2f(-half, half - side);
-    const int turns = static_cast<int>(rng.uniform_int(0, 4));
-    for (int t = 0; t < turns; ++t) q = Eigen::Vector2f(-q.y(), q.x());
-    const Eigen::Vector2f l0 = q + Eigen::Vector2f(half, half);
+    const float md = strip(p);
+    const Eigen::Vector2f l0 = sample_strip_landmark(rng, a, md);
     // 3. Landmark 1 at least m_d from landmark 0.
-    Eigen::Vector2f l1;
-    do {
-      l1 = Eigen::Vector2f(uniform_float(rng, 0.0f, a), uniform_float(rng, 0.0f, a));
-    } while ((l1 - l0).norm() < md);
+    const Eigen::Vector2f l1 = sample_point_apart(rng, a, l0, md, "LidarLine reset");
     LidarScene scene;
     for (const auto& x : placed.nodes)
       scene.agents.insert(scene.agents.end(), {x.x(), x.y(), 0.0f, 0.0f});

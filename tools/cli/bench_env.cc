@@ -1,9 +1,12 @@
 // smarl bench env --env ID: env-steps/s and agent-steps/s of one env over a grid of batch sizes B,
-// agent counts N and stepping threads, plus the share of a step spent in LiDAR ray casts.
+// agent counts N and stepping threads, plus (LiDAR envs only) the share of a step spent in LiDAR
+// ray casts.
 //
-// Scaling: the reference's arena (1.5 x 1.5, 3 obstacles) cannot hold more than a few dozen agents,
-// so for N > 8 the arena side grows as 1.5 sqrt(N / 8) and the obstacle count as 3 N / 8, keeping
-// the density of LidarSpread with 8 agents.
+// Scaling: the reference's arenas (1.5 x 1.5 with 3 obstacles, 1 x 1 for MPECorridor and
+// MPEConnectSpread) cannot hold more than a few dozen agents, so for N > 8 the arena side grows as
+// sqrt(N / 8) times the env's default and the obstacle count (where the env has one) as 3 N / 8,
+// keeping the density of the env with 8 agents. A config the env rejects (ConfigError) is reported
+// as skipped.
 #include <cmath>
 #include <iostream>
 #include <memory>

@@ -1,0 +1,63 @@
+// The batched engine of the contact env family: B independent task instances (contact_task.h), each
+// with its own Bullet world that is reused across episodes, stepped on a thread pool. Env i writes
+// row i of every output tensor, so results are bitwise the same for every thread count.
+//
+// step() reports reward and cost of the pre-step state (spec §0). done[b] turns true on the step
+// that completes max_steps steps since reset (a time limit; there is no auto-reset).
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <typeinfo>
+#include <vector>
+
+#include <torch/torch.h>
+
+#include "core/errors.h"
+#include "core/thread_pool.h"
+#include "envs/contact/contact_task.h"
+#include "envs/env_registry.h"
+#include "envs/vec_env.h"
+
+namespace smarl::envs::contact {
+
+class ContactVecEnv : public VecEnv {
+ public:
+  using TaskFactory = std::function<std::unique_ptr<ContactTask>()>;
+
+  // spec: dimensions of one env; node_types: [V], the same for every env.
+  ContactVecEnv(EnvSpec spec, std::vector<int64_t> node_types, const TaskFactory& make_task,
+                const EnvBuildOptions& options);
+  ~ContactVecEnv() override;
+
+  const EnvSpec& spec() const override { return spec_; }
+  int num_envs() const override { return static_cast<int>(tasks_.size()); }
+  core::GraphBatch reset(const std::vector<uint64_t>& seeds) override;
+  StepResult step(const torch::Tensor& actions) override;  // actions [B,N,2]
+  torch::Tensor cost() const override;                     // [B,N,H]
+  Frame render_frame(int env_index) const override;
+
+  // The graph of the current states of all envs.
+  core::GraphBatch graph() const;
+
+  // Env i's task, for hand-built scenes and scripted controllers in tests.
+  template <class Task>
+  Task& task(int env_index) {
+    SMARL_CHECK(env_index >= 0 && env_index < num_envs(), "env index " << env_index);
+    auto* task = dynamic_cast<Task*>(tasks_[env_index].get());
+    SMARL_CHECK(task != nullptr, "env " << spec_.id << " has no task " << typeid(Task).name());
+    return *task;
+  }
+
+ private:
+  core::GraphBatch allocate_graph() const;
+  void write_graph_rows(int64_t b, core::GraphBatch& graph) const;
+
+  EnvSpec spec_;
+  std::vector<int64_t> node_types_;  // [V]
+  std::vector<std::unique_ptr<ContactTask>> tasks_;
+  std::vector<int> steps_;  // [B] steps since reset
+  mutable core::ThreadPool pool_;
+};
+
+}  // namespace smarl::envs::contact

@@ -1,0 +1,276 @@
+#include "envs/contact/planar_world.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <mutex>
+
+#include <LinearMath/btQuickprof.h>
+#include <btBulletDynamicsCommon.h>
+
+#include "core/errors.h"
+
+namespace smarl::envs::contact {
+
+namespace {
+constexpr float kHalfDepth = 0.1f;
+// Box collision margin: Bullet's default (0.04) would round the corners of 0.02-thick walls away.
+constexpr float kBoxMargin = 0.001f;
+
+// Bullet's profiler keeps global per-thread trees; the envs step worlds on several threads, so
+// every world turns it off (once per process).
+void no_enter(const char*) {}
+void no_leave() {}
+void disable_bullet_profiler() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    btSetCustomEnterProfileZoneFunc(&no_enter);
+    btSetCustomLeaveProfileZoneFunc(&no_leave);
+  });
+}
+
+// Small pools: the defaults (4096 manifolds and algorithms) cost megabytes per world, and a world
+// here holds a handful of bodies (Bullet falls back to the heap beyond the pool).
+btDefaultCollisionConstructionInfo small_pools() {
+  btDefaultCollisionConstructionInfo info;
+  info.m_defaultMaxPersistentManifoldPoolSize = 64;
+  info.m_defaultMaxCollisionAlgorithmPoolSize = 64;
+  return info;
+}
+
+std::unique_ptr<btBoxShape> box_shape(const Eigen::Vector2f& half) {
+  auto shape = std::make_unique<btBoxShape>(btVector3(half.x(), half.y(), kHalfDepth));
+  shape->setMargin(std::min(kBoxMargin, 0.5f * std::min(half.x(), half.y())));
+  return shape;
+}
+
+btTransform planar_transform(const Eigen::Vector2f& p, float angle) {
+  btTransform t;
+  t.setIdentity();
+  t.setOrigin(btVector3(p.x(), p.y(), 0));
+  t.setRotation(btQuaternion(btVector3(0, 0, 1), angle));
+  return t;
+}
+}  // namespace
+
+struct PlanarWorld::Impl {
+  struct Body {
+    std::vector<std::unique_ptr<btCollisionShape>> shapes;  // the body's shape last
+    std::unique_ptr<btRigidBody> body;
+    Motion motion = Motion::kStatic;
+    float max_angular_speed = std::numeric_limits<float>::infinity();
+  };
+
+  btDefaultCollisionConfiguration configuration{small_pools()};
+  btCollisionDispatcher dispatcher{&configuration};
+  btDbvtBroadphase broadphase;
+  btSequentialImpulseConstraintSolver solver;
+  btDiscreteDynamicsWorld world{&dispatcher, &broadphase, &solver, &configuration};
+  std::vector<Body> bodies;
+  bool detached = false;  // bodies removed by restart(), re-added by the next step()
+  float last_dt = 0.0f;
+
+  Impl() { world.setGravity(btVector3(0, 0, 0)); }
+  ~Impl() {
+    if (!detached) {
+      for (auto it = bodies.rbegin(); it != bodies.rend(); ++it)
+        world.removeRigidBody(it->body.get());
+    }
+  }
+
+  int add(std::vector<std::unique_ptr<btCollisionShape>> shapes, Motion motion,
+          const BodyMaterial& m) {
+    SMARL_CHECK(!detached, "add bodies before the first restart()");
+    btCollisionShape* shape = shapes.back().get();
+    const float mass = motion == Motion::kStatic ? 0.0f : m.mass;
+    SMARL_CHECK(motion == Motion::kStatic || mass > 0.0f, "a moving body needs a positive mass");
+    btVector3 inertia(0, 0, 0);
+    if (mass > 0.0f) shape->calculateLocalInertia(mass, inertia);
+    if (m.inertia > 0.0f) inertia.setZ(m.inertia);
+    btRigidBody::btRigidBodyConstructionInfo info(mass, nullptr, shape, inertia);
+    info.m_linearDamping = m.linear_damping;
+    info.m_angularDamping = m.angular_damping;
+    info.m_friction = m.friction;
+    info.m_restitution = m.restitution;
+    Body body;
+    body.shapes = std::move(shapes);
+    body.body = std::make_unique<btRigidBody>(info);
+    body.motion = motion;
+    btRigidBody& b = *body.body;
+    if (motion != Motion::kStatic) b.setActivationState(DISABLE_DEACTIVATION);
+    b.setUserIndex(static_cast<int>(bodies.size()));
+    switch (motion) {
+      case Motion::kStatic:
+        break;
+      case Motion::kTranslating:
+        b.setLinearFactor(btVector3(1, 1, 0));
+        b.setAngularFactor(btVector3(0, 0, 0));
+        break;
+      case Motion::kFree:
+        b.setLinearFactor(btVector3(1, 1, 0));
+        b.setAngularFactor(btVector3(0, 0, 1));
+        break;
+      case Motion::kPinned:
+        b.setLinearFactor(btVector3(0, 0, 0));
+        b.setAngularFactor(btVector3(0, 0, 1));
+        break;
+    }
+    world.addRigidBody(&b);
+    bodies.push_back(std::move(body));
+    return static_cast<int>(bodies.size()) - 1;
+  }
+
+  btRigidBody& body(int i) const {
+    SMARL_CHECK(i >= 0 && i < static_cast<int>(bodies.size()), "body index " << i);
+    return *bodies[i].body;
+  }
+};
+
+PlanarWorld::PlanarWorld() {
+  disable_bullet_profiler();
+  impl_ = std::make_unique<Impl>();
+}
+PlanarWorld::~PlanarWorld() = default;
+
+int PlanarWorld::add_disc(float radius, Motion motion, const BodyMaterial& material) {
+  std::vector<std::unique_ptr<btCollisionShape>> shapes;
+  shapes.push_back(std::make_unique<btSphereShape>(radius));
+  return impl_->add(std::move(shapes), motion, material);
+}
+
+int PlanarWorld::add_box(const Eigen::Vector2f& half_extents, Motion motion,
+                         const BodyMaterial& material) {
+  std::vector<std::unique_ptr<btCollisionShape>> shapes;
+  shapes.push_back(box_shape(half_extents));
+  return impl_->add(std::move(shapes), motion, material);
+}
+
+int PlanarWorld::add_hollow_box(const Eigen::Vector2f& inner_half, float thickness, Motion motion,
+                                const BodyMaterial& material) {
+  std::vector<std::unique_ptr<btCollisionShape>> shapes;
+  auto compound = std::make_unique<btCompoundShape>(false);
+  const float t = 0.5f * thickness;
+  const float outer_y = inner_half.y() + thickness;
+  // Right, left (full outer height), top, bottom (between them).
+  const Eigen::Vector2f side_half(t, outer_y), cap_half(inner_half.x(), t);
+  const Eigen::Vector2f centers[4] = {{inner_half.x() + t, 0},
+                                      {-inner_half.x() - t, 0},
+                                      {0, inner_half.y() + t},
+                                      {0, -inner_half.y() - t}};
+  for (int k = 0; k < 4; ++k) {
+    shapes.push_back(box_shape(k < 2 ? side_half : cap_half));
+    compound->addChildShape(planar_transform(centers[k], 0.0f), shapes.back().get());
+  }
+  shapes.push_back(std::move(compound));
+  return impl_->add(std::move(shapes), motion, material);
+}
+
+void PlanarWorld::add_arena_walls(float half, float thickness) {
+  const float t = 0.5f * thickness, outer = half + thickness;
+  const Eigen::Vector2f side_half(t, outer), cap_half(half, t);
+  const Eigen::Vector2f centers[4] = {{half + t, 0}, {-half - t, 0}, {0, half + t}, {0, -half - t}};
+  for (int k = 0; k < 4; ++k) {
+    const int body = add_box(k < 2 ? side_half : cap_half, Motion::kStatic, BodyMaterial{});
+    BodyState s;
+    s.position = centers[k];
+    set_state(body, s);
+  }
+}
+
+int PlanarWorld::num_bodies() const { return static_cast<int>(impl_->bodies.size()); }
+
+void PlanarWorld::restart() {
+  Impl& w = *impl_;
+  if (!w.detached) {
+    for (auto it = w.bodies.rbegin(); it != w.bodies.rend(); ++it) {
+      w.world.removeRigidBody(it->body.get());
+    }
+  }
+  // With no proxy left this rebuilds the broadphase from scratch (tree, proxy ids, pair cache).
+  w.broadphase.resetPool(&w.dispatcher);
+  w.solver.reset();
+  w.detached = true;
+  w.last_dt = 0.0f;
+}
+
+void PlanarWorld::set_state(int body, const BodyState& s) {
+  btRigidBody& b = impl_->body(body);
+  const btTransform t = planar_transform(s.position, s.angle);
+  b.setWorldTransform(t);
+  b.setInterpolationWorldTransform(t);
+  const btVector3 v(s.velocity.x(), s.velocity.y(), 0), w(0, 0, s.angular_velocity);
+  b.setLinearVelocity(v);
+  b.setAngularVelocity(w);
+  b.setInterpolationLinearVelocity(v);
+  b.setInterpolationAngularVelocity(w);
+  b.clearForces();
+  if (!impl_->detached) impl_->world.updateSingleAabb(&b);
+}
+
+BodyState PlanarWorld::state(int body) const {
+  const btRigidBody& b = impl_->body(body);
+  const btTransform& t = b.getWorldTransform();
+  BodyState s;
+  s.position = Eigen::Vector2f(t.getOrigin().x(), t.getOrigin().y());
+  const btMatrix3x3& r = t.getBasis();
+  s.angle = std::atan2(r[1][0], r[0][0]);
+  s.velocity = Eigen::Vector2f(b.getLinearVelocity().x(), b.getLinearVelocity().y());
+  s.angular_velocity = b.getAngularVelocity().z();
+  return s;
+}
+
+void PlanarWorld::apply_force(int body, const Eigen::Vector2f& force) {
+  impl_->body(body).applyCentralForce(btVector3(force.x(), force.y(), 0));
+}
+
+void PlanarWorld::set_max_angular_speed(int body, float max_speed) {
+  impl_->body(body);
+  impl_->bodies[body].max_angular_speed = max_speed;
+}
+
+void PlanarWorld::step(float dt) {
+  Impl& w = *impl_;
+  if (w.detached) {
+    for (auto& body : w.bodies) w.world.addRigidBody(body.body.get());
+    w.detached = false;
+  }
+  w.world.stepSimulation(dt, 0);
+  w.last_dt = dt;
+  for (auto& body : w.bodies) {
+    if (!std::isfinite(body.max_angular_speed)) continue;
+    btRigidBody& b = *body.body;
+    const float omega = b.getAngularVelocity().z();
+    if (std::abs(omega) > body.max_angular_speed) {
+      b.setAngularVelocity(btVector3(0, 0, std::copysign(body.max_angular_speed, omega)));
+    }
+  }
+}
+
+Eigen::Vector2f PlanarWorld::contact_force(int a, int b) const {
+  const Impl& w = *impl_;
+  Eigen::Vector2f force = Eigen::Vector2f::Zero();
+  if (w.detached || w.last_dt <= 0.0f) return force;
+  auto& dispatcher = const_cast<btCollisionDispatcher&>(w.dispatcher);
+  const int count = dispatcher.getNumManifolds();
+  for (int m = 0; m < count; ++m) {
+    const btPersistentManifold* manifold = dispatcher.getManifoldByIndexInternal(m);
+    const int i0 = manifold->getBody0()->getUserIndex(), i1 = manifold->getBody1()->getUserIndex();
+    float sign;
+    if (i0 == a && i1 == b) {
+      sign = 1.0f;
+    } else if (i0 == b && i1 == a) {
+      sign = -1.0f;
+    } else {
+      continue;
+    }
+    // m_normalWorldOnB points from body 1 to body 0: a positive impulse pushes body 0 along it.
+    for (int c = 0; c < manifold->getNumContacts(); ++c) {
+      const btManifoldPoint& point = manifold->getContactPoint(c);
+      const btVector3 impulse = point.m_normalWorldOnB * point.getAppliedImpulse();
+      force += sign * Eigen::Vector2f(impulse.x(), impulse.y());
+    }
+  }
+  return force / w.last_dt;
+}
+
+}  // namespace smarl::envs::contact

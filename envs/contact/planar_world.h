@@ -1,0 +1,80 @@
+// A planar rigid-body world on Bullet: a btDiscreteDynamicsWorld with no gravity whose bodies move
+// in the z = 0 plane (linear factor (1, 1, 0); angular factor (0, 0, 1) or 0), stepped with a fixed
+// step stepSimulation(dt, 0). One world belongs to one env instance and is reused across episodes.
+//
+// Determinism: restart() removes every body, resets the broadphase (its tree, proxy ids and pair
+// cache) and the constraint solver, and re-adds the bodies in creation order, so contact manifolds,
+// warm-start impulses and pair orders never leak from one episode into the next: a restarted world
+// steps bitwise like a newly built one. Bodies never deactivate.
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace smarl::envs::contact {
+
+enum class Motion {
+  kStatic,       // never moves (arena walls)
+  kTranslating,  // moves in the plane, never turns
+  kFree,         // moves in the plane and turns about z
+  kPinned,       // turns about z around its fixed centre: a hinge to the world
+};
+
+struct BodyMaterial {
+  float mass = 1.0f;  // ignored for kStatic
+  float linear_damping = 0.0f;
+  float angular_damping = 0.0f;
+  float friction = 0.0f;
+  float restitution = 0.0f;
+  float inertia = 0.0f;  // about z; 0 means Bullet's value for the shape
+};
+
+struct BodyState {
+  Eigen::Vector2f position = Eigen::Vector2f::Zero();
+  float angle = 0.0f;  // about z, radians
+  Eigen::Vector2f velocity = Eigen::Vector2f::Zero();
+  float angular_velocity = 0.0f;
+};
+
+class PlanarWorld {
+ public:
+  PlanarWorld();
+  ~PlanarWorld();
+  PlanarWorld(const PlanarWorld&) = delete;
+  PlanarWorld& operator=(const PlanarWorld&) = delete;
+
+  // Adders return the body's index (0, 1, ... in creation order). Shapes extend +-0.1 along z.
+  int add_disc(float radius, Motion motion, const BodyMaterial& material);
+  int add_box(const Eigen::Vector2f& half_extents, Motion motion, const BodyMaterial& material);
+  // A square frame of 4 walls around an interior of inner_half x inner_half (half sizes).
+  int add_hollow_box(const Eigen::Vector2f& inner_half, float thickness, Motion motion,
+                     const BodyMaterial& material);
+  // The 4 static walls of the arena [-half, half]^2, `thickness` thick, outside it.
+  void add_arena_walls(float half, float thickness);
+
+  int num_bodies() const;
+
+  // Restores a fresh world (see the header comment); every body keeps its last set state.
+  void restart();
+  void set_state(int body, const BodyState& state);
+  BodyState state(int body) const;
+
+  // A force at the body's centre for the next step() only.
+  void apply_force(int body, const Eigen::Vector2f& force);
+  // After every step, |omega| of `body` is clamped to max_speed.
+  void set_max_angular_speed(int body, float max_speed);
+  // One fixed Bullet step: stepSimulation(dt, 0).
+  void step(float dt);
+
+  // The contact force on body a from body b during the last step (sum of the solver's normal
+  // impulses over dt).
+  Eigen::Vector2f contact_force(int a, int b) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace smarl::envs::contact

@@ -1,0 +1,530 @@
+#include "envs/mpe/mpe_vec_env.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "core/errors.h"
+#include "envs/neighbor_grid.h"
+#include "envs/render.h"
+
+namespace smarl::envs::mpe {
+
+namespace {
+constexpr int kStateDim = 4;
+constexpr int kActionDim = 2;
+constexpr int kEdgeDim = 4;
+constexpr int kNodeDim = kStateDim + 3;
+constexpr int kObstacleCol = 4, kGoalCol = 5, kAgentCol = 6;
+// Searches for the nearest agent or obstacle of a cost stop this far beyond the distance where the
+// clipped cost saturates, so that rounding never changes a saturated value.
+constexpr float kReachSlack = 1e-3f;
+constexpr float kInf = std::numeric_limits<float>::infinity();
+
+float norm2(float dx, float dy) { return std::sqrt(dx * dx + dy * dy); }
+}  // namespace
+
+struct MpeVecEnv::Instance {
+  MpeScene scene;
+  std::vector<Eigen::Vector2f> targets;  // reward points
+  int steps = 0;
+  NeighborGrid goal_grid, obstacle_grid;
+  // Derived from the current state by observe().
+  std::vector<Eigen::Vector2f> positions;  // [N]
+  NeighborGrid agent_grid;
+  std::vector<int> neighbor_index;  // [N * Ka]
+  std::vector<int> neighbor_count;  // [N]
+  // [N] distance to the nearest other agent, capped at the distance where every cost using it
+  // saturates (see agent_reach_).
+  std::vector<float> nearest_agent;
+  std::vector<float> nearest_obstacle;  // [N] the same for obstacles
+  std::vector<int> goal_index;          // [N * Kg] when goals are picked per agent
+  std::vector<int> obstacle_index;      // [N * Ko] when obstacles are picked per agent
+  std::vector<int> obstacle_count;      // [N]
+  // Scratch.
+  std::vector<Neighbor> found;
+  std::vector<float> action;  // [N * 2]
+};
+
+struct MpeVecEnv::GraphRows {
+  float* nodes;      // [V,F]
+  int64_t* senders;  // [N,K]
+  float* edges;      // [N,K,E]
+  bool* mask;        // [N,K]
+};
+
+namespace {
+// Where each cost saturates at -1 (or at +1 for connectivity), plus the slack.
+float agent_reach(const MpeParams& p) {
+  float reach = 2.0f * p.car_radius + 0.5f;
+  if (p.connect_radius > 0.0f) reach = std::max(reach, p.connect_radius + 0.5f);
+  return reach + kReachSlack;
+}
+float obstacle_reach(const MpeParams& p) {
+  return p.car_radius + p.obstacle_radius + 0.5f + kReachSlack;
+}
+}  // namespace
+
+MpeVecEnv::MpeVecEnv(std::string id, std::unique_ptr<MpeTask> task, const MpeParams& params,
+                     const EnvBuildOptions& options)
+    : params_(params), task_(std::move(task)), pool_(options.num_threads) {
+  SMARL_CHECK(options.num_envs >= 1, "num_envs must be >= 1, got " << options.num_envs);
+  const int n = params_.num_agents;
+  num_goals_ = task_->num_goals(params_);
+  agent_slots_ = std::min(params_.max_neighbors, n - 1);
+  goal_slots_ = task_->goal_slots() == GoalSlots::kAssigned
+                    ? 1
+                    : std::min(num_goals_, params_.max_neighbors + 1);
+  obstacle_slots_ = std::min(params_.num_obstacles, params_.max_neighbors);
+  const bool connect = params_.connect_radius > 0.0f;
+
+  spec_.id = std::move(id);
+  spec_.num_agents = n;
+  spec_.num_nodes = n + num_goals_ + params_.num_obstacles;
+  spec_.num_slots = agent_slots_ + goal_slots_ + obstacle_slots_;
+  spec_.node_dim = kNodeDim;
+  spec_.edge_dim = kEdgeDim;
+  spec_.action_dim = kActionDim;
+  spec_.num_costs = connect ? 3 : 2;
+  spec_.max_steps = params_.max_steps;
+  spec_.dt = params_.dt;
+  spec_.cost_names = {"agent collisions", "obs collisions"};
+  if (connect) spec_.cost_names.push_back("connectivity");
+
+  node_type_row_.assign(spec_.num_nodes, static_cast<int64_t>(core::NodeType::kObstacle));
+  std::fill(node_type_row_.begin(), node_type_row_.begin() + n,
+            static_cast<int64_t>(core::NodeType::kAgent));
+  std::fill(node_type_row_.begin() + n, node_type_row_.begin() + n + num_goals_,
+            static_cast<int64_t>(task_->goal_type()));
+
+  // Until reset, every env holds a placeholder scene with every point at the origin, so that
+  // cost(), graph() and render_frame() are defined.
+  envs_.resize(options.num_envs);
+  for (auto& env : envs_) {
+    env = std::make_unique<Instance>();
+    env->action.resize(static_cast<size_t>(n) * kActionDim);
+    env->scene.agents.assign(static_cast<size_t>(n) * kStateDim, 0.0f);
+    env->scene.goals.assign(num_goals_, Eigen::Vector2f::Zero());
+    env->scene.obstacles.assign(params_.num_obstacles, Eigen::Vector2f::Zero());
+    set_static(*env);
+    observe(*env);
+  }
+}
+
+MpeVecEnv::~MpeVecEnv() = default;
+
+void MpeVecEnv::set_static(Instance& env) const {
+  env.targets = task_->targets(env.scene.goals, params_);
+  const float cell = std::max(params_.comm_radius, 0.1f);
+  env.goal_grid.build(env.scene.goals, cell);
+  env.obstacle_grid.build(env.scene.obstacles, cell);
+}
+
+void MpeVecEnv::observe(Instance& env) const {
+  const int n = params_.num_agents, n_obs = params_.num_obstacles;
+  env.positions.resize(n);
+  for (int i = 0; i < n; ++i) {
+    env.positions[i] =
+        Eigen::Vector2f(env.scene.agents[i * kStateDim], env.scene.agents[i * kStateDim + 1]);
+  }
+  const float reach = agent_reach(params_);
+  env.agent_grid.build(env.positions, std::max(params_.comm_radius, reach));
+  env.neighbor_index.assign(static_cast<size_t>(n) * agent_slots_, -1);
+  env.neighbor_count.assign(n, 0);
+  env.nearest_agent.assign(n, reach);
+  for (int i = 0; i < n; ++i) {
+    env.agent_grid.k_nearest(env.positions[i], agent_slots_, params_.comm_radius, i, env.found);
+    env.neighbor_count[i] = static_cast<int>(env.found.size());
+    for (size_t t = 0; t < env.found.size(); ++t) {
+      env.neighbor_index[i * agent_slots_ + t] = env.found[t].index;
+    }
+    if (!env.found.empty()) {
+      env.nearest_agent[i] = std::min(env.found[0].distance, reach);
+    } else if (n > 1) {
+      env.agent_grid.k_nearest(env.positions[i], 1, reach, i, env.found);
+      if (!env.found.empty()) env.nearest_agent[i] = env.found[0].distance;
+    }
+  }
+  if (task_->goal_slots() == GoalSlots::kAll && goal_slots_ < num_goals_) {
+    env.goal_index.assign(static_cast<size_t>(n) * goal_slots_, 0);
+    for (int i = 0; i < n; ++i) {
+      env.goal_grid.k_nearest(env.positions[i], goal_slots_, kInf, -1, env.found);
+      for (int t = 0; t < goal_slots_; ++t)
+        env.goal_index[i * goal_slots_ + t] = env.found[t].index;
+    }
+  }
+  const float o_reach = obstacle_reach(params_);
+  env.nearest_obstacle.assign(n, o_reach);
+  if (n_obs > 0) {
+    for (int i = 0; i < n; ++i) {
+      env.obstacle_grid.k_nearest(env.positions[i], 1, o_reach, -1, env.found);
+      if (!env.found.empty()) env.nearest_obstacle[i] = env.found[0].distance;
+    }
+  }
+  if (obstacle_slots_ < n_obs) {
+    const float visible = params_.obstacles_always_visible ? kInf : params_.comm_radius;
+    env.obstacle_index.assign(static_cast<size_t>(n) * obstacle_slots_, -1);
+    env.obstacle_count.assign(n, 0);
+    for (int i = 0; i < n; ++i) {
+      env.obstacle_grid.k_nearest(env.positions[i], obstacle_slots_, visible, -1, env.found);
+      env.obstacle_count[i] = static_cast<int>(env.found.size());
+      for (size_t t = 0; t < env.found.size(); ++t) {
+        env.obstacle_index[i * obstacle_slots_ + t] = env.found[t].index;
+      }
+    }
+  }
+}
+
+float MpeVecEnv::reward_of(Instance& env) const {
+  // reward = -0.01 mean_j d_j - 0.001 mean_j 1[d_j > 0.01] - 0.0001 mean_i |u_i|^2 (spec §0).
+  const int n = params_.num_agents;
+  const auto& targets = env.targets;
+  const int num_targets = static_cast<int>(targets.size());
+  float dist_sum = 0.0f, far_sum = 0.0f;
+  for (int j = 0; j < num_targets; ++j) {
+    float d;
+    if (task_->goal_reward() == GoalReward::kAssigned) {
+      d = norm2(targets[j].x() - env.positions[j].x(), targets[j].y() - env.positions[j].y());
+    } else {
+      env.agent_grid.k_nearest(targets[j], 1, kInf, -1, env.found);
+      d = env.found[0].distance;
+    }
+    dist_sum += d;
+    far_sum += d > params_.dist2goal ? 1.0f : 0.0f;
+  }
+  float action_sum = 0.0f;
+  for (int i = 0; i < n; ++i) {
+    const float ux = env.action[i * 2], uy = env.action[i * 2 + 1];
+    action_sum += ux * ux + uy * uy;
+  }
+  float reward = 0.0f;
+  if (num_targets > 0) {
+    reward -= 0.01f * (dist_sum / num_targets) + 0.001f * (far_sum / num_targets);
+  }
+  reward -= 0.0001f * (action_sum / n);
+  return reward;
+}
+
+void MpeVecEnv::write_cost(const Instance& env, float* cost) const {
+  const int n = params_.num_agents, h = spec_.num_costs;
+  const float r = params_.car_radius;
+  // The reference's margin (spec §0): safe values in [-1, -0.5], unsafe from +0.5.
+  auto margin = [&](float raw) {
+    const float c = std::max(raw <= 0.0f ? raw - 0.5f : raw + 0.5f, -1.0f);
+    return params_.clip_cost_above ? std::min(c, 1.0f) : c;
+  };
+  float h_conn = 0.0f;
+  if (h == 3) {
+    float widest = -kInf;
+    for (int i = 0; i < n; ++i) widest = std::max(widest, env.nearest_agent[i]);
+    h_conn = widest - params_.connect_radius;
+  }
+  for (int i = 0; i < n; ++i) {
+    const float h_agent = 2.0f * r - env.nearest_agent[i];
+    // Without obstacles the reference's value is 0 (-0.5 after the margin).
+    const float h_obs =
+        params_.num_obstacles > 0 ? r + params_.obstacle_radius - env.nearest_obstacle[i] : 0.0f;
+    cost[i * h] = margin(h_agent);
+    cost[i * h + 1] = margin(h_obs);
+    if (h == 3) cost[i * h + 2] = margin(h_conn);
+  }
+}
+
+void MpeVecEnv::write_graph(const Instance& env, const GraphRows& rows) const {
+  const int n = params_.num_agents, g = num_goals_, n_obs = params_.num_obstacles;
+  const int f = kNodeDim, K = spec_.num_slots;
+  const auto& agents = env.scene.agents;
+  // Nodes.
+  std::fill(rows.nodes, rows.nodes + static_cast<size_t>(spec_.num_nodes) * f, 0.0f);
+  for (int i = 0; i < n; ++i) {
+    float* row = rows.nodes + static_cast<size_t>(i) * f;
+    std::copy(&agents[i * kStateDim], &agents[i * kStateDim] + kStateDim, row);
+    row[kAgentCol] = 1.0f;
+  }
+  for (int j = 0; j < g; ++j) {
+    float* row = rows.nodes + static_cast<size_t>(n + j) * f;
+    row[0] = env.scene.goals[j].x();
+    row[1] = env.scene.goals[j].y();
+    row[kGoalCol] = 1.0f;
+  }
+  for (int k = 0; k < n_obs; ++k) {
+    float* row = rows.nodes + static_cast<size_t>(n + g + k) * f;
+    row[0] = env.scene.obstacles[k].x();
+    row[1] = env.scene.obstacles[k].y();
+    row[kObstacleCol] = 1.0f;
+  }
+  // Slots.
+  std::fill(rows.edges, rows.edges + static_cast<size_t>(n) * K * kEdgeDim, 0.0f);
+  for (int i = 0; i < n; ++i) {
+    const float* xi = &agents[i * kStateDim];
+    int64_t* senders = rows.senders + static_cast<size_t>(i) * K;
+    bool* mask = rows.mask + static_cast<size_t>(i) * K;
+    float* edges = rows.edges + static_cast<size_t>(i) * K * kEdgeDim;
+    int slot = 0;
+    for (int t = 0; t < agent_slots_; ++t, ++slot) {
+      const bool valid = t < env.neighbor_count[i];
+      const int j = valid ? env.neighbor_index[i * agent_slots_ + t] : i;
+      senders[slot] = j;
+      mask[slot] = valid;
+      if (valid) {
+        const float* xj = &agents[j * kStateDim];
+        for (int e = 0; e < kEdgeDim; ++e) edges[slot * kEdgeDim + e] = xi[e] - xj[e];
+      }
+    }
+    // [p_i - q, v_i] for a point node q (goal or obstacle).
+    auto point_edge = [&](int s, const Eigen::Vector2f& q) {
+      float* e = &edges[s * kEdgeDim];
+      e[0] = xi[0] - q.x();
+      e[1] = xi[1] - q.y();
+      e[2] = xi[2];
+      e[3] = xi[3];
+    };
+    for (int t = 0; t < goal_slots_; ++t, ++slot) {
+      int goal;
+      if (task_->goal_slots() == GoalSlots::kAssigned) {
+        goal = i;
+      } else if (goal_slots_ == g) {
+        goal = t;
+      } else {
+        goal = env.goal_index[i * goal_slots_ + t];
+      }
+      senders[slot] = n + goal;
+      mask[slot] = true;
+      point_edge(slot, env.scene.goals[goal]);
+    }
+    for (int t = 0; t < obstacle_slots_; ++t, ++slot) {
+      bool valid;
+      int k;
+      if (obstacle_slots_ == n_obs) {
+        k = t;
+        const Eigen::Vector2f& o = env.scene.obstacles[k];
+        valid = params_.obstacles_always_visible ||
+                norm2(xi[0] - o.x(), xi[1] - o.y()) < params_.comm_radius;
+      } else {
+        valid = t < env.obstacle_count[i];
+        k = valid ? env.obstacle_index[i * obstacle_slots_ + t] : -1;
+      }
+      senders[slot] = k >= 0 ? n + g + k : i;
+      mask[slot] = valid;
+      if (valid) point_edge(slot, env.scene.obstacles[k]);
+    }
+  }
+}
+
+core::GraphBatch MpeVecEnv::allocate_graph() const {
+  const int64_t b = num_envs(), v = spec_.num_nodes, n = spec_.num_agents, k = spec_.num_slots;
+  core::GraphBatch graph;
+  graph.nodes = torch::empty({b, v, kNodeDim}, torch::kFloat32);
+  graph.node_type = torch::empty({b, v}, torch::kInt64);
+  graph.senders = torch::empty({b, n, k}, torch::kInt64);
+  graph.edges = torch::empty({b, n, k, kEdgeDim}, torch::kFloat32);
+  graph.mask = torch::empty({b, n, k}, torch::kBool);
+  return graph;
+}
+
+namespace {
+struct GraphPointers {
+  float* nodes;
+  int64_t* node_type;
+  int64_t* senders;
+  float* edges;
+  bool* mask;
+};
+GraphPointers pointers_of(core::GraphBatch& graph) {
+  return {graph.nodes.data_ptr<float>(), graph.node_type.data_ptr<int64_t>(),
+          graph.senders.data_ptr<int64_t>(), graph.edges.data_ptr<float>(),
+          graph.mask.data_ptr<bool>()};
+}
+}  // namespace
+
+core::GraphBatch MpeVecEnv::graph() const {
+  core::GraphBatch graph = allocate_graph();
+  const GraphPointers p = pointers_of(graph);
+  const size_t v = spec_.num_nodes, f = kNodeDim;
+  const size_t nk = static_cast<size_t>(spec_.num_agents) * spec_.num_slots;
+  pool_.parallel_for(num_envs(), [&](int64_t begin, int64_t end, int) {
+    for (int64_t b = begin; b < end; ++b) {
+      std::copy(node_type_row_.begin(), node_type_row_.end(), p.node_type + b * v);
+      write_graph(*envs_[b], GraphRows{p.nodes + b * v * f, p.senders + b * nk,
+                                       p.edges + b * nk * kEdgeDim, p.mask + b * nk});
+    }
+  });
+  return graph;
+}
+
+core::GraphBatch MpeVecEnv::reset(const std::vector<uint64_t>& seeds) {
+  SMARL_CHECK(static_cast<int>(seeds.size()) == num_envs(),
+              "reset needs " << num_envs() << " seeds, got " << seeds.size());
+  pool_.parallel_for(num_envs(), [&](int64_t begin, int64_t end, int) {
+    for (int64_t b = begin; b < end; ++b) {
+      core::Rng rng(seeds[b]);
+      Instance& env = *envs_[b];
+      env.scene = task_->reset(rng, params_);
+      set_static(env);
+      env.steps = 0;
+      observe(env);
+    }
+  });
+  return graph();
+}
+
+void MpeVecEnv::set_scene(int env_index, const MpeScene& scene) {
+  SMARL_CHECK(env_index >= 0 && env_index < num_envs(), "env index " << env_index);
+  const size_t n = params_.num_agents;
+  SMARL_CHECK(scene.agents.size() == n * kStateDim,
+              "scene.agents needs " << n * kStateDim << " values, got " << scene.agents.size());
+  SMARL_CHECK(static_cast<int>(scene.goals.size()) == num_goals_,
+              "scene.goals needs " << num_goals_ << " points, got " << scene.goals.size());
+  SMARL_CHECK(static_cast<int>(scene.obstacles.size()) == params_.num_obstacles,
+              "scene.obstacles needs " << params_.num_obstacles << " centres, got "
+                                       << scene.obstacles.size());
+  Instance& env = *envs_[env_index];
+  env.scene = scene;
+  set_static(env);
+  env.steps = 0;
+  observe(env);
+}
+
+const MpeScene& MpeVecEnv::scene(int env_index) const {
+  SMARL_CHECK(env_index >= 0 && env_index < num_envs(), "env index " << env_index);
+  return envs_[env_index]->scene;
+}
+
+const std::vector<Eigen::Vector2f>& MpeVecEnv::targets(int env_index) const {
+  SMARL_CHECK(env_index >= 0 && env_index < num_envs(), "env index " << env_index);
+  return envs_[env_index]->targets;
+}
+
+StepResult MpeVecEnv::step(const torch::Tensor& actions) {
+  const int64_t b_count = num_envs(), n = spec_.num_agents, h = spec_.num_costs;
+  SMARL_CHECK(actions.dim() == 3 && actions.size(0) == b_count && actions.size(1) == n &&
+                  actions.size(2) == kActionDim,
+              "actions must be [" << b_count << "," << n << "," << kActionDim << "], got "
+                                  << actions.sizes());
+  const torch::Tensor a = actions.to(torch::kCPU, torch::kFloat32).contiguous();
+  const float* action_ptr = a.data_ptr<float>();
+  StepResult result;
+  result.graph = allocate_graph();
+  result.reward = torch::empty({b_count}, torch::kFloat32);
+  result.cost = torch::empty({b_count, n, h}, torch::kFloat32);
+  result.done = torch::empty({b_count}, torch::kBool);
+  float* reward = result.reward.data_ptr<float>();
+  float* cost = result.cost.data_ptr<float>();
+  bool* done = result.done.data_ptr<bool>();
+  const GraphPointers p = pointers_of(result.graph);
+  const size_t v = spec_.num_nodes, f = kNodeDim;
+  const size_t nk = static_cast<size_t>(n) * spec_.num_slots;
+  const MpeParams& q = params_;
+  pool_.parallel_for(b_count, [&](int64_t begin, int64_t end, int) {
+    for (int64_t b = begin; b < end; ++b) {
+      Instance& env = *envs_[b];
+      const float* in = action_ptr + b * n * kActionDim;
+      for (int64_t k = 0; k < n * kActionDim; ++k) env.action[k] = std::clamp(in[k], -1.0f, 1.0f);
+      // Reward and cost of the pre-step state (spec §0).
+      reward[b] = reward_of(env);
+      write_cost(env, cost + b * n * h);
+      // p' = p + v dt, v' = v + 10 u dt (old velocity in the position update), then the state
+      // clipped to x in [0, A], y in [0, y_limit], |vx|, |vy| <= 1 (spec §7.1). No collisions.
+      for (int64_t i = 0; i < n; ++i) {
+        float* x = &env.scene.agents[i * kStateDim];
+        const float* u = &env.action[i * kActionDim];
+        const float vx = x[2], vy = x[3];
+        x[0] = std::clamp(x[0] + vx * q.dt, 0.0f, q.area_size);
+        x[1] = std::clamp(x[1] + vy * q.dt, 0.0f, q.y_limit);
+        x[2] = std::clamp(vx + (q.accel_gain * u[0]) * q.dt, -q.max_speed, q.max_speed);
+        x[3] = std::clamp(vy + (q.accel_gain * u[1]) * q.dt, -q.max_speed, q.max_speed);
+      }
+      ++env.steps;
+      done[b] = env.steps >= q.max_steps;
+      observe(env);
+      std::copy(node_type_row_.begin(), node_type_row_.end(), p.node_type + b * v);
+      write_graph(env, GraphRows{p.nodes + b * v * f, p.senders + b * nk,
+                                 p.edges + b * nk * kEdgeDim, p.mask + b * nk});
+    }
+  });
+  return result;
+}
+
+torch::Tensor MpeVecEnv::cost() const {
+  const int64_t n = spec_.num_agents, h = spec_.num_costs;
+  torch::Tensor out = torch::empty({static_cast<int64_t>(num_envs()), n, h}, torch::kFloat32);
+  float* ptr = out.data_ptr<float>();
+  pool_.parallel_for(num_envs(), [&](int64_t begin, int64_t end, int) {
+    for (int64_t b = begin; b < end; ++b) write_cost(*envs_[b], ptr + b * n * h);
+  });
+  return out;
+}
+
+Frame MpeVecEnv::render_frame(int env_index) const {
+  SMARL_CHECK(env_index >= 0 && env_index < num_envs(), "env index " << env_index);
+  const Instance& env = *envs_[env_index];
+  const int n = params_.num_agents, h = spec_.num_costs, n_obs = params_.num_obstacles;
+  std::vector<float> cost(static_cast<size_t>(n) * h);
+  write_cost(env, cost.data());
+
+  RenderScene scene;
+  scene.area_size = params_.area_size;
+  for (const auto& o : env.scene.obstacles) {
+    scene.discs.push_back({o, params_.obstacle_radius, kObstacleColor, ""});
+  }
+  // Graph edges: green into goals, grey otherwise (as the reference's render_mpe).
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector2f& p = env.positions[i];
+    for (int t = 0; t < env.neighbor_count[i]; ++t) {
+      scene.segments.push_back(
+          {p, env.positions[env.neighbor_index[i * agent_slots_ + t]], kEdgeColor});
+    }
+    for (int t = 0; t < goal_slots_; ++t) {
+      int goal = t;
+      if (task_->goal_slots() == GoalSlots::kAssigned)
+        goal = i;
+      else if (goal_slots_ < num_goals_)
+        goal = env.goal_index[i * goal_slots_ + t];
+      scene.segments.push_back({p, env.scene.goals[goal], kGoalEdgeColor});
+    }
+    if (obstacle_slots_ == n_obs) {
+      for (const auto& o : env.scene.obstacles) {
+        if (params_.obstacles_always_visible || (p - o).norm() < params_.comm_radius)
+          scene.segments.push_back({p, o, kEdgeColor});
+      }
+    } else {
+      for (int t = 0; t < env.obstacle_count[i]; ++t) {
+        scene.segments.push_back(
+            {p, env.scene.obstacles[env.obstacle_index[i * obstacle_slots_ + t]], kEdgeColor});
+      }
+    }
+  }
+  for (const auto& g : env.scene.goals) {
+    scene.discs.push_back({g, params_.car_radius, kGoalColor, ""});
+  }
+  // Reward points that are not goal nodes (the formation circle, the line) as small dots.
+  if (task_->goal_type() == core::NodeType::kLandmark) {
+    for (const auto& t : env.targets) scene.points.push_back({t, kGoalEdgeColor});
+  }
+  std::vector<int> unsafe;
+  std::vector<float> max_cost(h, -1.0f);
+  for (int i = 0; i < n; ++i) {
+    bool is_unsafe = false;
+    for (int m = 0; m < h; ++m) {
+      is_unsafe = is_unsafe || cost[i * h + m] > 0.0f;
+      max_cost[m] = std::max(max_cost[m], cost[i * h + m]);
+    }
+    if (is_unsafe) unsafe.push_back(i);
+    scene.discs.push_back({env.positions[i], params_.car_radius,
+                           is_unsafe ? kUnsafeAgentColor : kAgentColor, std::to_string(i)});
+  }
+  std::ostringstream top_left, top_right;
+  top_left.precision(3);
+  top_left << "Cost: agent " << max_cost[0] << ", obs " << max_cost[1];
+  if (h == 3) top_left << ", conn " << max_cost[2];
+  top_left << "  step " << env.steps;
+  top_right << "Unsafe: [";
+  for (size_t u = 0; u < unsafe.size(); ++u) top_right << (u ? ", " : "") << unsafe[u];
+  top_right << "]";
+  scene.text_top_left = top_left.str();
+  scene.text_top_right = top_right.str();
+  return render_scene(scene);
+}
+
+}  // namespace smarl::envs::mpe
