@@ -1,8 +1,13 @@
 add_library(smarl_algos
   advantage.cc
   builtin_algos.cc
+  constraint_value.cc
+  crpo/crpo.cc
   dec_ocp_gae.cc
   dgppo/dgppo.cc
+  hcbfcrpo/hcbfcrpo.cc
+  informarl/informarl.cc
+  informarl_lagr/informarl_lagr.cc
   network_optimizer.cc
   on_policy_core.cc
   rollout.cc

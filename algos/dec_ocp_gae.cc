@@ -6,6 +6,24 @@
 
 namespace smarl::algos {
 
+torch::Tensor compute_lambda_return(const torch::Tensor& stage_cost, const torch::Tensor& vl,
+                                    const GaeConfig& config) {
+  SMARL_CHECK(stage_cost.dim() == 2, "stage_cost must be [B,T], got " << stage_cost.sizes());
+  const int64_t B = stage_cost.size(0), T = stage_cost.size(1);
+  SMARL_CHECK(vl.sizes() == torch::IntArrayRef({B, T + 1}), "vl must be [B,T+1], got " << vl.sizes());
+  torch::NoGradGuard no_grad;
+  const double gamma = config.gamma, lambda = config.lambda;
+  torch::Tensor ql = torch::empty({B, T}, stage_cost.options());
+  torch::Tensor next = stage_cost.select(1, T - 1) + gamma * vl.select(1, T);
+  ql.select(1, T - 1).copy_(next);
+  for (int64_t t = T - 2; t >= 0; --t) {
+    next = stage_cost.select(1, t) +
+           gamma * ((1.0 - lambda) * vl.select(1, t + 1) + lambda * next);
+    ql.select(1, t).copy_(next);
+  }
+  return ql;
+}
+
 DecOcpTargets compute_dec_ocp_gae(const torch::Tensor& costs, const torch::Tensor& stage_cost,
                                   const torch::Tensor& vh, const torch::Tensor& vl,
                                   const GaeConfig& config) {
@@ -19,15 +37,7 @@ DecOcpTargets compute_dec_ocp_gae(const torch::Tensor& costs, const torch::Tenso
   torch::NoGradGuard no_grad;
   const double gamma = config.gamma, lambda = config.lambda;
 
-  // Stage cost: the λ-return recursion, equal to the closed form above.
-  torch::Tensor ql = torch::empty({B, T}, stage_cost.options());
-  torch::Tensor next = stage_cost.select(1, T - 1) + gamma * vl.select(1, T);
-  ql.select(1, T - 1).copy_(next);
-  for (int64_t t = T - 2; t >= 0; --t) {
-    next = stage_cost.select(1, t) +
-           gamma * ((1.0 - lambda) * vl.select(1, t + 1) + lambda * next);
-    ql.select(1, t).copy_(next);
-  }
+  const torch::Tensor ql = compute_lambda_return(stage_cost, vl, config);
 
   // Constraint value: rows[:, j] is the running k-step target bootstrapped at time T - j.
   torch::Tensor qh = torch::empty({B, T, N, H}, costs.options());

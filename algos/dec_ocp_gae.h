@@ -23,6 +23,11 @@ struct DecOcpTargets {
   torch::Tensor ql;  // [B,T] stage-cost value targets (λ-returns)
 };
 
+// The stage-cost part alone (what InforMARL needs): the λ-return Ql [B,T] of stage_cost [B,T]
+// bootstrapped on vl [B,T+1], with the O(T) recursion Ql(t) = l_t + γ[(1−λ)Vl(t+1) + λQl(t+1)].
+torch::Tensor compute_lambda_return(const torch::Tensor& stage_cost, const torch::Tensor& vl,
+                                    const GaeConfig& config);
+
 // costs      [B,T,N,H]  h(x_t) per agent and cost component
 // stage_cost [B,T]      l_t, the cost to minimise (−reward, plus any penalty)
 // vh         [B,T+1,N,H] constraint values of x_0..x_T

@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "core/errors.h"
+
 namespace smarl::algos {
 
 NetworkOptimizer::NetworkOptimizer(std::vector<torch::Tensor> parameters,
@@ -40,6 +42,13 @@ OptimizerStepInfo NetworkOptimizer::step() {
   adam_.step();
   ++steps_taken_;
   return info;
+}
+
+void NetworkOptimizer::check_non_finite_streak(const std::string& network) const {
+  if (skipped_in_a_row_ >= kMaxNonFiniteStreak) {
+    throw core::Error("training stopped: " + std::to_string(skipped_in_a_row_) +
+                      " consecutive " + network + " updates had non-finite gradients");
+  }
 }
 
 }  // namespace smarl::algos

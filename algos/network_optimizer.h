@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include <torch/torch.h>
@@ -31,6 +32,9 @@ class NetworkOptimizer {
   int64_t steps_taken() const { return steps_taken_; }
   int64_t skipped_total() const { return skipped_total_; }
   int64_t skipped_in_a_row() const { return skipped_in_a_row_; }
+  // Stops the run (core::Error naming `network`) after kMaxNonFiniteStreak skipped steps in a row.
+  void check_non_finite_streak(const std::string& network) const;
+  static constexpr int64_t kMaxNonFiniteStreak = 20;
   torch::optim::Adam& adam() { return adam_; }
   const std::vector<torch::Tensor>& parameters() const { return parameters_; }
 

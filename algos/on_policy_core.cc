@@ -5,15 +5,13 @@
 #include <filesystem>
 #include <fstream>
 
+#include "algos/advantage.h"
 #include "core/atomic_file.h"
 #include "core/errors.h"
 
 namespace smarl::algos {
 
 namespace {
-// Consecutive skipped (non-finite) updates after which a run stops.
-constexpr int64_t kMaxNonFiniteStreak = 20;
-
 torch::Tensor batch_major(const torch::Tensor& time_major) { return time_major.transpose(0, 1); }
 
 void save_generator(const torch::Generator& generator, const std::string& path) {
@@ -25,6 +23,14 @@ void load_generator(torch::Generator& generator, const std::string& path) {
   generator.set_state(state);
 }
 }  // namespace
+
+void require_checkpoint_files(const std::string& dir, const std::vector<std::string>& files) {
+  for (const auto& name : files) {
+    if (!std::filesystem::exists(dir + "/" + name)) {
+      throw core::CheckpointError(dir + ": checkpoint has no " + name);
+    }
+  }
+}
 
 core::GraphBatch on_device(const core::GraphBatch& graph, const torch::Device& device) {
   return graph.nodes.device() == device ? graph : graph.to(device);
@@ -136,6 +142,23 @@ torch::Tensor OnPolicyCore::scan_vl(const Rollout& rollout) {
   return batch_major(out.value).to(torch::kCPU);  // [B,T+1]
 }
 
+CostAdvantage OnPolicyCore::cost_advantage(const Rollout& rollout, const torch::Tensor& stage_cost) {
+  torch::NoGradGuard no_grad;
+  CostAdvantage out;
+  out.vl = scan_vl(rollout);
+  out.ql = compute_lambda_return(stage_cost, out.vl, gae_config());
+  out.normalized = normalize_over_time(out.ql - out.vl.narrow(1, 0, rollout.steps));
+  return out;
+}
+
+torch::Tensor OnPolicyCore::full_episode_log_probs(const Rollout& rollout) {
+  torch::NoGradGuard no_grad;
+  const auto out = actor_->evaluate_sequence(
+      on_device(rollout.graphs, device()), rollout.steps, rollout.actions.to(device()),
+      initial_state(rollout.num_envs, rollout.actions.size(2)), /*chunk_len=*/0, nullptr);
+  return batch_major(out.log_prob).to(torch::kCPU);  // [B,T,N]
+}
+
 int64_t OnPolicyCore::chunk_len(int64_t steps) const {
   // The reference splits T into T // rnn_step equal chunks.
   const int64_t chunks = std::max<int64_t>(1, steps / config_.rnn_step);
@@ -217,12 +240,8 @@ void OnPolicyCore::update_policy(const Rollout& mb, const torch::Tensor& advanta
 }
 
 void OnPolicyCore::check_non_finite_streak() const {
-  for (const auto* optimizer : {actor_optimizer_.get(), vl_optimizer_.get()}) {
-    if (optimizer->skipped_in_a_row() >= kMaxNonFiniteStreak) {
-      throw core::Error("training stopped: " + std::to_string(optimizer->skipped_in_a_row()) +
-                        " consecutive updates had non-finite gradients");
-    }
-  }
+  actor_optimizer_->check_non_finite_streak("policy");
+  vl_optimizer_->check_non_finite_streak("Vl");
 }
 
 std::vector<torch::Tensor> OnPolicyCore::parameters() const {
@@ -243,12 +262,8 @@ void OnPolicyCore::save(const std::string& dir) const {
 }
 
 void OnPolicyCore::load(const std::string& dir) {
-  for (const char* name : {"actor.pt", "Vl.pt", "actor_optimizer.pt", "Vl_optimizer.pt",
-                           "action_generator.pt", "minibatch_rng.json"}) {
-    if (!std::filesystem::exists(dir + "/" + name)) {
-      throw core::CheckpointError(dir + ": checkpoint has no " + name);
-    }
-  }
+  require_checkpoint_files(dir, {"actor.pt", "Vl.pt", "actor_optimizer.pt", "Vl_optimizer.pt",
+                                 "action_generator.pt", "minibatch_rng.json"});
   try {
     torch::load(actor_, dir + "/actor.pt");
     torch::load(vl_, dir + "/Vl.pt");

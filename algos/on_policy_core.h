@@ -12,6 +12,7 @@
 #include <torch/torch.h>
 
 #include "algos/algorithm.h"
+#include "algos/dec_ocp_gae.h"
 #include "algos/network_optimizer.h"
 #include "algos/on_policy_config.h"
 #include "algos/ppo_loss.h"
@@ -21,6 +22,13 @@
 #include "models/policy.h"
 
 namespace smarl::algos {
+
+// The performance half of every algorithm's advantage (spec §3.2 steps 1-4).
+struct CostAdvantage {
+  torch::Tensor vl;          // [B,T+1] Vl(x_0..x_T), full-episode recurrence
+  torch::Tensor ql;          // [B,T] λ-return targets of Vl
+  torch::Tensor normalized;  // [B,T] Â_l = Ql − Vl normalised per env row over time; larger = worse
+};
 
 class OnPolicyCore {
  public:
@@ -45,6 +53,13 @@ class OnPolicyCore {
 
   // Vl(x_0..x_T) from a zero state over the whole episode: [B,T+1] (batch-major).
   torch::Tensor scan_vl(const Rollout& rollout);
+
+  GaeConfig gae_config() const { return GaeConfig{config_.gamma, config_.gae_lambda}; }
+  // Vl scan, λ-returns of `stage_cost` [B,T] and the normalised Â_l (no gradients).
+  CostAdvantage cost_advantage(const Rollout& rollout, const torch::Tensor& stage_cost);
+  // log π(a_t) [B,T,N] of the stored actions under the current policy, the recurrence run over the
+  // whole episode from a zero state (the Lagrange multiplier's ratio, spec §3.3); no gradients.
+  torch::Tensor full_episode_log_probs(const Rollout& rollout);
 
   // Groups of env indices for one epoch: a permutation of 0..B-1 split into B / (batch_size / T)
   // equal groups of whole episodes (spec §6.16); B must be a multiple of batch_size / T.
@@ -77,6 +92,9 @@ class OnPolicyCore {
   torch::Generator action_generator_;  // stochastic actions of the training rollouts
   core::Rng minibatch_rng_;            // env permutations of the epochs
 };
+
+// Throws CheckpointError naming the first of `files` missing from checkpoint folder `dir`.
+void require_checkpoint_files(const std::string& dir, const std::vector<std::string>& files);
 
 // Copies a GraphBatch of a rollout to `device` (a no-op on the CPU).
 core::GraphBatch on_device(const core::GraphBatch& graph, const torch::Device& device);

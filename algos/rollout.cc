@@ -39,6 +39,7 @@ Rollout Rollout::select_envs(const torch::Tensor& env_index) const {
   out.rnn_states = select_dim1(rnn_states, index);
   out.rewards = select_dim1(rewards, index);
   out.costs = select_dim1(costs, index);
+  out.final_costs = final_costs.defined() ? final_costs.index_select(0, index) : final_costs;
   out.log_probs = select_dim1(log_probs, index);
   return out;
 }
@@ -115,6 +116,7 @@ Rollout collect_rollout(envs::VecEnv& env, const std::vector<uint64_t>& seeds,
   }
   if (options.observer) options.observer(env, T);
   r.final_graph = graph.clone();
+  r.final_costs = env.cost().clone();
   return r;
 }
 

@@ -23,6 +23,7 @@ struct Rollout {
   torch::Tensor rnn_states;      // [T,B,N,L,C,W] the actor's state (see StoredState)
   torch::Tensor rewards;         // [T,B] reward of (x_t, a_t)
   torch::Tensor costs;           // [T,B,N,H] h(x_t)
+  torch::Tensor final_costs;     // [B,N,H] h(x_T) (the hand-crafted CBF's bootstrap)
   torch::Tensor log_probs;       // [T,B,N] log π(a_t) at collection (undefined when deterministic)
 
   // The rows of envs `env_index` ([M] int64), every step: a minibatch of whole episodes.

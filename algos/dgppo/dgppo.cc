@@ -9,18 +9,11 @@
 
 namespace smarl::algos {
 
-namespace {
-PiecewiseConstantSchedule make_cbf_schedule(const DgppoConfig& config, int64_t total) {
-  return config.cbf_schedule
-             ? PiecewiseConstantSchedule::half_and_three_quarters(config.cbf_weight, total, 2.0)
-             : PiecewiseConstantSchedule(config.cbf_weight);
-}
-}  // namespace
 
 Dgppo::Dgppo(const DgppoConfig& config, const AlgoContext& context)
     : config_(config),
       core_(config.common, context),
-      cbf_weight_(make_cbf_schedule(config, context.total_iterations)) {
+      cbf_weight_(make_cbf_weight_schedule(config, context.total_iterations)) {
   models::AgentValueConfig vh_config;
   vh_config.gnn = models::GnnConfig::with_layers(config.Vh_gnn_layers);
   // DGPPO's Vh has a one-layer GRU fed the actor's carry (spec §1.7), or none with use_rnn off.
@@ -71,27 +64,26 @@ core::MetricsRow Dgppo::update(const Rollout& rollout, int64_t iteration, envs::
   const Rollout det = core_.collect_deterministic(env, det_seeds);
   SMARL_CHECK(det.num_envs == B && det.steps == T, "the deterministic rollout must match the batch");
 
-  const GaeConfig gae{config_.common.gamma, config_.common.gae_lambda};
+  const GaeConfig gae = core_.gae_config();
   const CbfConditionConfig cbf{config_.alpha, config_.cbf_eps, env.spec().dt};
   const double weight = cbf_weight_.value(iteration);
   core::MetricsRow row;
   for (int epoch = 0; epoch < config_.common.epoch_ppo; ++epoch) {
-    torch::Tensor vl, ql, advantage, qh_det;
+    torch::Tensor advantage, qh_det;
     double safe_data = 0.0;
+    const CostAdvantage cost = core_.cost_advantage(rollout, -rollout.rewards.transpose(0, 1));
+    const auto& ql = cost.ql;  // [B,T]
     {
       torch::NoGradGuard no_grad;
-      vl = core_.scan_vl(rollout);                       // [B,T+1]
       const auto vh = barrier_values(rollout).to(torch::kCPU);  // [B,T+1,N,H]
-      const auto costs = rollout.costs.transpose(0, 1);  // [B,T,N,H]
-      const auto stage_cost = -rollout.rewards.transpose(0, 1);  // [B,T]
-      ql = compute_dec_ocp_gae(costs, stage_cost, vh, vl, gae).ql;
-      const auto a_l = normalize_over_time(ql - vl.narrow(1, 0, T));
-      const auto merged = cbf_advantage(a_l, vh, weight, cbf);
+      const auto merged = cbf_advantage(cost.normalized, vh, weight, cbf);
       advantage = merged.advantage;  // [B,T,N]
       safe_data = merged.safe_fraction;
+      // Vh targets on the deterministic rollout (its Ql, bootstrapped on the stochastic Vl as
+      // in the reference, is discarded).
       const auto vh_det = barrier_values(det).to(torch::kCPU);
       qh_det = compute_dec_ocp_gae(det.costs.transpose(0, 1), -det.rewards.transpose(0, 1), vh_det,
-                                   vl, gae)
+                                   cost.vl, gae)
                    .qh;  // [B,T,N,H]
     }
     for (const auto& index : core_.minibatches(B, T)) {
@@ -118,9 +110,7 @@ core::MetricsRow Dgppo::update(const Rollout& rollout, int64_t iteration, envs::
   }
   row.set("cbf_weight", weight);
   core_.check_non_finite_streak();
-  if (vh_optimizer_->skipped_in_a_row() >= 20) {
-    throw core::Error("training stopped: 20 consecutive Vh updates had non-finite gradients");
-  }
+  vh_optimizer_->check_non_finite_streak("Vh");
   return row;
 }
 
@@ -140,11 +130,7 @@ void Dgppo::save(const std::string& dir) const {
 
 void Dgppo::load(const std::string& dir) {
   core_.load(dir);
-  for (const char* name : {"Vh.pt", "Vh_optimizer.pt", "dgppo_state.json"}) {
-    if (!std::filesystem::exists(dir + "/" + name)) {
-      throw core::CheckpointError(dir + ": checkpoint has no " + name);
-    }
-  }
+  require_checkpoint_files(dir, {"Vh.pt", "Vh_optimizer.pt", "dgppo_state.json"});
   try {
     torch::load(vh_, dir + "/Vh.pt");
     torch::load(vh_optimizer_->adam(), dir + "/Vh_optimizer.pt");

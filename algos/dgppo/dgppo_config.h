@@ -3,6 +3,7 @@
 #pragma once
 
 #include "algos/on_policy_config.h"
+#include "algos/schedule.h"
 
 namespace smarl::algos {
 
@@ -26,5 +27,13 @@ struct DgppoConfig {
     v("cbf_schedule", cbf_schedule);
   }
 };
+
+// The CBF weight over the iterations: ×2 at 50% and ×2 again at 75% with cbf_schedule, else constant.
+inline PiecewiseConstantSchedule make_cbf_weight_schedule(const DgppoConfig& config,
+                                                          int64_t total_iterations) {
+  return config.cbf_schedule ? PiecewiseConstantSchedule::half_and_three_quarters(
+                                   config.cbf_weight, total_iterations, 2.0)
+                             : PiecewiseConstantSchedule(config.cbf_weight);
+}
 
 }  // namespace smarl::algos

@@ -1,0 +1,51 @@
+#include "algos/hcbfcrpo/hcbfcrpo.h"
+
+#include "algos/advantage.h"
+#include "core/errors.h"
+
+namespace smarl::algos {
+
+torch::Tensor hand_crafted_barrier(const Rollout& rollout) {
+  SMARL_CHECK(rollout.final_costs.defined(), "the rollout has no final costs h(x_T)");
+  return torch::cat({rollout.costs, rollout.final_costs.unsqueeze(0)}).transpose(0, 1);
+}
+
+Hcbfcrpo::Hcbfcrpo(const DgppoConfig& config, const AlgoContext& context)
+    : config_(config),
+      core_(config.common, context),
+      cbf_weight_(make_cbf_weight_schedule(config, context.total_iterations)) {}
+
+Rollout Hcbfcrpo::collect(envs::VecEnv& env, const std::vector<uint64_t>& seeds) {
+  return core_.collect(env, seeds);
+}
+
+PolicyFn Hcbfcrpo::eval_policy(bool stochastic, torch::Generator generator) {
+  return core_.eval_policy(stochastic, generator);
+}
+
+torch::Tensor Hcbfcrpo::initial_state(int64_t num_envs, int64_t num_agents) const {
+  return core_.initial_state(num_envs, num_agents);
+}
+
+core::MetricsRow Hcbfcrpo::update(const Rollout& rollout, int64_t iteration, envs::VecEnv& env) {
+  const int64_t T = rollout.steps, B = rollout.num_envs;
+  const CbfConditionConfig cbf{config_.alpha, config_.cbf_eps, env.spec().dt};
+  const double weight = cbf_weight_.value(iteration);
+  const auto barrier = hand_crafted_barrier(rollout);  // [B,T+1,N,H]
+  core::MetricsRow row;
+  for (int epoch = 0; epoch < config_.common.epoch_ppo; ++epoch) {
+    const CostAdvantage cost = core_.cost_advantage(rollout, -rollout.rewards.transpose(0, 1));
+    const CbfAdvantage merged = cbf_advantage(cost.normalized, barrier, weight, cbf);
+    for (const auto& index : core_.minibatches(B, T)) {
+      const Rollout mb = rollout.select_envs(index);
+      core_.update_vl(mb, cost.ql.index_select(0, index), row);
+      core_.update_policy(mb, merged.advantage.index_select(0, index), row);
+    }
+    row.set("eval/safe_data", merged.safe_fraction);
+  }
+  row.set("cbf_weight", weight);
+  core_.check_non_finite_streak();
+  return row;
+}
+
+}  // namespace smarl::algos

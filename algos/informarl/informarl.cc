@@ -1,0 +1,62 @@
+#include "algos/informarl/informarl.h"
+
+#include "core/errors.h"
+
+namespace smarl::algos {
+
+torch::Tensor penalized_stage_cost(const torch::Tensor& rewards, const torch::Tensor& costs,
+                                   double weight) {
+  SMARL_CHECK(costs.dim() == 4 && rewards.sizes() == costs.sizes().slice(0, 2),
+              "rewards [B,T] and costs [B,T,N,H] expected, got " << rewards.sizes() << " and "
+                                                                 << costs.sizes());
+  auto stage_cost = -rewards;
+  if (weight != 0.0) stage_cost = stage_cost + weight * torch::relu(costs).sum({2, 3});
+  return stage_cost;
+}
+
+namespace {
+PiecewiseConstantSchedule make_cost_schedule(const InformarlConfig& config, int64_t total) {
+  return config.cost_schedule
+             ? PiecewiseConstantSchedule::half_and_three_quarters(config.cost_weight, total, 5.0)
+             : PiecewiseConstantSchedule(config.cost_weight);
+}
+}  // namespace
+
+Informarl::Informarl(const InformarlConfig& config, const AlgoContext& context)
+    : config_(config),
+      core_(config.common, context),
+      cost_weight_(make_cost_schedule(config, context.total_iterations)) {}
+
+Rollout Informarl::collect(envs::VecEnv& env, const std::vector<uint64_t>& seeds) {
+  return core_.collect(env, seeds);
+}
+
+PolicyFn Informarl::eval_policy(bool stochastic, torch::Generator generator) {
+  return core_.eval_policy(stochastic, generator);
+}
+
+torch::Tensor Informarl::initial_state(int64_t num_envs, int64_t num_agents) const {
+  return core_.initial_state(num_envs, num_agents);
+}
+
+core::MetricsRow Informarl::update(const Rollout& rollout, int64_t iteration, envs::VecEnv&) {
+  const int64_t T = rollout.steps, B = rollout.num_envs, N = rollout.costs.size(2);
+  const double weight = cost_weight_.value(iteration);
+  core::MetricsRow row;
+  for (int epoch = 0; epoch < config_.common.epoch_ppo; ++epoch) {
+    const auto stage_cost = penalized_stage_cost(rollout.rewards.transpose(0, 1),
+                                                 rollout.costs.transpose(0, 1), weight);
+    const CostAdvantage cost = core_.cost_advantage(rollout, stage_cost);
+    const auto advantage = (-cost.normalized).unsqueeze(-1).expand({B, T, N});  // [B,T,N]
+    for (const auto& index : core_.minibatches(B, T)) {
+      const Rollout mb = rollout.select_envs(index);
+      core_.update_vl(mb, cost.ql.index_select(0, index), row);
+      core_.update_policy(mb, advantage.index_select(0, index), row);
+    }
+  }
+  row.set("cost_weight", weight);
+  core_.check_non_finite_streak();
+  return row;
+}
+
+}  // namespace smarl::algos

@@ -1,0 +1,115 @@
+// The baselines' advantages and updates on hand-built batches (values worked out by hand in the
+// comments).
+#include <gtest/gtest.h>
+
+#include "algos/crpo/crpo.h"
+#include "algos/dec_ocp_gae.h"
+#include "algos/hcbfcrpo/hcbfcrpo.h"
+#include "algos/informarl/informarl.h"
+#include "algos/informarl_lagr/informarl_lagr.h"
+
+namespace smarl::algos {
+namespace {
+
+torch::Tensor t64(std::vector<double> values, std::vector<int64_t> shape) {
+  return torch::tensor(values, torch::kFloat64).reshape(shape);
+}
+
+// 1 env, 2 steps, 2 agents, 2 costs. The penalty sums max(h, 0) over agents and components:
+//   t0: h = [[0.5, -0.7], [0.25, -1.0]] -> 0.75; t1: h = [[-0.5, -0.5], [-0.6, 1.0]] -> 1.0.
+TEST(Informarl, PenaltyAddsWeightedSumOfPositiveCosts) {
+  const auto rewards = t64({-0.1, -0.2}, {1, 2});
+  const auto costs = t64({0.5, -0.7, 0.25, -1.0, -0.5, -0.5, -0.6, 1.0}, {1, 2, 2, 2});
+  const auto off = penalized_stage_cost(rewards, costs, 0.0);
+  EXPECT_NEAR(off[0][0].item<double>(), 0.1, 1e-12);
+  EXPECT_NEAR(off[0][1].item<double>(), 0.2, 1e-12);
+  const auto on = penalized_stage_cost(rewards, costs, 2.0);
+  EXPECT_NEAR(on[0][0].item<double>(), 0.1 + 2.0 * 0.75, 1e-12);
+  EXPECT_NEAR(on[0][1].item<double>(), 0.2 + 2.0 * 1.0, 1e-12);
+}
+
+TEST(Informarl, LambdaReturnMatchesTheDecOcpGaeStageCostPart) {
+  torch::manual_seed(3);
+  const auto stage = torch::rand({3, 5}, torch::kFloat64);
+  const auto vl = torch::rand({3, 6}, torch::kFloat64);
+  const GaeConfig gae{0.9, 0.8};
+  const auto ql = compute_lambda_return(stage, vl, gae);
+  // T = 1 by hand: Ql = l + γ·Vl(T).
+  const auto one = compute_lambda_return(t64({0.3}, {1, 1}), t64({0.0, 2.0}, {1, 2}), gae);
+  EXPECT_NEAR(one[0][0].item<double>(), 0.3 + 0.9 * 2.0, 1e-12);
+  // Two steps: Ql(0) = l0 + γ[(1−λ)Vl(1) + λ(l1 + γVl(2))].
+  const auto two = compute_lambda_return(t64({0.3, 0.5}, {1, 2}), t64({0.0, 1.0, 2.0}, {1, 3}), gae);
+  EXPECT_NEAR(two[0][0].item<double>(), 0.3 + 0.9 * (0.2 * 1.0 + 0.8 * (0.5 + 0.9 * 2.0)), 1e-12);
+  const auto full = compute_dec_ocp_gae(torch::zeros({3, 5, 1, 1}, torch::kFloat64), stage,
+                                        torch::zeros({3, 6, 1, 1}, torch::kFloat64), vl, gae);
+  EXPECT_TRUE(torch::allclose(ql, full.ql, 0, 1e-12));
+}
+
+// λ = [[1, 3], [0, 2]]; Â_h(t=0) = [[0.4, -0.2], [1.0, 0.5]], Â_l(0) = 0.6:
+//   agent 0: −0.6 − (1·0.4 + 3·(−0.2))/2 = −0.6 + 0.1 = −0.5; agent 1: −0.6 − (0 + 1.0)/2 = −1.1.
+TEST(InformarlLagr, AdvantageSubtractsMeanOfWeightedConstraintAdvantages) {
+  const auto a_l = t64({0.6}, {1, 1});
+  const auto a_h = t64({0.4, -0.2, 1.0, 0.5}, {1, 1, 2, 2});
+  const auto lambda = t64({1, 3, 0, 2}, {2, 2});
+  const auto a = lagrangian_advantage(a_l, a_h, lambda);
+  ASSERT_EQ(a.sizes(), torch::IntArrayRef({1, 1, 2}));
+  EXPECT_NEAR(a[0][0][0].item<double>(), -0.5, 1e-12);
+  EXPECT_NEAR(a[0][0][1].item<double>(), -1.1, 1e-12);
+}
+
+// 1 env, 2 steps, 1 agent, 1 cost, γ = 0.9, lr = 0.5, λ = 0.2:
+//   mean_t((1−γ)V_h + ratio·Â_h) = ((0.1·1 + 2·0.3) + (0.1·3 + 0.5·(−1))) / 2 = (0.7 − 0.2)/2 = 0.25
+//   λ' = 0.2 + 0.5·0.25 = 0.325. With λ = 0 and a negative ascent the projection keeps λ at 0.
+TEST(InformarlLagr, MultiplierStepIsProjectedGradientAscent) {
+  const auto vh = t64({1, 3}, {1, 2, 1, 1});
+  const auto ratio = t64({2, 0.5}, {1, 2, 1});
+  const auto a_h = t64({0.3, -1}, {1, 2, 1, 1});
+  const auto up = lagrange_multiplier_step(t64({0.2}, {1, 1}), vh, ratio, a_h, 0.9, 0.5);
+  EXPECT_NEAR(up[0][0].item<double>(), 0.325, 1e-12);
+  const auto down = lagrange_multiplier_step(t64({0.0}, {1, 1}), -vh, ratio, -a_h, 0.9, 0.5);
+  EXPECT_EQ(down[0][0].item<double>(), 0.0);  // 0 + 0.5·(−0.25) projected to 0
+  const auto small = lagrange_multiplier_step(t64({0.2}, {1, 1}), -vh, ratio, -a_h, 0.9, 0.5);
+  EXPECT_NEAR(small[0][0].item<double>(), 0.075, 1e-12);
+}
+
+// Two agents, two components; threshold 0.1. Agent 0's estimate [0.05, 0.3] exceeds it at c = 1,
+// agent 1's [0.1, 0.02] does not (0.1 is not > 0.1): agent 0 takes the constraint step −Â_h(·,0,1),
+// agent 1 the task step −Â_l.
+TEST(Crpo, SwitchesPerAgentOnBothSidesOfTheThreshold) {
+  const auto a_l = t64({0.7, -0.3}, {1, 2});
+  const auto a_h = t64({0.1, 0.9, 0.2, 0.4,  //
+                        -0.5, -0.8, 0.6, 0.1},
+                       {1, 2, 2, 2});
+  const auto estimate = t64({0.05, 0.3, 0.1, 0.02}, {2, 2});
+  const auto out = crpo_advantage(a_l, a_h, estimate, 0.1);
+  EXPECT_TRUE(out.violated[0].item<bool>());
+  EXPECT_FALSE(out.violated[1].item<bool>());
+  EXPECT_EQ(out.component[0].item<int64_t>(), 1);
+  EXPECT_NEAR(out.advantage[0][0][0].item<double>(), -0.9, 1e-12);
+  EXPECT_NEAR(out.advantage[0][1][0].item<double>(), 0.8, 1e-12);
+  EXPECT_NEAR(out.advantage[0][0][1].item<double>(), -0.7, 1e-12);
+  EXPECT_NEAR(out.advantage[0][1][1].item<double>(), 0.3, 1e-12);
+  // Lowering the threshold below 0.1 flips agent 1 to its component 0.
+  const auto low = crpo_advantage(a_l, a_h, estimate, 0.09);
+  EXPECT_TRUE(low.violated[1].item<bool>());
+  EXPECT_NEAR(low.advantage[0][0][1].item<double>(), -0.2, 1e-12);
+  EXPECT_NEAR(low.advantage[0][1][1].item<double>(), -0.6, 1e-12);
+}
+
+// HCBF-CRPO's barrier is h(x_0..x_T): the stored costs with the final state's cost appended.
+TEST(Hcbfcrpo, BarrierIsTheHandCraftedCostWithTheFinalState) {
+  Rollout r;
+  r.steps = 2;
+  r.num_envs = 1;
+  r.costs = t64({-0.6, 0.7, -0.5, -0.9}, {2, 1, 1, 2});  // [T,B,N,H]
+  r.final_costs = t64({0.55, -1.0}, {1, 1, 2});          // [B,N,H]
+  const auto h = hand_crafted_barrier(r);
+  ASSERT_EQ(h.sizes(), torch::IntArrayRef({1, 3, 1, 2}));
+  EXPECT_EQ(h[0][0][0][1].item<double>(), 0.7);
+  EXPECT_EQ(h[0][1][0][0].item<double>(), -0.5);
+  EXPECT_EQ(h[0][2][0][0].item<double>(), 0.55);
+  EXPECT_EQ(h[0][2][0][1].item<double>(), -1.0);
+}
+
+}  // namespace
+}  // namespace smarl::algos
