@@ -1,9 +1,12 @@
 add_library(smarl_experiments
+  child_process.cc
   episode_metrics.cc
   evaluate.cc
   experiment_spec.cc
   registries.cc
+  report.cc
   run_folder.cc
+  sweep_runner.cc
   trainer.cc
 )
 target_link_libraries(smarl_experiments PUBLIC smarl_core smarl_models smarl_envs smarl_algos

@@ -42,6 +42,12 @@ std::optional<int64_t> latest_checkpoint(const std::string& run_dir) {
   return best;
 }
 
+std::string done_marker_path(const std::string& run_dir) {
+  return (fs::path(run_dir) / "done.json").string();
+}
+
+bool run_finished(const std::string& run_dir) { return fs::is_regular_file(done_marker_path(run_dir)); }
+
 core::Json read_resolved_config(const std::string& run_dir) {
   const fs::path file = fs::path(run_dir) / "resolved_config.json";
   if (!fs::is_regular_file(file)) {

@@ -4,6 +4,8 @@
 //     metrics.jsonl, metrics.csv   one row per iteration
 //     checkpoints/<iteration>/     networks, optimisers, random streams, trainer_state.json
 //     eval/, videos/
+//     done.json              written last, once the final evaluation and checkpoint are in place
+//     train.log              the output of `smarl train` when a sweep started the run
 #pragma once
 
 #include <cstdint>
@@ -22,6 +24,13 @@ std::string checkpoint_dir(const std::string& run_dir, int64_t iteration);
 // The highest complete checkpoint of a run (folders are renamed into place, so every listed
 // one is complete), or nullopt.
 std::optional<int64_t> latest_checkpoint(const std::string& run_dir);
+
+// <run_dir>/done.json: {"iterations", "env_steps", "wall_time", "eval/reward", "eval/cost",
+// "eval/safe_rate", ...} of the final evaluation. train() writes it (atomically) as its very last
+// step and a resumed run removes it first, so a folder without it is unfinished: killed, failed or
+// still running (`smarl train --resume` completes it).
+std::string done_marker_path(const std::string& run_dir);
+bool run_finished(const std::string& run_dir);
 
 // Reads <run_dir>/resolved_config.json; throws CheckpointError if the run folder is not one.
 core::Json read_resolved_config(const std::string& run_dir);

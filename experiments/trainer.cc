@@ -98,6 +98,7 @@ TrainResult train(const ExperimentSpec& spec, const Registries& registries,
     core::write_file_atomic(result.run_dir + "/resolved_config.json", spec.resolved().dump(2) + "\n");
   } else {
     result.run_dir = options.resume_dir;
+    fs::remove(done_marker_path(result.run_dir));  // unfinished again until this call completes
     if (const auto last = latest_checkpoint(result.run_dir)) {
       const std::string dir = checkpoint_dir(result.run_dir, *last);
       algorithm->load(dir);
@@ -123,6 +124,7 @@ TrainResult train(const ExperimentSpec& spec, const Registries& registries,
   const auto seed = static_cast<uint64_t>(spec.train.seed);
   const int64_t steps_per_iteration = int64_t{spec.train.num_envs} * env_spec.max_steps;
   core::MetricsRow last_eval;
+  core::MetricsRow final_row;
 
   for (int64_t it = start; it <= spec.train.iterations; ++it) {
     const bool last = it == spec.train.iterations;
@@ -157,6 +159,12 @@ TrainResult train(const ExperimentSpec& spec, const Registries& registries,
       const core::Stopwatch collect_clock;
       const auto rollout = algorithm->collect(*train_env, seeds);
       const double collect_s = collect_clock.seconds();
+      // The stochastic training episodes' figures (what the update sees).
+      const auto collected = compute_episode_metrics(rollout.rewards.transpose(0, 1),
+                                                     rollout.costs.transpose(0, 1));
+      row.set("rollout/reward", collected.reward)
+          .set("rollout/cost", collected.cost)
+          .set("rollout/safe_rate", collected.safe_rate);
       torch::set_num_threads(threads);
       const core::Stopwatch update_clock;
       const auto update = algorithm->update(rollout, it, *train_env);
@@ -166,9 +174,15 @@ TrainResult train(const ExperimentSpec& spec, const Registries& registries,
     }
     row.set("env_steps", env_steps).set("wall_time", wall_offset + clock.seconds());
     sink.write(row);
+    if (last) final_row = row;
     if (!last) progress.update(it + 1, progress_figures(last_eval));
   }
   progress.finish();
+  core::Json done = {{"iterations", spec.train.iterations}};
+  for (const auto& [key, value] : final_row.items()) {
+    if (key == "env_steps" || key == "wall_time" || key.rfind("eval/", 0) == 0) done[key] = value;
+  }
+  core::write_file_atomic(done_marker_path(result.run_dir), done.dump(2) + "\n");
   result.iterations = spec.train.iterations;
   return result;
 }

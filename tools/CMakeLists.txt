@@ -7,6 +7,8 @@ add_executable(smarl
   cli/check_command.cc
   cli/eval_command.cc
   cli/list_command.cc
+  cli/report_command.cc
+  cli/sweep_command.cc
   cli/train_command.cc
 )
 target_link_libraries(smarl PRIVATE smarl_experiments smarl_models CLI11::CLI11 benchmark::benchmark)

@@ -8,10 +8,13 @@ file(GENERATE OUTPUT ${CMAKE_BINARY_DIR}/generated/tests/testing/test_paths.h
      INPUT ${CMAKE_BINARY_DIR}/generated/tests/testing/test_paths.h.pre)
 
 smarl_test_binary(smarl_experiments_tests
+  all_algorithms_test.cc
   cli_test.cc
   episode_metrics_test.cc
   experiment_spec_test.cc
   plugin_test.cc
+  report_test.cc
+  sweep_test.cc
   trainer_test.cc
 )
 target_link_libraries(smarl_experiments_tests PRIVATE smarl_experiments)

@@ -1,6 +1,4 @@
 // Runs the built `smarl` binary as a user would and checks its output and exit codes.
-#include <sys/wait.h>
-
 #include <array>
 #include <cstdio>
 #include <filesystem>
@@ -9,33 +7,14 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include "tests/testing/test_paths.h"
+#include "tests/experiments/smarl_process.h"
 
 namespace smarl {
 namespace {
 
 using ::testing::HasSubstr;
+using testing::run_smarl;
 namespace fs = std::filesystem;
-
-struct Outcome {
-  int exit_code = -1;
-  std::string output;  // stdout and stderr together
-};
-
-Outcome run_smarl(const std::string& args) {
-  const std::string command = std::string(testing::kSmarlBinary) + " " + args + " 2>&1";
-  FILE* pipe = ::popen(command.c_str(), "r");
-  if (!pipe) return {};
-  Outcome outcome;
-  std::array<char, 4096> buffer;
-  size_t n;
-  while ((n = std::fread(buffer.data(), 1, buffer.size(), pipe)) > 0) {
-    outcome.output.append(buffer.data(), n);
-  }
-  const int status = ::pclose(pipe);
-  outcome.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return outcome;
-}
 
 class Cli : public ::testing::Test {
  protected:

@@ -1,5 +1,8 @@
 #include "experiments/experiment_spec.h"
 
+#include <algorithm>
+#include <set>
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -114,6 +117,31 @@ TEST(ExperimentFiles, ShippedExperimentsAreFoundByName) {
     EXPECT_NO_THROW(find_experiment_file(name)) << name;
   }
   EXPECT_THROW(find_experiment_file("no_such_experiment_name"), ConfigError);
+}
+
+// Every shipped experiment (and each of its sweep's runs) validates against the built-ins, and
+// each registered env has its comparison file with the six algorithm configurations × 3 seeds.
+TEST(ExperimentFiles, ShippedExperimentsValidateAndEveryEnvHasAComparison) {
+  const Registries registries = make_builtin_registries();
+  const auto names = list_experiments();
+  for (const auto& name : names) {
+    EXPECT_NO_THROW(load_experiment(find_experiment_file(name), {}, registries)) << name;
+  }
+  for (const auto& env : registries.envs.ids()) {
+    const std::string name = "compare/" + env;
+    ASSERT_NE(std::find(names.begin(), names.end(), name), names.end()) << name;
+    const auto doc = core::read_json_with_extends(find_experiment_file(name));
+    const auto runs = expand_sweep(doc);
+    ASSERT_EQ(runs.size(), 18u) << name;
+    std::set<std::string> algos;
+    for (const auto& run : runs) {
+      EXPECT_EQ(run["env"]["id"], env);
+      algos.insert(run["algo"]["id"].get<std::string>());
+      EXPECT_NO_THROW(parse_experiment(run, registries)) << name;
+    }
+    EXPECT_EQ(algos, (std::set<std::string>{"crpo", "dgppo", "hcbfcrpo", "informarl",
+                                            "informarl_lagr"}));
+  }
 }
 
 }  // namespace

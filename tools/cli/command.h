@@ -26,6 +26,9 @@ Command add_check_command(CLI::App& root);
 Command add_bench_command(CLI::App& root);
 Command add_train_command(CLI::App& root);
 Command add_eval_command(CLI::App& root);
+// `plugins` (the root's --plugin values, filled in by parsing) is passed on to the sweep's runs.
+Command add_sweep_command(CLI::App& root, const std::vector<std::string>* plugins);
+Command add_report_command(CLI::App& root);
 // smarl bench env (tools/cli/bench_env.cc), added by add_bench_command.
 Command add_bench_env(CLI::App& bench);
 // smarl bench models (tools/cli/bench_models.cc), added by add_bench_command.

@@ -1,0 +1,84 @@
+#include "experiments/child_process.h"
+
+#include <fcntl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+
+#include "core/errors.h"
+
+namespace smarl::experiments {
+
+pid_t start_child(const ChildSpec& spec) {
+  SMARL_CHECK(!spec.argv.empty(), "a child needs a program");
+  int log_fd = -1;
+  if (!spec.log_file.empty()) {
+    log_fd = ::open(spec.log_file.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+    if (log_fd < 0) {
+      throw core::IoError(spec.log_file + ": cannot open for writing: " + std::strerror(errno));
+    }
+  }
+  // Everything the child needs is built before fork: only async-signal-safe calls after it.
+  std::vector<char*> argv;
+  for (const auto& arg : spec.argv) argv.push_back(const_cast<char*>(arg.c_str()));
+  argv.push_back(nullptr);
+  const pid_t pid = ::fork();
+  if (pid < 0) {
+    const int error = errno;
+    if (log_fd >= 0) ::close(log_fd);
+    throw core::IoError(std::string("cannot start ") + spec.argv[0] + ": " + std::strerror(error));
+  }
+  if (pid == 0) {
+    if (log_fd >= 0) {
+      ::dup2(log_fd, STDOUT_FILENO);
+      ::dup2(log_fd, STDERR_FILENO);
+    }
+    for (const auto& [name, value] : spec.env) ::setenv(name.c_str(), value.c_str(), 1);
+    ::execvp(argv[0], argv.data());
+    const char* what = "cannot start program: ";
+    (void)!::write(STDERR_FILENO, what, std::strlen(what));
+    (void)!::write(STDERR_FILENO, argv[0], std::strlen(argv[0]));
+    (void)!::write(STDERR_FILENO, "\n", 1);
+    ::_exit(kExecFailed);
+  }
+  if (log_fd >= 0) ::close(log_fd);
+  return pid;
+}
+
+ChildExit wait_child(pid_t pid) {
+  int status = 0;
+  pid_t done;
+  do {
+    done = ::waitpid(pid, &status, 0);
+  } while (done < 0 && errno == EINTR);
+  if (done < 0) throw core::IoError(std::string("waitpid: ") + std::strerror(errno));
+  ChildExit exit;
+  exit.pid = done;
+  if (WIFEXITED(status)) {
+    exit.exit_code = WEXITSTATUS(status);
+  } else if (WIFSIGNALED(status)) {
+    exit.signal = WTERMSIG(status);
+    exit.exit_code = 128 + exit.signal;
+  }
+  return exit;
+}
+
+ChildExit run_child(const ChildSpec& spec) { return wait_child(start_child(spec)); }
+
+std::string describe_exit(const ChildExit& exit) {
+  if (exit.signal != 0) {
+    return "killed by signal " + std::to_string(exit.signal) + " (" + ::strsignal(exit.signal) + ")";
+  }
+  return "exit " + std::to_string(exit.exit_code);
+}
+
+std::string current_executable(const std::string& fallback) {
+  std::error_code error;
+  const auto path = std::filesystem::read_symlink("/proc/self/exe", error);
+  return error ? fallback : path.string();
+}
+
+}  // namespace smarl::experiments

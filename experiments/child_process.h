@@ -1,0 +1,44 @@
+// Child processes of the CLI: the runs of a sweep (`smarl train` started by `smarl sweep`) and the
+// plot script of `smarl report`. POSIX fork + exec; the child's stdout and stderr go to a log file.
+#pragma once
+
+#include <sys/types.h>
+
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace smarl::experiments {
+
+struct ChildSpec {
+  std::vector<std::string> argv;  // argv[0] without a '/' is looked up on PATH
+  std::string log_file;           // stdout and stderr are appended here; empty: inherited
+  std::vector<std::pair<std::string, std::string>> env;  // variables set in the child only
+};
+
+// exit_code is the child's exit status, or 128 + signal when a signal ended it. A program that
+// could not be started (not found, not executable) exits with kExecFailed.
+struct ChildExit {
+  pid_t pid = -1;
+  int exit_code = 0;
+  int signal = 0;  // the signal that ended it, 0 if it exited
+};
+
+inline constexpr int kExecFailed = 127;
+
+// Starts a child; throws core::IoError when the log file cannot be opened or fork fails.
+pid_t start_child(const ChildSpec& spec);
+
+// Waits for the child `pid` (or any child, with -1) to end.
+ChildExit wait_child(pid_t pid = -1);
+
+// start_child + wait_child.
+ChildExit run_child(const ChildSpec& spec);
+
+// "exit 2" or "killed by signal 9 (Killed)".
+std::string describe_exit(const ChildExit& exit);
+
+// The path of the running executable (/proc/self/exe), or `fallback` where it cannot be read.
+std::string current_executable(const std::string& fallback);
+
+}  // namespace smarl::experiments

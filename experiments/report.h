@@ -1,0 +1,78 @@
+// `smarl report DIR` (DESIGN §1, §8): one table row per algorithm configuration over the runs found
+// under DIR, with mean ± std over seeds of the final evaluation, and the plots of tools/report_plots.py.
+//
+// A run is a folder holding resolved_config.json and metrics.jsonl. Its final figures are those of
+// the last metrics row with eval/* keys (the final evaluation of a finished run); env steps and wall
+// time are the last row's. Runs are grouped by their resolved config without train.seed,
+// train.runs_dir, train.num_threads, train.device and description, so a group holds the seeds of one
+// configuration. A group's label is its algo id followed by the values that tell it apart: the algo
+// parameters that differ between groups of the same algo id ("informarl cost_weight=0.5"), then any
+// other differing key by its full path ("env.num_agents=8").
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/config.h"
+
+namespace smarl::experiments {
+
+struct RunSummary {
+  std::string run_dir;   // as found under the report folder
+  core::Json config;     // its resolved_config.json
+  int64_t seed = 0;
+  bool finished = false;  // done.json present
+  double eval_iteration = 0;  // the iteration of the final figures
+  double reward = 0, cost = 0, safe_rate = 0;
+  double env_steps = 0, wall_time = 0;
+};
+
+// Mean and sample standard deviation (divides by n − 1) over seeds; std is NaN for a single seed.
+struct SeedStat {
+  double mean = 0;
+  double std = 0;
+};
+SeedStat seed_stat(const std::vector<double>& values);
+
+struct ConfigGroup {
+  std::string label;
+  std::string algo_id;
+  std::vector<RunSummary> runs;  // sorted by seed, then folder
+  SeedStat reward, cost, safe_rate, env_steps, wall_time;
+  double wall_time_total = 0;
+  int unfinished = 0;
+};
+
+struct Report {
+  std::vector<ConfigGroup> groups;   // sorted by label
+  std::vector<std::string> skipped;  // run folders without an evaluation row yet
+};
+
+// Finds and groups the runs under `dir`; throws core::Error when there is none.
+Report build_report(const std::string& dir);
+
+// Writes <dir>/report.md (the table and the runs of each row), <dir>/report.csv (columns config, algo,
+// seeds, unfinished, reward_mean, reward_std, cost_mean, cost_std, safe_rate_mean, safe_rate_std,
+// env_steps_mean, wall_time_mean_s, wall_time_total_s; an empty std for one seed) and
+// <dir>/report.json (the same per group, with each seed's values and run folders; read by
+// tools/report_plots.py).
+void write_report_files(const Report& report, const std::string& dir);
+
+// Appends the two PNGs of draw_report_plots to <dir>/report.md.
+void link_report_plots(const std::string& dir);
+
+// The python that runs the plot script: `python` if given, else Debian's /usr/bin/python3 (it carries
+// python3-matplotlib; another python3 may come first on PATH), else python3 on PATH.
+std::string find_python(const std::string& python);
+
+struct PlotOutcome {
+  enum Status { kDrawn, kSkipped, kFailed } status = kDrawn;
+  std::string message;  // why it was skipped or failed
+};
+
+// Runs tools/report_plots.py on <dir>/report.json, writing <dir>/curves.png and
+// <dir>/safety_vs_cost.png. kSkipped when the python or its matplotlib or the script is missing.
+PlotOutcome draw_report_plots(const std::string& dir, const std::string& python);
+
+}  // namespace smarl::experiments

@@ -1,0 +1,77 @@
+// `smarl sweep` (DESIGN §7–9): runs every expansion of an experiment's "sweep" block (expand_sweep)
+// as a child `smarl train` process, J at a time on this machine, and resumes an interrupted sweep.
+//
+// The identity of a run is its expansion index. The sweep folder <runs_dir>/<name>/sweep/ (runs_dir
+// and name of expansion 0) holds
+//   state.json    {"experiment": name, "runs": {"<index>": "<run folder relative to the sweep folder>"}}
+//   <index>.json  the resolved document of expansion <index> as its run was started (a copy of the
+//                 run's resolved_config.json)
+//   lock          held (flock) while a sweep runs, so two sweeps never drive the same runs
+// For a new expansion the sweep creates the run folder itself (create_run_folder, resolved_config.json),
+// records it in state.json, and only then starts `smarl train --resume <run>` on it, which starts a
+// folder without checkpoints from iteration 0. A rerun maps index i to its folder through state.json,
+// checks that the folder's resolved_config.json still equals expansion i (train.num_threads aside; a
+// changed experiment file or --set is an error), skips it when it is finished (done.json, see
+// run_folder.h) and resumes it from its last checkpoint otherwise. A mapped folder that was deleted is
+// started afresh.
+#pragma once
+
+#include <iosfwd>
+#include <string>
+#include <vector>
+
+#include "core/config.h"
+#include "experiments/experiment_spec.h"
+#include "experiments/registries.h"
+
+namespace smarl::experiments {
+
+struct SweepOptions {
+  int jobs = 1;                         // runs at a time
+  std::vector<std::string> overrides;   // --set, applied before the sweep expands
+  int cores = 0;                        // cores to share among the jobs (0: this machine's)
+  std::string smarl_binary;             // the `smarl` executable each run is started with
+  std::vector<std::string> plugins;     // --plugin libraries, passed on to every run
+};
+
+struct SweepRun {
+  int index = 0;
+  std::string label;   // the swept values: "algo=informarl cost_weight=0.5 train.seed=1"
+  ExperimentSpec spec;  // with the sweep's thread budget in train.num_threads
+  core::Json resolved;  // spec.resolved()
+};
+
+struct SweepPlan {
+  std::string name;
+  std::string sweep_dir;
+  int jobs = 1;              // min(SweepOptions::jobs, number of runs)
+  int threads_per_run = 1;   // max(1, cores / jobs)
+  std::vector<SweepRun> runs;
+};
+
+// Reads the experiment file (extends, --set), validates every expansion and gives each the thread
+// budget: train.num_threads 0 ("one per core") becomes max(1, cores / jobs); an explicit value is
+// kept. Errors name the file.
+SweepPlan plan_sweep(const std::string& file, const SweepOptions& options, const Registries& registries);
+
+struct SweepFailure {
+  int index = 0;
+  std::string label;
+  std::string run_dir;
+  std::string reason;  // "exit 2: smarl: error: ..." (the last line of the run's train.log)
+};
+
+struct SweepResult {
+  int total = 0;
+  int skipped = 0;    // finished before this call
+  int completed = 0;  // finished by this call
+  std::vector<SweepFailure> failed;
+  std::vector<std::string> run_dirs;  // by expansion index
+};
+
+// Runs the plan's unfinished runs, SweepOptions::jobs at a time; each run's output goes to
+// <run>/train.log. Progress lines go to `log`. A failed run does not stop the others. Throws
+// core::Error when the sweep folder is locked by another sweep or a mapped run no longer matches.
+SweepResult run_sweep(const SweepPlan& plan, const SweepOptions& options, std::ostream& log);
+
+}  // namespace smarl::experiments

@@ -1,0 +1,209 @@
+// smarl report on a fixture folder of runs with known final evaluations: grouping, labels, the
+// mean and sample std of every table cell, and the plots (or the warning that they were skipped).
+#include "experiments/report.h"
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <sstream>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "core/atomic_file.h"
+#include "core/config.h"
+#include "tests/experiments/smarl_process.h"
+
+namespace smarl::experiments {
+namespace {
+
+using ::testing::HasSubstr;
+namespace fs = std::filesystem;
+using core::Json;
+
+struct FixtureRun {
+  std::string folder;
+  Json algo;
+  int seed;
+  double reward, cost, safe_rate;  // the final evaluation
+  bool done = true;
+};
+
+class ReportTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           (std::string("smarl_report_test_") +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    // informarl cost_weight=0.5: 3 seeds; informarl cost_weight=1.0: 2 seeds; dgppo: 1 seed.
+    const std::vector<FixtureRun> runs = {
+        {"informarl/seed0_a", {{"id", "informarl"}, {"cost_weight", 0.5}, {"lr", 3e-4}}, 0, -10, 1, 0.5},
+        {"informarl/seed1_a", {{"id", "informarl"}, {"cost_weight", 0.5}, {"lr", 3e-4}}, 1, -12, 2, 0.75},
+        {"informarl/seed2_a", {{"id", "informarl"}, {"cost_weight", 0.5}, {"lr", 3e-4}}, 2, -14, 6, 1.0, false},
+        {"informarl/seed0_b", {{"id", "informarl"}, {"cost_weight", 1.0}, {"lr", 3e-4}}, 0, -20, 0, 1.0},
+        {"informarl/seed1_b", {{"id", "informarl"}, {"cost_weight", 1.0}, {"lr", 3e-4}}, 1, -21, 0, 1.0},
+        {"dgppo/seed0_a", {{"id", "dgppo"}, {"alpha", 10.0}}, 0, -5, 0.25, 0.875},
+    };
+    for (size_t r = 0; r < runs.size(); ++r) write_run(runs[r], static_cast<double>(r));
+    // A run that has not evaluated yet is left out.
+    const fs::path fresh = dir_ / "dgppo" / "seed9_fresh";
+    core::write_file_atomic((fresh / "resolved_config.json").string(),
+                            config({{"id", "dgppo"}, {"alpha", 10.0}}, 9).dump());
+    core::write_file_atomic((fresh / "metrics.jsonl").string(), "");
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  static Json config(const Json& algo, int seed) {
+    return {{"name", "cmp"},
+            {"env", {{"id", "LidarSpread"}, {"num_agents", 3}}},
+            {"algo", algo},
+            {"train", {{"iterations", 2}, {"seed", seed}, {"runs_dir", "elsewhere"}, {"num_threads", seed + 1}}}};
+  }
+
+  // Rows: iteration 0 with an earlier eval, 1 without, 2 with the final eval; a run that is not done
+  // has a last row without eval figures (env steps and wall time come from that last row).
+  void write_run(const FixtureRun& run, double offset) {
+    const fs::path folder = dir_ / run.folder;
+    core::write_file_atomic((folder / "resolved_config.json").string(), config(run.algo, run.seed).dump(2));
+    std::ostringstream rows;
+    rows << Json{{"iteration", 0}, {"env_steps", 0}, {"wall_time", 0.5}, {"eval/reward", -99},
+                 {"eval/cost", 99}, {"eval/safe_rate", 0}}.dump() << "\n";
+    rows << Json{{"iteration", 1}, {"env_steps", 100}, {"wall_time", 1.0}, {"policy/loss", 0.1}}.dump() << "\n";
+    rows << Json{{"iteration", 2}, {"env_steps", 200}, {"wall_time", 2.0 + offset},
+                 {"eval/reward", run.reward}, {"eval/cost", run.cost}, {"eval/safe_rate", run.safe_rate}}.dump()
+         << "\n";
+    if (!run.done) {
+      rows << Json{{"iteration", 3}, {"env_steps", 300}, {"wall_time", 10.0}, {"policy/loss", 0.2}}.dump() << "\n";
+    } else {
+      core::write_file_atomic((folder / "done.json").string(), "{}");
+    }
+    core::write_file_atomic((folder / "metrics.jsonl").string(), rows.str());
+  }
+
+  fs::path dir_;
+};
+
+std::vector<std::vector<std::string>> read_csv(const std::string& file) {
+  std::vector<std::vector<std::string>> table;
+  std::istringstream in(core::read_file(file));
+  std::string line;
+  while (std::getline(in, line)) {
+    std::vector<std::string> cells;
+    std::string cell;
+    std::istringstream fields(line);
+    while (std::getline(fields, cell, ',')) cells.push_back(cell);
+    if (!line.empty() && line.back() == ',') cells.push_back("");
+    table.push_back(cells);
+  }
+  return table;
+}
+
+TEST_F(ReportTest, SeedStatIsTheSampleStd) {
+  const auto stat = seed_stat({1, 2, 6});
+  EXPECT_DOUBLE_EQ(stat.mean, 3.0);
+  EXPECT_DOUBLE_EQ(stat.std, std::sqrt(7.0));  // (4 + 1 + 9) / (3 - 1)
+  EXPECT_TRUE(std::isnan(seed_stat({4}).std));
+  EXPECT_DOUBLE_EQ(seed_stat({4}).mean, 4.0);
+}
+
+TEST_F(ReportTest, TableHasOneRowPerConfigurationWithMeanAndStdOverSeeds) {
+  const auto report = build_report(dir_.string());
+  ASSERT_EQ(report.groups.size(), 3u);
+  ASSERT_EQ(report.skipped.size(), 1u);
+  write_report_files(report, dir_.string());
+  const auto csv = read_csv((dir_ / "report.csv").string());
+  ASSERT_EQ(csv.size(), 4u);
+  EXPECT_EQ(csv[0], (std::vector<std::string>{"config", "algo", "seeds", "unfinished", "reward_mean",
+                                              "reward_std", "cost_mean", "cost_std", "safe_rate_mean",
+                                              "safe_rate_std", "env_steps_mean", "wall_time_mean_s",
+                                              "wall_time_total_s"}));
+  // Rows sorted by label; lr is equal everywhere and train.seed/runs_dir/num_threads are ignored.
+  EXPECT_EQ(csv[1][0], "dgppo");
+  EXPECT_EQ(csv[2][0], "informarl cost_weight=0.5");
+  EXPECT_EQ(csv[3][0], "informarl cost_weight=1.0");
+  auto cell = [&](int row, int column) { return std::stod(csv[row][column]); };
+  // dgppo: one seed, std left empty. Wall time 2 + 5 (its offset).
+  EXPECT_EQ(csv[1][2], "1");
+  EXPECT_EQ(csv[1][4], "-5");
+  EXPECT_EQ(csv[1][5], "");
+  EXPECT_EQ(csv[1][6], "0.25");
+  EXPECT_EQ(csv[1][8], "0.875");
+  EXPECT_EQ(csv[1][11], "7");
+  // cost_weight 0.5: rewards -10, -12, -14; costs 1, 2, 6; safe rates 0.5, 0.75, 1 (seed 2 unfinished).
+  EXPECT_EQ(csv[2][2], "3");
+  EXPECT_EQ(csv[2][3], "1");
+  EXPECT_DOUBLE_EQ(cell(2, 4), -12.0);
+  EXPECT_DOUBLE_EQ(cell(2, 5), 2.0);
+  EXPECT_DOUBLE_EQ(cell(2, 6), 3.0);
+  EXPECT_NEAR(cell(2, 7), std::sqrt(7.0), 1e-9);
+  EXPECT_DOUBLE_EQ(cell(2, 8), 0.75);
+  EXPECT_DOUBLE_EQ(cell(2, 9), 0.25);
+  // env steps 200, 200, 300 (the unfinished run's last row); wall time 2, 3, 10.
+  EXPECT_NEAR(cell(2, 10), 700.0 / 3, 1e-6);
+  EXPECT_DOUBLE_EQ(cell(2, 11), 5.0);
+  EXPECT_DOUBLE_EQ(cell(2, 12), 15.0);
+  // cost_weight 1.0: rewards -20, -21; costs 0, 0; safe rates 1, 1; wall time 5, 6.
+  EXPECT_EQ(csv[3][2], "2");
+  EXPECT_DOUBLE_EQ(cell(3, 4), -20.5);
+  EXPECT_NEAR(cell(3, 5), std::sqrt(0.5), 1e-9);
+  EXPECT_DOUBLE_EQ(cell(3, 6), 0.0);
+  EXPECT_DOUBLE_EQ(cell(3, 7), 0.0);
+  EXPECT_DOUBLE_EQ(cell(3, 8), 1.0);
+  EXPECT_DOUBLE_EQ(cell(3, 9), 0.0);
+  EXPECT_DOUBLE_EQ(cell(3, 11), 5.5);
+  EXPECT_DOUBLE_EQ(cell(3, 12), 11.0);
+
+  const std::string md = core::read_file((dir_ / "report.md").string());
+  EXPECT_THAT(md, HasSubstr("| informarl cost_weight=0.5 | 3 (1 unfinished) | -12.000 ± 2.000 | 3.000 ± 2.646 | "
+                            "0.750 ± 0.250 | 233 | 5.0 |"));
+  EXPECT_THAT(md, HasSubstr("| dgppo | 1 | -5.000 | 0.250 | 0.875 | 200 | 7.0 |"));
+  EXPECT_THAT(md, HasSubstr("dgppo/seed9_fresh"));
+  const auto json = core::read_json_file((dir_ / "report.json").string());
+  EXPECT_EQ(json["groups"][1]["runs"], Json::parse(R"(["informarl/seed0_a", "informarl/seed1_a", "informarl/seed2_a"])"));
+  EXPECT_EQ(json["groups"][1]["cost"]["values"], Json::parse("[1.0, 2.0, 6.0]"));
+}
+
+TEST_F(ReportTest, LabelsNameOtherDifferingKeysByTheirPath) {
+  const fs::path folder = dir_ / "dgppo" / "seed0_big";
+  Json doc = config({{"id", "dgppo"}, {"alpha", 10.0}}, 0);
+  doc["env"]["num_agents"] = 8;
+  core::write_file_atomic((folder / "resolved_config.json").string(), doc.dump());
+  core::write_file_atomic((folder / "metrics.jsonl").string(), R"({"iteration": 0, "eval/reward": 1})" "\n");
+  const auto report = build_report(dir_.string());
+  std::vector<std::string> labels;
+  for (const auto& group : report.groups) labels.push_back(group.label);
+  EXPECT_EQ(labels, (std::vector<std::string>{"dgppo env.num_agents=3", "dgppo env.num_agents=8",
+                                              "informarl cost_weight=0.5 env.num_agents=3",
+                                              "informarl cost_weight=1.0 env.num_agents=3"}));
+}
+
+TEST_F(ReportTest, CliWritesTheTablesAndWarnsInOneLineWithoutPython) {
+  const auto out = testing::run_smarl("report " + dir_.string() + " --python /nonexistent/python3");
+  EXPECT_EQ(out.exit_code, 0) << out.output;
+  EXPECT_THAT(out.output, HasSubstr("report: 3 configurations, 6 runs\n"));
+  EXPECT_THAT(out.output, HasSubstr("smarl: warning: curves.png and safety_vs_cost.png skipped: no python: "
+                                    "cannot run /nonexistent/python3 (pass --python)\n"));
+  EXPECT_TRUE(fs::exists(dir_ / "report.csv"));
+  EXPECT_TRUE(fs::exists(dir_ / "report.md"));
+  EXPECT_FALSE(fs::exists(dir_ / "curves.png"));
+  const auto missing = testing::run_smarl("report " + (dir_ / "nope").string());
+  EXPECT_EQ(missing.exit_code, 2);
+  EXPECT_THAT(missing.output, HasSubstr("nope: not a folder"));
+}
+
+TEST_F(ReportTest, CliDrawsThePlotsWithMatplotlib) {
+  const std::string python = find_python("");
+  if (std::system((python + " -c 'import matplotlib' 2>/dev/null").c_str()) != 0) {
+    GTEST_SKIP() << python << " has no matplotlib";
+  }
+  const auto out = testing::run_smarl("report " + dir_.string());
+  EXPECT_EQ(out.exit_code, 0) << out.output;
+  EXPECT_THAT(out.output, ::testing::Not(HasSubstr("warning")));
+  EXPECT_GT(fs::file_size(dir_ / "curves.png"), 10000u);
+  EXPECT_GT(fs::file_size(dir_ / "safety_vs_cost.png"), 10000u);
+  EXPECT_THAT(core::read_file((dir_ / "report.md").string()), HasSubstr("![learning curves](curves.png)"));
+}
+
+}  // namespace
+}  // namespace smarl::experiments

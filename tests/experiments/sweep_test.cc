@@ -1,0 +1,207 @@
+// smarl sweep: the plan of a grid (values, labels, thread budget) and, through the built binary, a
+// sweep that is interrupted and resumed without rerunning its finished runs.
+#include "experiments/sweep_runner.h"
+
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "core/atomic_file.h"
+#include "core/metrics.h"
+#include "experiments/run_folder.h"
+#include "tests/experiments/smarl_process.h"
+
+namespace smarl::experiments {
+namespace {
+
+using ::testing::HasSubstr;
+using ::testing::Not;
+namespace fs = std::filesystem;
+
+class SweepTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           (std::string("smarl_sweep_test_") +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    registries_ = make_builtin_registries();
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  // A LidarSpread + DGPPO run of 2 iterations that trains in about a second.
+  std::string write_tiny(const std::string& name, const std::string& sweep, int iterations = 2) {
+    core::Json doc = core::Json::parse(R"({
+      "name": "tiny_sweep",
+      "env": {"id": "LidarSpread", "num_agents": 2, "num_obstacles": 1, "max_steps": 16},
+      "algo": {"id": "dgppo", "batch_size": 32, "rnn_step": 8},
+      "train": {"num_envs": 2, "eval_every": 1, "eval_episodes": 2, "save_every": 1, "seed": 3}})");
+    doc["train"]["iterations"] = iterations;
+    doc["train"]["runs_dir"] = (dir_ / "runs").string();
+    doc["sweep"] = core::Json::parse(sweep);
+    const std::string file = (dir_ / name).string();
+    core::write_file_atomic(file, doc.dump(2));
+    return file;
+  }
+
+  fs::path dir_;
+  Registries registries_;
+};
+
+TEST_F(SweepTest, PlanOfATwoByThreeGridHasSixResolvedRunsAndAThreadBudget) {
+  const auto file = write_tiny("grid.json", R"({"algo.alpha": [1.0, 2.0], "train.seed": [0, 1, 2]})");
+  SweepOptions options;
+  options.jobs = 2;
+  options.cores = 5;
+  options.overrides = {"train.iterations=7"};
+  const auto plan = plan_sweep(file, options, registries_);
+  EXPECT_EQ(plan.name, "tiny_sweep");
+  EXPECT_EQ(plan.sweep_dir, (dir_ / "runs" / "tiny_sweep" / "sweep").string());
+  EXPECT_EQ(plan.jobs, 2);
+  EXPECT_EQ(plan.threads_per_run, 2);  // max(1, 5 / 2)
+  ASSERT_EQ(plan.runs.size(), 6u);
+  const double alphas[] = {1, 1, 1, 2, 2, 2};
+  const int seeds[] = {0, 1, 2, 0, 1, 2};
+  for (int i = 0; i < 6; ++i) {
+    const auto& doc = plan.runs[i].resolved;
+    EXPECT_EQ(plan.runs[i].index, i);
+    EXPECT_EQ(doc["algo"]["alpha"].get<double>(), alphas[i]) << i;
+    EXPECT_EQ(doc["train"]["seed"].get<int>(), seeds[i]) << i;
+    EXPECT_EQ(doc["train"]["num_threads"].get<int>(), 2) << i;
+    EXPECT_EQ(doc["train"]["iterations"].get<int>(), 7) << i;   // --set applies to every run
+    EXPECT_EQ(doc["algo"]["batch_size"].get<int>(), 32) << i;   // the base document is kept
+    EXPECT_FALSE(doc.contains("sweep"));
+  }
+  EXPECT_EQ(plan.runs[0].label, "algo.alpha=1.0 train.seed=0");
+  EXPECT_EQ(plan.runs[5].label, "algo.alpha=2.0 train.seed=2");
+
+  options.jobs = 8;  // more jobs than runs: 6 at a time, max(1, 5 / 6) = 1 thread each
+  const auto wide = plan_sweep(file, options, registries_);
+  EXPECT_EQ(wide.jobs, 6);
+  EXPECT_EQ(wide.threads_per_run, 1);
+  options.overrides.push_back("train.num_threads=3");  // an explicit thread count is kept
+  EXPECT_EQ(plan_sweep(file, options, registries_).runs[4].resolved["train"]["num_threads"], 3);
+}
+
+TEST_F(SweepTest, ObjectValuesAreLabelledByIdAndBadExpansionsNameTheFile) {
+  const auto file = write_tiny("algos.json", R"({"algo": [{"id": "dgppo"}, {"id": "dgppo", "alpha": 5.0}]})");
+  const auto plan = plan_sweep(file, SweepOptions{}, registries_);
+  ASSERT_EQ(plan.runs.size(), 2u);
+  EXPECT_EQ(plan.runs[0].label, "algo=dgppo");
+  EXPECT_EQ(plan.runs[1].label, "algo=dgppo alpha=5.0");
+  EXPECT_EQ(plan.runs[1].resolved["algo"]["batch_size"], 32);  // same id: merged into the base
+  const auto bad = write_tiny("bad.json", R"({"algo.alpha": [1.0, -1.0]})");
+  try {
+    plan_sweep(bad, SweepOptions{}, registries_);
+    FAIL();
+  } catch (const core::ConfigError& e) {
+    EXPECT_EQ(e.path(), "algo.alpha");
+    EXPECT_EQ(e.file(), bad);
+  }
+}
+
+// "2 jobs x 1 thread" as the sweep prints it on this machine.
+std::string budget_text(int jobs) {
+  const int threads = std::max(1, static_cast<int>(std::thread::hardware_concurrency()) / jobs);
+  return std::to_string(jobs) + (jobs == 1 ? " job x " : " jobs x ") + std::to_string(threads) +
+         (threads == 1 ? " thread" : " threads");
+}
+
+struct FileState {
+  std::string content;
+  fs::file_time_type mtime;
+};
+FileState file_state(const std::string& path) {
+  return {core::read_file(path), fs::last_write_time(path)};
+}
+
+std::vector<std::string> state_runs(const fs::path& sweep_dir) {
+  const auto state = core::read_json_file((sweep_dir / "state.json").string());
+  std::vector<std::string> runs;
+  for (int i = 0; i < static_cast<int>(state["runs"].size()); ++i) {
+    runs.push_back((sweep_dir / state["runs"][std::to_string(i)].get<std::string>()).lexically_normal().string());
+  }
+  return runs;
+}
+
+TEST_F(SweepTest, InterruptedSweepResumesWithoutRerunningFinishedRuns) {
+  const auto file = write_tiny("seeds.json", R"({"train.seed": [0, 1, 2]})");
+  auto out = testing::run_smarl("sweep " + file + " --jobs 2");
+  ASSERT_EQ(out.exit_code, 0) << out.output;
+  EXPECT_THAT(out.output, HasSubstr("sweep tiny_sweep: 3 runs (0 finished, 3 to run), " + budget_text(2)));
+  EXPECT_THAT(out.output, HasSubstr("start  #2 train.seed=2: "));
+  EXPECT_THAT(out.output, HasSubstr("sweep tiny_sweep: 3 of 3 runs finished\n"));
+  const fs::path sweep_dir = dir_ / "runs" / "tiny_sweep" / "sweep";
+  const auto runs = state_runs(sweep_dir);
+  ASSERT_EQ(runs.size(), 3u);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_TRUE(run_finished(runs[i])) << i;
+    EXPECT_EQ(read_resolved_config(runs[i])["train"]["seed"], i);
+    EXPECT_EQ(read_resolved_config(runs[i]), core::read_json_file((sweep_dir / (std::to_string(i) + ".json")).string()));
+    EXPECT_TRUE(fs::exists(runs[i] + "/train.log"));
+    EXPECT_EQ(core::read_jsonl_metrics(runs[i] + "/metrics.jsonl").size(), 3u);  // iterations 0, 1, 2
+  }
+  const auto done = core::read_json_file(done_marker_path(runs[1]));
+  EXPECT_EQ(done["iterations"], 2);
+  EXPECT_EQ(done["env_steps"], 2 * 2 * 16);
+
+  // Kill run #1 after its checkpoint 1: its final checkpoint, final row and done.json are lost.
+  const auto original = core::read_jsonl_metrics(runs[1] + "/metrics.jsonl");
+  fs::remove_all(checkpoint_dir(runs[1], 2));
+  fs::remove(done_marker_path(runs[1]));
+  std::string kept;
+  for (size_t r = 0; r + 1 < original.size(); ++r) kept += original[r].to_json().dump() + "\n";
+  core::write_file_atomic(runs[1] + "/metrics.jsonl", kept);
+  const FileState before0 = file_state(runs[0] + "/metrics.jsonl");
+  const FileState before2 = file_state(runs[2] + "/metrics.jsonl");
+
+  out = testing::run_smarl("sweep " + file + " --jobs 2");
+  ASSERT_EQ(out.exit_code, 0) << out.output;
+  EXPECT_THAT(out.output, HasSubstr("3 runs (2 finished, 1 to run), " + budget_text(2)));
+  EXPECT_THAT(out.output, HasSubstr("skip   #0 train.seed=0: finished (" + runs[0] + ")"));
+  EXPECT_THAT(out.output, HasSubstr("skip   #2 train.seed=2: finished"));
+  EXPECT_THAT(out.output, HasSubstr("[2/3 done] resume #1 train.seed=1: " + runs[1]));
+  EXPECT_THAT(out.output, HasSubstr("[3/3 done] done   #1 train.seed=1"));
+  EXPECT_THAT(out.output, Not(HasSubstr("start  #")));
+  const FileState after0 = file_state(runs[0] + "/metrics.jsonl");
+  const FileState after2 = file_state(runs[2] + "/metrics.jsonl");
+  EXPECT_EQ(after0.content, before0.content);
+  EXPECT_EQ(after0.mtime, before0.mtime);
+  EXPECT_EQ(after2.content, before2.content);
+  EXPECT_EQ(after2.mtime, before2.mtime);
+  EXPECT_TRUE(run_finished(runs[1]));
+  EXPECT_THAT(core::read_file(runs[1] + "/train.log"), HasSubstr("from iteration 1"));
+  const auto resumed = core::read_jsonl_metrics(runs[1] + "/metrics.jsonl");
+  ASSERT_EQ(resumed.size(), 3u);
+  EXPECT_EQ(resumed[2].get("iteration"), 2);
+  EXPECT_EQ(resumed[2].get("eval/reward"), original[2].get("eval/reward"));  // as if never killed
+  EXPECT_EQ(state_runs(sweep_dir), runs);  // no new folders
+
+  out = testing::run_smarl("sweep " + file);
+  EXPECT_EQ(out.exit_code, 0) << out.output;
+  EXPECT_THAT(out.output, HasSubstr("3 runs (3 finished, 0 to run), " + budget_text(1)));
+
+  // A changed configuration does not silently resume the old runs.
+  out = testing::run_smarl("sweep " + file + " --set train.eval_episodes=3");
+  EXPECT_EQ(out.exit_code, 2);
+  EXPECT_THAT(out.output, HasSubstr("sweep run #0 (train.seed=0): " + runs[0] +
+                                    " was started with a different configuration"));
+}
+
+TEST_F(SweepTest, AFailedRunIsNamedAndTheExitCodeIsNonZero) {
+  // num_envs 3 passes validation but fails at training (minibatches must hold whole envs).
+  const auto file = write_tiny("fails.json", R"({"train.num_envs": [2, 3]})", 1);
+  const auto out = testing::run_smarl("sweep " + file + " --jobs 2");
+  EXPECT_EQ(out.exit_code, 1) << out.output;
+  EXPECT_THAT(out.output, HasSubstr("done   #0 train.num_envs=2"));
+  EXPECT_THAT(out.output, HasSubstr("FAILED #1 train.num_envs=3 (exit 2: smarl: error: "));
+  EXPECT_THAT(out.output, HasSubstr("train.num_envs"));
+  EXPECT_THAT(out.output, HasSubstr("sweep tiny_sweep: 1 of 2 runs finished; 1 failed: #1 train.num_envs=3 ("));
+}
+
+}  // namespace
+}  // namespace smarl::experiments

@@ -1,0 +1,53 @@
+// smarl report DIR [--python PY] : the table of every algorithm configuration under DIR (mean ± std
+// over seeds of the final evaluation) as report.md / report.csv / report.json, and the plots
+// curves.png and safety_vs_cost.png (experiments/report.h).
+#include <iostream>
+#include <memory>
+
+#include "experiments/report.h"
+#include "tools/cli/command.h"
+
+namespace smarl::cli {
+
+namespace {
+struct ReportCommandOptions {
+  std::string dir;
+  std::string python;
+};
+}  // namespace
+
+Command add_report_command(CLI::App& root) {
+  auto options = std::make_shared<ReportCommandOptions>();
+  CLI::App* app = root.add_subcommand("report", "Table and plots over the runs under a folder");
+  app->add_option("dir", options->dir, "Folder holding run folders (e.g. runs/<experiment>)")->required();
+  app->add_option("--python", options->python,
+                  "Python with matplotlib for the plots (default: /usr/bin/python3, else python3)");
+  return {app, [options](Registries&) {
+            const auto report = experiments::build_report(options->dir);
+            experiments::write_report_files(report, options->dir);
+            size_t runs = 0;
+            for (const auto& group : report.groups) runs += group.runs.size();
+            for (const auto& skipped : report.skipped) {
+              std::cout << "note: " << skipped << " has no evaluation yet; left out\n";
+            }
+            std::cout << "report: " << report.groups.size() << " configurations, " << runs << " runs\n"
+                      << options->dir << "/report.md\n"
+                      << options->dir << "/report.csv\n";
+            const auto plots = experiments::draw_report_plots(options->dir, options->python);
+            switch (plots.status) {
+              case experiments::PlotOutcome::kDrawn:
+                experiments::link_report_plots(options->dir);
+                return 0;
+              case experiments::PlotOutcome::kSkipped:
+                std::cerr << "smarl: warning: curves.png and safety_vs_cost.png skipped: " << plots.message
+                          << "\n";
+                return 0;
+              case experiments::PlotOutcome::kFailed:
+                std::cerr << "smarl: error: " << plots.message << "\n";
+                return 1;
+            }
+            return 1;
+          }};
+}
+
+}  // namespace smarl::cli
