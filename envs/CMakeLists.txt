@@ -1,4 +1,5 @@
 add_library(smarl_envs
+  batch_buffers.cc
   builtin_envs.cc
   contact/contact_render.cc
   contact/contact_vec_env.cc

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include "envs/batch_buffers.h"
+
 namespace smarl::envs::contact {
 
 ContactVecEnv::ContactVecEnv(EnvSpec spec, std::vector<int64_t> node_types,
@@ -19,14 +21,7 @@ ContactVecEnv::ContactVecEnv(EnvSpec spec, std::vector<int64_t> node_types,
 ContactVecEnv::~ContactVecEnv() = default;
 
 core::GraphBatch ContactVecEnv::allocate_graph() const {
-  const int64_t b = num_envs(), v = spec_.num_nodes, n = spec_.num_agents, k = spec_.num_slots;
-  core::GraphBatch graph;
-  graph.nodes = torch::empty({b, v, spec_.node_dim}, torch::kFloat32);
-  graph.node_type = torch::empty({b, v}, torch::kInt64);
-  graph.senders = torch::empty({b, n, k}, torch::kInt64);
-  graph.edges = torch::empty({b, n, k, kEdgeDim}, torch::kFloat32);
-  graph.mask = torch::empty({b, n, k}, torch::kBool);
-  return graph;
+  return empty_graph_batch(spec_, num_envs());
 }
 
 void ContactVecEnv::write_graph_rows(int64_t b, core::GraphBatch& graph) const {
@@ -67,17 +62,9 @@ core::GraphBatch ContactVecEnv::reset(const std::vector<uint64_t>& seeds) {
 
 StepResult ContactVecEnv::step(const torch::Tensor& actions) {
   const int64_t b_count = num_envs(), n = spec_.num_agents, h = spec_.num_costs;
-  SMARL_CHECK(actions.dim() == 3 && actions.size(0) == b_count && actions.size(1) == n &&
-                  actions.size(2) == kActionDim,
-              "actions must be [" << b_count << "," << n << "," << kActionDim << "], got "
-                                  << actions.sizes());
-  const torch::Tensor a = actions.to(torch::kCPU, torch::kFloat32).contiguous();
+  const torch::Tensor a = cpu_actions(actions, spec_, b_count);
   const float* action_ptr = a.data_ptr<float>();
-  StepResult result;
-  result.graph = allocate_graph();
-  result.reward = torch::empty({b_count}, torch::kFloat32);
-  result.cost = torch::empty({b_count, n, h}, torch::kFloat32);
-  result.done = torch::empty({b_count}, torch::kBool);
+  StepResult result = empty_step_result(spec_, b_count);
   float* reward = result.reward.data_ptr<float>();
   float* cost = result.cost.data_ptr<float>();
   bool* done = result.done.data_ptr<bool>();

@@ -1,0 +1,41 @@
+#include "envs/batch_buffers.h"
+
+#include "core/errors.h"
+
+namespace smarl::envs {
+
+core::GraphBatch empty_graph_batch(const EnvSpec& spec, int64_t num_envs) {
+  const int64_t b = num_envs, v = spec.num_nodes, n = spec.num_agents, k = spec.num_slots;
+  core::GraphBatch graph;
+  graph.nodes = torch::empty({b, v, spec.node_dim}, torch::kFloat32);
+  graph.node_type = torch::empty({b, v}, torch::kInt64);
+  graph.senders = torch::empty({b, n, k}, torch::kInt64);
+  graph.edges = torch::empty({b, n, k, spec.edge_dim}, torch::kFloat32);
+  graph.mask = torch::empty({b, n, k}, torch::kBool);
+  return graph;
+}
+
+StepResult empty_step_result(const EnvSpec& spec, int64_t num_envs) {
+  StepResult result;
+  result.graph = empty_graph_batch(spec, num_envs);
+  result.reward = torch::empty({num_envs}, torch::kFloat32);
+  result.cost = torch::empty({num_envs, spec.num_agents, spec.num_costs}, torch::kFloat32);
+  result.done = torch::empty({num_envs}, torch::kBool);
+  return result;
+}
+
+torch::Tensor cpu_actions(const torch::Tensor& actions, const EnvSpec& spec, int64_t num_envs) {
+  SMARL_CHECK(actions.dim() == 3 && actions.size(0) == num_envs &&
+                  actions.size(1) == spec.num_agents && actions.size(2) == spec.action_dim,
+              "actions must be [" << num_envs << "," << spec.num_agents << "," << spec.action_dim
+                                  << "], got " << actions.sizes());
+  return actions.to(torch::kCPU, torch::kFloat32).contiguous();
+}
+
+GraphPointers pointers_of(core::GraphBatch& graph) {
+  return {graph.nodes.data_ptr<float>(), graph.node_type.data_ptr<int64_t>(),
+          graph.senders.data_ptr<int64_t>(), graph.edges.data_ptr<float>(),
+          graph.mask.data_ptr<bool>()};
+}
+
+}  // namespace smarl::envs
