@@ -228,6 +228,17 @@ void PlanarWorld::set_max_angular_speed(int body, float max_speed) {
   impl_->bodies[body].max_angular_speed = max_speed;
 }
 
+void PlanarWorld::step_with_forces(const std::vector<int>& bodies, const float* u,
+                                   float force_scale, float duration, int substeps) {
+  const float dt = duration / static_cast<float>(substeps);
+  for (int k = 0; k < substeps; ++k) {
+    for (size_t i = 0; i < bodies.size(); ++i) {
+      apply_force(bodies[i], force_scale * Eigen::Vector2f(u[2 * i], u[2 * i + 1]));
+    }
+    step(dt);
+  }
+}
+
 void PlanarWorld::step(float dt) {
   Impl& w = *impl_;
   if (w.detached) {

@@ -67,6 +67,10 @@ class PlanarWorld {
   void set_max_angular_speed(int body, float max_speed);
   // One fixed Bullet step: stepSimulation(dt, 0).
   void step(float dt);
+  // One env step: `substeps` fixed steps of duration / substeps, each with force
+  // force_scale · (u[2i], u[2i+1]) on bodies[i] (u: [bodies.size() × 2] actions).
+  void step_with_forces(const std::vector<int>& bodies, const float* u, float force_scale,
+                        float duration, int substeps);
 
   // The contact force on body a from body b during the last step (sum of the solver's normal
   // impulses over dt).

@@ -160,15 +160,8 @@ void TransportTask::write_cost(float* cost) const {
 }
 
 void TransportTask::step(const float* action) {
-  const int substeps = config_.substeps;
-  const float dt = static_cast<float>(config_.step_time) / substeps;
-  for (int k = 0; k < substeps; ++k) {
-    for (int i = 0; i < config_.num_agents; ++i) {
-      world_.apply_force(agents_[i],
-                         kForceScale * Eigen::Vector2f(action[2 * i], action[2 * i + 1]));
-    }
-    world_.step(dt);
-  }
+  world_.step_with_forces(agents_, action, kForceScale, static_cast<float>(config_.step_time),
+                          config_.substeps);
 }
 
 void TransportTask::write_graph(const GraphRows& rows) const {
