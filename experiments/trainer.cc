@@ -137,6 +137,9 @@ TrainResult train(const ExperimentSpec& spec, const Registries& registries,
       eval.metrics.add_to(row, "eval/");
       eval.metrics.add_to(last_eval, "eval/");
       row.set("time/eval", eval_clock.seconds());
+      // The env steps the evaluated policy was trained on (env_steps also counts this
+      // iteration's collection, which happens after the evaluation).
+      row.set("trained_env_steps", env_steps);
       if (it == 0) result.initial_eval = eval.metrics;
       if (last) result.final_eval = eval.metrics;
     }

@@ -91,7 +91,8 @@ PolicyOutput TanhGaussianPolicyImpl::sample(const core::GraphBatch& graph,
   const auto action =
       torch::tanh(d.mean + d.std * standard_normal(d.mean.sizes(), generator, d.mean.options()));
   return {action, tanh_normal_log_prob(d.mean, d.std, action, config_.log_prob_threshold),
-          tanh_normal_entropy(d.mean, d.std, entropy_noise(d.mean, &generator)), d.rnn_state};
+          tanh_normal_entropy(d.mean, d.std, entropy_noise(d.mean, &generator)), d.rnn_state,
+          d.mean};
 }
 
 PolicyOutput TanhGaussianPolicyImpl::act(const core::GraphBatch& graph,
@@ -102,7 +103,7 @@ PolicyOutput TanhGaussianPolicyImpl::act(const core::GraphBatch& graph,
   const auto noise =
       config_.entropy_noise == "fixed" ? entropy_noise(d.mean, nullptr) : torch::zeros_like(d.mean);
   return {action, tanh_normal_log_prob(d.mean, d.std, action, config_.log_prob_threshold),
-          tanh_normal_entropy(d.mean, d.std, noise), d.rnn_state};
+          tanh_normal_entropy(d.mean, d.std, noise), d.rnn_state, d.mean};
 }
 
 PolicyOutput TanhGaussianPolicyImpl::evaluate(const core::GraphBatch& graph,
@@ -111,7 +112,8 @@ PolicyOutput TanhGaussianPolicyImpl::evaluate(const core::GraphBatch& graph,
                                               torch::Generator* generator) {
   auto d = distribution(graph, rnn_state);
   return {action, tanh_normal_log_prob(d.mean, d.std, action, config_.log_prob_threshold),
-          tanh_normal_entropy(d.mean, d.std, entropy_noise(d.mean, generator)), d.rnn_state};
+          tanh_normal_entropy(d.mean, d.std, entropy_noise(d.mean, generator)), d.rnn_state,
+          d.mean};
 }
 
 PolicyOutput TanhGaussianPolicyImpl::evaluate_sequence(const core::GraphBatch& graphs,
@@ -132,7 +134,7 @@ PolicyOutput TanhGaussianPolicyImpl::evaluate_sequence(const core::GraphBatch& g
   }
   auto [mean, std] = head_to_distribution(x);  // [T,B,N,A]
   return {action, tanh_normal_log_prob(mean, std, action, config_.log_prob_threshold),
-          tanh_normal_entropy(mean, std, entropy_noise(mean, generator)), state};
+          tanh_normal_entropy(mean, std, entropy_noise(mean, generator)), state, mean};
 }
 
 torch::Tensor TanhGaussianPolicyImpl::initial_state(int64_t num_envs, int64_t num_agents,

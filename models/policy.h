@@ -62,6 +62,7 @@ struct PolicyOutput {
   torch::Tensor log_prob;   // [B,N], log π(action), summed over the action dims
   torch::Tensor entropy;    // [B,N], one-sample estimate
   torch::Tensor rnn_state;  // [B,N,L,C,W], the state after this step
+  torch::Tensor mean;       // [B,N,A] μ of the pre-tanh Gaussian (for diagnostics)
 };
 
 struct ActionDistribution {

@@ -46,7 +46,8 @@ def main():
         rows = [r for r in read_rows(run) if r.get("eval/reward") is not None]
         if not rows:
             sys.exit(f"plot: {run}: no evaluation rows yet")
-        steps = [r.get("env_steps", 0) for r in rows]
+        # The env steps the evaluated policy had seen (older metrics files: env_steps).
+        steps = [r.get("trained_env_steps", r.get("env_steps", 0)) for r in rows]
         label = os.path.basename(os.path.normpath(run))
         for ax, (key, title) in zip(axes, PANELS):
             values = [r.get(key) for r in rows]

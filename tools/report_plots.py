@@ -52,13 +52,18 @@ def mean_std(values):
     return mean, math.sqrt(sum((v - mean) ** 2 for v in values) / (len(values) - 1))
 
 
+def trained_steps(row):
+    """The env steps the evaluated policy had seen (older metrics files: env_steps)."""
+    return row.get("trained_env_steps", row.get("env_steps", 0))
+
+
 def curve(runs, key):
     """Mean and std over runs at every env step where some run has `key`."""
     by_step = {}
     for rows in runs:
         for row in rows:
             if row.get(key) is not None:
-                by_step.setdefault(row.get("env_steps", 0), []).append(row[key])
+                by_step.setdefault(trained_steps(row), []).append(row[key])
     steps = sorted(by_step)
     stats = [mean_std(by_step[s]) for s in steps]
     return steps, [m for m, _ in stats], [s for _, s in stats]

@@ -66,6 +66,9 @@ TEST_F(TrainerTest, WritesRunFolderMetricsAndCheckpoints) {
   EXPECT_FALSE(rows[1].has("eval/safe_rate"));  // eval_every = 2
   EXPECT_TRUE(rows[2].has("eval/safe_rate"));
   EXPECT_TRUE(rows[3].has("eval/safe_rate"));
+  EXPECT_EQ(rows[0].get("trained_env_steps"), 0);  // the untrained policy
+  EXPECT_EQ(rows[2].get("trained_env_steps"), 2 * 2 * 16);
+  EXPECT_EQ(rows[3].get("trained_env_steps"), 3 * 2 * 16);
   EXPECT_TRUE(rows[1].has("Vh/loss_Vh"));
   EXPECT_TRUE(rows[1].has("policy/clip_frac"));
   EXPECT_TRUE(std::isfinite(rows[1].get("Vl/loss")));
