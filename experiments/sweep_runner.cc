@@ -126,7 +126,20 @@ SweepPlan plan_sweep(const std::string& file, const SweepOptions& options, const
     Json doc = core::read_json_with_extends(file);
     for (const auto& assignment : options.overrides) core::apply_override(doc, assignment);
     const ExperimentSpec first = parse_experiment(doc, registries);  // validates every expansion
-    const std::vector<Json> expansions = expand_sweep(doc);
+    std::vector<Json> expansions = expand_sweep(doc);
+    // The command line wins over the sweep's values too: an object axis (e.g. "algo": [{...}])
+    // replaces the whole object, so the overrides are applied again to every expansion. One on
+    // an axis itself would make every run the same: an error.
+    for (const auto& assignment : options.overrides) {
+      const std::string path = assignment.substr(0, assignment.find('='));
+      if (path == "sweep" || path.rfind("sweep.", 0) == 0) continue;
+      if (first.sweep.contains(path)) {
+        throw core::ConfigError(path, "--set " + assignment +
+                                          " would override the sweep axis " + path +
+                                          " in every run; change the sweep block instead");
+      }
+      for (auto& expansion : expansions) core::apply_override(expansion, assignment);
+    }
     const int cores = options.cores > 0 ? options.cores
                                         : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
     plan.name = first.name;

@@ -94,6 +94,23 @@ TEST_F(SweepTest, ObjectValuesAreLabelledByIdAndBadExpansionsNameTheFile) {
   EXPECT_EQ(plan.runs[0].label, "algo=dgppo");
   EXPECT_EQ(plan.runs[1].label, "algo=dgppo alpha=5.0");
   EXPECT_EQ(plan.runs[1].resolved["algo"]["batch_size"], 32);  // same id: merged into the base
+  // --set wins over an object axis (which replaces the whole "algo" object) in every run.
+  SweepOptions with_set;
+  with_set.overrides = {"algo.batch_size=16", "algo.alpha=3.0"};
+  const auto overridden = plan_sweep(file, with_set, registries_);
+  for (const auto& run : overridden.runs) {
+    EXPECT_EQ(run.resolved["algo"]["batch_size"], 16) << run.label;
+    EXPECT_EQ(run.resolved["algo"]["alpha"], 3.0) << run.label;
+  }
+  // A --set on an axis itself would make every run the same: refused, naming the axis.
+  with_set.overrides = {"algo={\"id\": \"dgppo\"}"};
+  try {
+    plan_sweep(file, with_set, registries_);
+    FAIL();
+  } catch (const core::ConfigError& e) {
+    EXPECT_EQ(e.path(), "algo");
+    EXPECT_THAT(e.what(), HasSubstr("sweep axis"));
+  }
   const auto bad = write_tiny("bad.json", R"({"algo.alpha": [1.0, -1.0]})");
   try {
     plan_sweep(bad, SweepOptions{}, registries_);
