@@ -1,5 +1,7 @@
 #include "envs/batch_buffers.h"
 
+#include <algorithm>
+
 #include "core/errors.h"
 
 namespace smarl::envs {
@@ -32,10 +34,16 @@ torch::Tensor cpu_actions(const torch::Tensor& actions, const EnvSpec& spec, int
   return actions.to(torch::kCPU, torch::kFloat32).contiguous();
 }
 
-GraphPointers pointers_of(core::GraphBatch& graph) {
-  return {graph.nodes.data_ptr<float>(), graph.node_type.data_ptr<int64_t>(),
-          graph.senders.data_ptr<int64_t>(), graph.edges.data_ptr<float>(),
-          graph.mask.data_ptr<bool>()};
+GraphRows env_rows(core::GraphBatch& graph, const EnvSpec& spec, int64_t b,
+                   const std::vector<int64_t>& node_types) {
+  const int64_t v = spec.num_nodes, nk = spec.num_agents * spec.num_slots;
+  SMARL_CHECK(static_cast<int64_t>(node_types.size()) == v,
+              "node_types needs " << v << " entries, got " << node_types.size());
+  std::copy(node_types.begin(), node_types.end(), graph.node_type.data_ptr<int64_t>() + b * v);
+  return {graph.nodes.data_ptr<float>() + b * v * spec.node_dim,
+          graph.senders.data_ptr<int64_t>() + b * nk,
+          graph.edges.data_ptr<float>() + b * nk * spec.edge_dim,
+          graph.mask.data_ptr<bool>() + b * nk};
 }
 
 }  // namespace smarl::envs

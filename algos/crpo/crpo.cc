@@ -12,9 +12,9 @@ CrpoAdvantage crpo_advantage(const torch::Tensor& normalized_cost_advantage,
   SMARL_CHECK(constraint_advantage.dim() == 4 &&
                   normalized_cost_advantage.sizes() == constraint_advantage.sizes().slice(0, 2) &&
                   constraint_estimate.sizes() == constraint_advantage.sizes().slice(2, 2),
-              "expected [B,T], [B,T,N,H] and [N,H], got "
-                  << normalized_cost_advantage.sizes() << ", " << constraint_advantage.sizes()
-                  << ", " << constraint_estimate.sizes());
+              "expected [B,T], [B,T,N,H] and [N,H], got " << normalized_cost_advantage.sizes()
+                                                          << ", " << constraint_advantage.sizes()
+                                                          << ", " << constraint_estimate.sizes());
   const int64_t B = constraint_advantage.size(0), T = constraint_advantage.size(1),
                 N = constraint_advantage.size(2);
   CrpoAdvantage out;
@@ -29,21 +29,9 @@ CrpoAdvantage crpo_advantage(const torch::Tensor& normalized_cost_advantage,
 }
 
 Crpo::Crpo(const CrpoConfig& config, const AlgoContext& context)
-    : config_(config),
-      core_(config.common, context),
+    : OnPolicyAlgorithm(config.common, context),
+      config_(config),
       vh_(ConstraintValueConfig{config.Vh_gnn_layers, config.lr_Vh}, core_) {}
-
-Rollout Crpo::collect(envs::VecEnv& env, const std::vector<uint64_t>& seeds) {
-  return core_.collect(env, seeds);
-}
-
-PolicyFn Crpo::eval_policy(bool stochastic, torch::Generator generator) {
-  return core_.eval_policy(stochastic, generator);
-}
-
-torch::Tensor Crpo::initial_state(int64_t num_envs, int64_t num_agents) const {
-  return core_.initial_state(num_envs, num_agents);
-}
 
 core::MetricsRow Crpo::update(const Rollout& rollout, int64_t, envs::VecEnv&) {
   const int64_t T = rollout.steps, B = rollout.num_envs;
@@ -57,8 +45,8 @@ core::MetricsRow Crpo::update(const Rollout& rollout, int64_t, envs::VecEnv&) {
                         .qh;  // [B,T,N,H]
     const auto a_h = normalize_over_time(qh - vh.narrow(1, 0, T));
     const auto estimate = qh.select(1, 0).mean(0);  // J [N,H]
-    const CrpoAdvantage merged = crpo_advantage(cost.normalized, a_h, estimate,
-                                                config_.cost_limit + config_.cost_tolerance);
+    const CrpoAdvantage merged =
+        crpo_advantage(cost.normalized, a_h, estimate, config_.cost_limit + config_.cost_tolerance);
     for (const auto& index : core_.minibatches(B, T)) {
       const Rollout mb = rollout.select_envs(index);
       core_.update_vl(mb, cost.ql.index_select(0, index), row);

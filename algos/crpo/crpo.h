@@ -7,10 +7,9 @@
 // normalised per env row over time, so the two kinds of step have the same scale.
 #pragma once
 
-#include "algos/algorithm.h"
 #include "algos/constraint_value.h"
 #include "algos/crpo/crpo_config.h"
-#include "algos/on_policy_core.h"
+#include "algos/on_policy_algorithm.h"
 
 namespace smarl::algos {
 
@@ -26,21 +25,17 @@ CrpoAdvantage crpo_advantage(const torch::Tensor& normalized_cost_advantage,
                              const torch::Tensor& constraint_advantage,
                              const torch::Tensor& constraint_estimate, double threshold);
 
-class Crpo : public Algorithm {
+class Crpo : public OnPolicyAlgorithm {
  public:
   Crpo(const CrpoConfig& config, const AlgoContext& context);
 
-  Rollout collect(envs::VecEnv& env, const std::vector<uint64_t>& seeds) override;
   core::MetricsRow update(const Rollout& rollout, int64_t iteration, envs::VecEnv& env) override;
-  PolicyFn eval_policy(bool stochastic, torch::Generator generator) override;
-  torch::Tensor initial_state(int64_t num_envs, int64_t num_agents) const override;
   std::vector<torch::Tensor> parameters() const override;
   void save(const std::string& dir) const override;
   void load(const std::string& dir) override;
 
  private:
   CrpoConfig config_;
-  OnPolicyCore core_;
   ConstraintValue vh_;
 };
 

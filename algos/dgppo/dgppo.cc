@@ -9,10 +9,9 @@
 
 namespace smarl::algos {
 
-
 Dgppo::Dgppo(const DgppoConfig& config, const AlgoContext& context)
-    : config_(config),
-      core_(config.common, context),
+    : OnPolicyAlgorithm(config.common, context),
+      config_(config),
       cbf_weight_(make_cbf_weight_schedule(config, context.total_iterations)) {
   models::AgentValueConfig vh_config;
   vh_config.gnn = models::GnnConfig::with_layers(config.Vh_gnn_layers);
@@ -27,23 +26,11 @@ Dgppo::Dgppo(const DgppoConfig& config, const AlgoContext& context)
       vh_->parameters(), NetworkOptimizerConfig{config.lr_Vh, config.common.max_grad_norm});
 }
 
-Rollout Dgppo::collect(envs::VecEnv& env, const std::vector<uint64_t>& seeds) {
-  return core_.collect(env, seeds);
-}
-
-PolicyFn Dgppo::eval_policy(bool stochastic, torch::Generator generator) {
-  return core_.eval_policy(stochastic, generator);
-}
-
-torch::Tensor Dgppo::initial_state(int64_t num_envs, int64_t num_agents) const {
-  return core_.initial_state(num_envs, num_agents);
-}
-
 torch::Tensor Dgppo::barrier_values(const Rollout& rollout) {
   const auto device = core_.device();
   const int64_t T = rollout.steps, B = rollout.num_envs;
   const auto states = rollout.rnn_states.to(device);  // [T,B,N,L,C,W]
-  const auto flat_states = states.flatten(0, 1);       // [T·B,N,L,C,W]
+  const auto flat_states = states.flatten(0, 1);      // [T·B,N,L,C,W]
   auto values = vh_->forward_with_carry(on_device(rollout.graphs, device),
                                         models::AgentValueNetImpl::actor_carry(flat_states))
                     .value;  // [T·B,N,H]
@@ -60,9 +47,11 @@ core::MetricsRow Dgppo::update(const Rollout& rollout, int64_t iteration, envs::
   const int64_t T = rollout.steps, B = rollout.num_envs;
   // The deterministic rollout from fresh initial states with the pre-update policy (step 0).
   std::vector<uint64_t> det_seeds(env.num_envs());
-  for (auto& seed : det_seeds) seed = core::derive_seed(core_.context().seed, "det_rollout", det_rollouts_++);
+  for (auto& seed : det_seeds)
+    seed = core::derive_seed(core_.context().seed, "det_rollout", det_rollouts_++);
   const Rollout det = core_.collect_deterministic(env, det_seeds);
-  SMARL_CHECK(det.num_envs == B && det.steps == T, "the deterministic rollout must match the batch");
+  SMARL_CHECK(det.num_envs == B && det.steps == T,
+              "the deterministic rollout must match the batch");
 
   const GaeConfig gae = core_.gae_config();
   const CbfConditionConfig cbf{config_.alpha, config_.cbf_eps, env.spec().dt};
@@ -95,7 +84,8 @@ core::MetricsRow Dgppo::update(const Rollout& rollout, int64_t iteration, envs::
       const auto pred = vh_->forward_with_carry(on_device(det_mb.graphs, core_.device()),
                                                 models::AgentValueNetImpl::actor_carry(states))
                             .value;  // [T·B_mb,N,H]
-      const auto target = qh_det.index_select(0, index).transpose(0, 1).flatten(0, 1).to(core_.device());
+      const auto target =
+          qh_det.index_select(0, index).transpose(0, 1).flatten(0, 1).to(core_.device());
       const auto loss = 0.5 * (pred - target).pow(2).mean();
       vh_optimizer_->zero_grad();
       loss.backward();
@@ -135,8 +125,8 @@ void Dgppo::load(const std::string& dir) {
     torch::load(vh_, dir + "/Vh.pt");
     torch::load(vh_optimizer_->adam(), dir + "/Vh_optimizer.pt");
   } catch (const c10::Error& e) {
-    throw core::CheckpointError(dir + ": checkpoint does not match this configuration: " +
-                                e.msg().substr(0, 200));
+    throw core::CheckpointError(
+        dir + ": checkpoint does not match this configuration: " + e.msg().substr(0, 200));
   }
   det_rollouts_ = core::Json::parse(core::read_file(dir + "/dgppo_state.json"))
                       .at("det_rollouts")

@@ -6,22 +6,18 @@
 
 #include <memory>
 
-#include "algos/algorithm.h"
 #include "algos/dgppo/dgppo_config.h"
-#include "algos/on_policy_core.h"
+#include "algos/on_policy_algorithm.h"
 #include "algos/schedule.h"
 #include "models/agent_value_net.h"
 
 namespace smarl::algos {
 
-class Dgppo : public Algorithm {
+class Dgppo : public OnPolicyAlgorithm {
  public:
   Dgppo(const DgppoConfig& config, const AlgoContext& context);
 
-  Rollout collect(envs::VecEnv& env, const std::vector<uint64_t>& seeds) override;
   core::MetricsRow update(const Rollout& rollout, int64_t iteration, envs::VecEnv& env) override;
-  PolicyFn eval_policy(bool stochastic, torch::Generator generator) override;
-  torch::Tensor initial_state(int64_t num_envs, int64_t num_agents) const override;
   std::vector<torch::Tensor> parameters() const override;
   void save(const std::string& dir) const override;
   void load(const std::string& dir) override;
@@ -34,7 +30,6 @@ class Dgppo : public Algorithm {
 
  private:
   DgppoConfig config_;
-  OnPolicyCore core_;
   models::AgentValueNet vh_{nullptr};
   std::unique_ptr<NetworkOptimizer> vh_optimizer_;
   PiecewiseConstantSchedule cbf_weight_;

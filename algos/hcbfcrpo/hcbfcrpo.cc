@@ -11,21 +11,9 @@ torch::Tensor hand_crafted_barrier(const Rollout& rollout) {
 }
 
 Hcbfcrpo::Hcbfcrpo(const DgppoConfig& config, const AlgoContext& context)
-    : config_(config),
-      core_(config.common, context),
+    : OnPolicyAlgorithm(config.common, context),
+      config_(config),
       cbf_weight_(make_cbf_weight_schedule(config, context.total_iterations)) {}
-
-Rollout Hcbfcrpo::collect(envs::VecEnv& env, const std::vector<uint64_t>& seeds) {
-  return core_.collect(env, seeds);
-}
-
-PolicyFn Hcbfcrpo::eval_policy(bool stochastic, torch::Generator generator) {
-  return core_.eval_policy(stochastic, generator);
-}
-
-torch::Tensor Hcbfcrpo::initial_state(int64_t num_envs, int64_t num_agents) const {
-  return core_.initial_state(num_envs, num_agents);
-}
 
 core::MetricsRow Hcbfcrpo::update(const Rollout& rollout, int64_t iteration, envs::VecEnv& env) {
   const int64_t T = rollout.steps, B = rollout.num_envs;

@@ -4,9 +4,8 @@
 // violation otherwise. It takes DGPPO's hyperparameters (lr_Vh and Vh_gnn_layers are unused).
 #pragma once
 
-#include "algos/algorithm.h"
 #include "algos/dgppo/dgppo_config.h"
-#include "algos/on_policy_core.h"
+#include "algos/on_policy_algorithm.h"
 #include "algos/schedule.h"
 
 namespace smarl::algos {
@@ -14,21 +13,14 @@ namespace smarl::algos {
 // h(x_0..x_T) of a rollout, [B,T+1,N,H]: the stored costs, then the cost of the final state.
 torch::Tensor hand_crafted_barrier(const Rollout& rollout);
 
-class Hcbfcrpo : public Algorithm {
+class Hcbfcrpo : public OnPolicyAlgorithm {
  public:
   Hcbfcrpo(const DgppoConfig& config, const AlgoContext& context);
 
-  Rollout collect(envs::VecEnv& env, const std::vector<uint64_t>& seeds) override;
   core::MetricsRow update(const Rollout& rollout, int64_t iteration, envs::VecEnv& env) override;
-  PolicyFn eval_policy(bool stochastic, torch::Generator generator) override;
-  torch::Tensor initial_state(int64_t num_envs, int64_t num_agents) const override;
-  std::vector<torch::Tensor> parameters() const override { return core_.parameters(); }
-  void save(const std::string& dir) const override { core_.save(dir); }
-  void load(const std::string& dir) override { core_.load(dir); }
 
  private:
   DgppoConfig config_;
-  OnPolicyCore core_;
   PiecewiseConstantSchedule cbf_weight_;
 };
 

@@ -23,21 +23,9 @@ PiecewiseConstantSchedule make_cost_schedule(const InformarlConfig& config, int6
 }  // namespace
 
 Informarl::Informarl(const InformarlConfig& config, const AlgoContext& context)
-    : config_(config),
-      core_(config.common, context),
+    : OnPolicyAlgorithm(config.common, context),
+      config_(config),
       cost_weight_(make_cost_schedule(config, context.total_iterations)) {}
-
-Rollout Informarl::collect(envs::VecEnv& env, const std::vector<uint64_t>& seeds) {
-  return core_.collect(env, seeds);
-}
-
-PolicyFn Informarl::eval_policy(bool stochastic, torch::Generator generator) {
-  return core_.eval_policy(stochastic, generator);
-}
-
-torch::Tensor Informarl::initial_state(int64_t num_envs, int64_t num_agents) const {
-  return core_.initial_state(num_envs, num_agents);
-}
 
 core::MetricsRow Informarl::update(const Rollout& rollout, int64_t iteration, envs::VecEnv&) {
   const int64_t T = rollout.steps, B = rollout.num_envs, N = rollout.costs.size(2);

@@ -3,9 +3,8 @@
 // every agent gets the same advantage −Â_l.
 #pragma once
 
-#include "algos/algorithm.h"
 #include "algos/informarl/informarl_config.h"
-#include "algos/on_policy_core.h"
+#include "algos/on_policy_algorithm.h"
 #include "algos/schedule.h"
 
 namespace smarl::algos {
@@ -14,23 +13,16 @@ namespace smarl::algos {
 torch::Tensor penalized_stage_cost(const torch::Tensor& rewards, const torch::Tensor& costs,
                                    double weight);
 
-class Informarl : public Algorithm {
+class Informarl : public OnPolicyAlgorithm {
  public:
   Informarl(const InformarlConfig& config, const AlgoContext& context);
 
-  Rollout collect(envs::VecEnv& env, const std::vector<uint64_t>& seeds) override;
   core::MetricsRow update(const Rollout& rollout, int64_t iteration, envs::VecEnv& env) override;
-  PolicyFn eval_policy(bool stochastic, torch::Generator generator) override;
-  torch::Tensor initial_state(int64_t num_envs, int64_t num_agents) const override;
-  std::vector<torch::Tensor> parameters() const override { return core_.parameters(); }
-  void save(const std::string& dir) const override { core_.save(dir); }
-  void load(const std::string& dir) override { core_.load(dir); }
 
   double cost_weight(int64_t iteration) const { return cost_weight_.value(iteration); }
 
  private:
   InformarlConfig config_;
-  OnPolicyCore core_;
   PiecewiseConstantSchedule cost_weight_;
 };
 

@@ -35,28 +35,17 @@ torch::Tensor lagrange_multiplier_step(const torch::Tensor& multipliers,
 }
 
 InformarlLagr::InformarlLagr(const InformarlLagrConfig& config, const AlgoContext& context)
-    : config_(config),
-      core_(config.common, context),
+    : OnPolicyAlgorithm(config.common, context),
+      config_(config),
       vh_(ConstraintValueConfig{config.Vh_gnn_layers, config.lr_Vh}, core_),
-      multipliers_(torch::full({context.env.num_agents, context.env.num_costs}, config.lagr_init)) {}
-
-Rollout InformarlLagr::collect(envs::VecEnv& env, const std::vector<uint64_t>& seeds) {
-  return core_.collect(env, seeds);
-}
-
-PolicyFn InformarlLagr::eval_policy(bool stochastic, torch::Generator generator) {
-  return core_.eval_policy(stochastic, generator);
-}
-
-torch::Tensor InformarlLagr::initial_state(int64_t num_envs, int64_t num_agents) const {
-  return core_.initial_state(num_envs, num_agents);
+      multipliers_(torch::full({context.env.num_agents, context.env.num_costs}, config.lagr_init)) {
 }
 
 core::MetricsRow InformarlLagr::update(const Rollout& rollout, int64_t, envs::VecEnv&) {
   const int64_t T = rollout.steps, B = rollout.num_envs;
   SMARL_CHECK(rollout.costs.size(2) == multipliers_.size(0),
-              "InforMARL-Lagr has multipliers for " << multipliers_.size(0) << " agents, the rollout "
-                                                    << rollout.costs.size(2));
+              "InforMARL-Lagr has multipliers for "
+                  << multipliers_.size(0) << " agents, the rollout " << rollout.costs.size(2));
   core::MetricsRow row;
   for (int epoch = 0; epoch < config_.common.epoch_ppo; ++epoch) {
     const CostAdvantage cost = core_.cost_advantage(rollout, -rollout.rewards.transpose(0, 1));

@@ -5,10 +5,9 @@
 // cost limit (the target is 0).
 #pragma once
 
-#include "algos/algorithm.h"
 #include "algos/constraint_value.h"
 #include "algos/informarl_lagr/informarl_lagr_config.h"
-#include "algos/on_policy_core.h"
+#include "algos/on_policy_algorithm.h"
 
 namespace smarl::algos {
 
@@ -28,14 +27,11 @@ torch::Tensor lagrange_multiplier_step(const torch::Tensor& multipliers,
                                        const torch::Tensor& constraint_advantage, double gamma,
                                        double lr);
 
-class InformarlLagr : public Algorithm {
+class InformarlLagr : public OnPolicyAlgorithm {
  public:
   InformarlLagr(const InformarlLagrConfig& config, const AlgoContext& context);
 
-  Rollout collect(envs::VecEnv& env, const std::vector<uint64_t>& seeds) override;
   core::MetricsRow update(const Rollout& rollout, int64_t iteration, envs::VecEnv& env) override;
-  PolicyFn eval_policy(bool stochastic, torch::Generator generator) override;
-  torch::Tensor initial_state(int64_t num_envs, int64_t num_agents) const override;
   std::vector<torch::Tensor> parameters() const override;
   void save(const std::string& dir) const override;
   void load(const std::string& dir) override;
@@ -44,7 +40,6 @@ class InformarlLagr : public Algorithm {
 
  private:
   InformarlLagrConfig config_;
-  OnPolicyCore core_;
   ConstraintValue vh_;
   torch::Tensor multipliers_;
 };

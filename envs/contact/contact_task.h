@@ -11,20 +11,13 @@
 #include <Eigen/Core>
 
 #include "core/rng.h"
+#include "envs/graph_rows.h"
 #include "envs/render.h"
 
 namespace smarl::envs::contact {
 
 inline constexpr int kActionDim = 2;
 inline constexpr int kEdgeDim = 4;  // [p_i - p_s, v_i - v_s]
-
-// One env's rows of the batched graph tensors.
-struct GraphRows {
-  float* nodes;      // [V,F]
-  int64_t* senders;  // [N,K]
-  float* edges;      // [N,K,E]
-  bool* mask;        // [N,K]
-};
 
 class ContactTask {
  public:

@@ -20,17 +20,9 @@ ContactVecEnv::ContactVecEnv(EnvSpec spec, std::vector<int64_t> node_types,
 
 ContactVecEnv::~ContactVecEnv() = default;
 
-core::GraphBatch ContactVecEnv::allocate_graph() const {
-  return empty_graph_batch(spec_, num_envs());
-}
-
-void ContactVecEnv::write_graph_rows(int64_t b, core::GraphBatch& graph) const {
+void ContactVecEnv::write_graph_rows(int64_t b, const GraphRows& rows) const {
   const size_t v = spec_.num_nodes, f = spec_.node_dim;
   const size_t nk = static_cast<size_t>(spec_.num_agents) * spec_.num_slots;
-  std::copy(node_types_.begin(), node_types_.end(), graph.node_type.data_ptr<int64_t>() + b * v);
-  GraphRows rows{
-      graph.nodes.data_ptr<float>() + b * v * f, graph.senders.data_ptr<int64_t>() + b * nk,
-      graph.edges.data_ptr<float>() + b * nk * kEdgeDim, graph.mask.data_ptr<bool>() + b * nk};
   // Tasks write what they use; everything else is zero, masked and points at the receiver.
   std::fill(rows.nodes, rows.nodes + v * f, 0.0f);
   std::fill(rows.edges, rows.edges + nk * kEdgeDim, 0.0f);
@@ -40,11 +32,8 @@ void ContactVecEnv::write_graph_rows(int64_t b, core::GraphBatch& graph) const {
 }
 
 core::GraphBatch ContactVecEnv::graph() const {
-  core::GraphBatch graph = allocate_graph();
-  pool_.parallel_for(num_envs(), [&](int64_t begin, int64_t end, int) {
-    for (int64_t b = begin; b < end; ++b) write_graph_rows(b, graph);
-  });
-  return graph;
+  return fill_graph_batch(pool_, spec_, num_envs(), node_types_,
+                          [&](int64_t b, const GraphRows& rows) { write_graph_rows(b, rows); });
 }
 
 core::GraphBatch ContactVecEnv::reset(const std::vector<uint64_t>& seeds) {
@@ -79,7 +68,7 @@ StepResult ContactVecEnv::step(const torch::Tensor& actions) {
       task.step(clipped.data());
       ++steps_[b];
       done[b] = steps_[b] >= spec_.max_steps;
-      write_graph_rows(b, result.graph);
+      write_graph_rows(b, env_rows(result.graph, spec_, b, node_types_));
     }
   });
   return result;

@@ -50,8 +50,8 @@ class ContactVecEnv : public VecEnv {
   }
 
  private:
-  core::GraphBatch allocate_graph() const;
-  void write_graph_rows(int64_t b, core::GraphBatch& graph) const;
+  // Zeroes env b's rows (all slots masked, pointing at their receiver), then lets its task write.
+  void write_graph_rows(int64_t b, const GraphRows& rows) const;
 
   EnvSpec spec_;
   std::vector<int64_t> node_types_;  // [V]

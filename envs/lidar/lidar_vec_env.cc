@@ -46,13 +46,6 @@ struct LidarVecEnv::Instance {
   std::vector<float> feature;   // [N * 4]
 };
 
-struct LidarVecEnv::GraphRows {
-  float* nodes;      // [V,F]
-  int64_t* senders;  // [N,K]
-  float* edges;      // [N,K,E]
-  bool* mask;        // [N,K]
-};
-
 LidarVecEnv::LidarVecEnv(std::string id, std::unique_ptr<LidarTask> task, const LidarParams& params,
                          const EnvBuildOptions& options)
     : params_(params), task_(std::move(task)), pool_(options.num_threads) {
@@ -285,23 +278,9 @@ void LidarVecEnv::write_graph(const Instance& env, const GraphRows& rows) const 
   }
 }
 
-core::GraphBatch LidarVecEnv::allocate_graph() const {
-  return empty_graph_batch(spec_, num_envs());
-}
-
 core::GraphBatch LidarVecEnv::graph() const {
-  core::GraphBatch graph = allocate_graph();
-  const GraphPointers p = pointers_of(graph);
-  const size_t v = spec_.num_nodes, f = spec_.node_dim;
-  const size_t nk = static_cast<size_t>(spec_.num_agents) * spec_.num_slots;
-  pool_.parallel_for(num_envs(), [&](int64_t begin, int64_t end, int) {
-    for (int64_t b = begin; b < end; ++b) {
-      std::copy(node_type_row_.begin(), node_type_row_.end(), p.node_type + b * v);
-      write_graph(*envs_[b], GraphRows{p.nodes + b * v * f, p.senders + b * nk,
-                                       p.edges + b * nk * kEdgeDim, p.mask + b * nk});
-    }
-  });
-  return graph;
+  return fill_graph_batch(pool_, spec_, num_envs(), node_type_row_,
+                          [&](int64_t b, const GraphRows& rows) { write_graph(*envs_[b], rows); });
 }
 
 core::GraphBatch LidarVecEnv::reset(const std::vector<uint64_t>& seeds) {
@@ -312,10 +291,7 @@ core::GraphBatch LidarVecEnv::reset(const std::vector<uint64_t>& seeds) {
       core::Rng rng(seeds[b]);
       Instance& env = *envs_[b];
       env.scene = task_->reset(rng, params_);
-      env.world.set_obstacles(env.scene.obstacles);
-      env.goal_grid.build(env.scene.goals, std::max(params_.comm_radius, 0.1f));
-      env.steps = 0;
-      observe(env);
+      start_episode(env);
     }
   });
   return graph();
@@ -332,6 +308,10 @@ void LidarVecEnv::set_scene(int env_index, const LidarScene& scene) {
               "scene.obstacles must be non-empty exactly when num_obstacles > 0");
   Instance& env = *envs_[env_index];
   env.scene = scene;
+  start_episode(env);
+}
+
+void LidarVecEnv::start_episode(Instance& env) const {
   env.world.set_obstacles(env.scene.obstacles);
   env.goal_grid.build(env.scene.goals, std::max(params_.comm_radius, 0.1f));
   env.steps = 0;
@@ -351,9 +331,6 @@ StepResult LidarVecEnv::step(const torch::Tensor& actions) {
   float* reward = result.reward.data_ptr<float>();
   float* cost = result.cost.data_ptr<float>();
   bool* done = result.done.data_ptr<bool>();
-  const GraphPointers p = pointers_of(result.graph);
-  const size_t v = spec_.num_nodes, f = spec_.node_dim;
-  const size_t nk = static_cast<size_t>(n) * spec_.num_slots;
   const int s = state_dim_;
   pool_.parallel_for(b_count, [&](int64_t begin, int64_t end, int) {
     for (int64_t b = begin; b < end; ++b) {
@@ -369,9 +346,7 @@ StepResult LidarVecEnv::step(const torch::Tensor& actions) {
       ++env.steps;
       done[b] = env.steps >= params_.max_steps;
       observe(env);
-      std::copy(node_type_row_.begin(), node_type_row_.end(), p.node_type + b * v);
-      write_graph(env, GraphRows{p.nodes + b * v * f, p.senders + b * nk,
-                                 p.edges + b * nk * kEdgeDim, p.mask + b * nk});
+      write_graph(env, env_rows(result.graph, spec_, b, node_type_row_));
     }
   });
   return result;

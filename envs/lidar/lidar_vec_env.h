@@ -25,6 +25,7 @@
 
 #include "core/thread_pool.h"
 #include "envs/env_registry.h"
+#include "envs/graph_rows.h"
 #include "envs/lidar/lidar_config.h"
 #include "envs/lidar/lidar_task.h"
 #include "envs/vec_env.h"
@@ -77,13 +78,13 @@ class LidarVecEnv : public VecEnv {
 
  private:
   struct Instance;
+  // After a new env.scene: the obstacle world and goal grid rebuilt, step 0, observed.
+  void start_episode(Instance& env) const;
   void observe(Instance& env) const;
   void cast_lidar(Instance& env) const;
   float reward_of(const Instance& env, const float* action) const;
   void write_cost(const Instance& env, float* cost) const;  // [N,2]
-  struct GraphRows;
   void write_graph(const Instance& env, const GraphRows& rows) const;
-  core::GraphBatch allocate_graph() const;
 
   EnvSpec spec_;
   LidarParams params_;

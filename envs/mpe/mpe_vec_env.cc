@@ -48,13 +48,6 @@ struct MpeVecEnv::Instance {
   std::vector<float> action;  // [N * 2]
 };
 
-struct MpeVecEnv::GraphRows {
-  float* nodes;      // [V,F]
-  int64_t* senders;  // [N,K]
-  float* edges;      // [N,K,E]
-  bool* mask;        // [N,K]
-};
-
 namespace {
 // Where each cost saturates at -1 (or at +1 for connectivity), plus the slack.
 float agent_reach(const MpeParams& p) {
@@ -313,23 +306,9 @@ void MpeVecEnv::write_graph(const Instance& env, const GraphRows& rows) const {
   }
 }
 
-core::GraphBatch MpeVecEnv::allocate_graph() const {
-  return empty_graph_batch(spec_, num_envs());
-}
-
 core::GraphBatch MpeVecEnv::graph() const {
-  core::GraphBatch graph = allocate_graph();
-  const GraphPointers p = pointers_of(graph);
-  const size_t v = spec_.num_nodes, f = kNodeDim;
-  const size_t nk = static_cast<size_t>(spec_.num_agents) * spec_.num_slots;
-  pool_.parallel_for(num_envs(), [&](int64_t begin, int64_t end, int) {
-    for (int64_t b = begin; b < end; ++b) {
-      std::copy(node_type_row_.begin(), node_type_row_.end(), p.node_type + b * v);
-      write_graph(*envs_[b], GraphRows{p.nodes + b * v * f, p.senders + b * nk,
-                                       p.edges + b * nk * kEdgeDim, p.mask + b * nk});
-    }
-  });
-  return graph;
+  return fill_graph_batch(pool_, spec_, num_envs(), node_type_row_,
+                          [&](int64_t b, const GraphRows& rows) { write_graph(*envs_[b], rows); });
 }
 
 core::GraphBatch MpeVecEnv::reset(const std::vector<uint64_t>& seeds) {
@@ -340,9 +319,7 @@ core::GraphBatch MpeVecEnv::reset(const std::vector<uint64_t>& seeds) {
       core::Rng rng(seeds[b]);
       Instance& env = *envs_[b];
       env.scene = task_->reset(rng, params_);
-      set_static(env);
-      env.steps = 0;
-      observe(env);
+      start_episode(env);
     }
   });
   return graph();
@@ -360,6 +337,10 @@ void MpeVecEnv::set_scene(int env_index, const MpeScene& scene) {
                                        << scene.obstacles.size());
   Instance& env = *envs_[env_index];
   env.scene = scene;
+  start_episode(env);
+}
+
+void MpeVecEnv::start_episode(Instance& env) const {
   set_static(env);
   env.steps = 0;
   observe(env);
@@ -383,9 +364,6 @@ StepResult MpeVecEnv::step(const torch::Tensor& actions) {
   float* reward = result.reward.data_ptr<float>();
   float* cost = result.cost.data_ptr<float>();
   bool* done = result.done.data_ptr<bool>();
-  const GraphPointers p = pointers_of(result.graph);
-  const size_t v = spec_.num_nodes, f = kNodeDim;
-  const size_t nk = static_cast<size_t>(n) * spec_.num_slots;
   const MpeParams& q = params_;
   pool_.parallel_for(b_count, [&](int64_t begin, int64_t end, int) {
     for (int64_t b = begin; b < end; ++b) {
@@ -409,9 +387,7 @@ StepResult MpeVecEnv::step(const torch::Tensor& actions) {
       ++env.steps;
       done[b] = env.steps >= q.max_steps;
       observe(env);
-      std::copy(node_type_row_.begin(), node_type_row_.end(), p.node_type + b * v);
-      write_graph(env, GraphRows{p.nodes + b * v * f, p.senders + b * nk,
-                                 p.edges + b * nk * kEdgeDim, p.mask + b * nk});
+      write_graph(env, env_rows(result.graph, spec_, b, node_type_row_));
     }
   });
   return result;

@@ -34,6 +34,7 @@
 
 #include "core/thread_pool.h"
 #include "envs/env_registry.h"
+#include "envs/graph_rows.h"
 #include "envs/mpe/mpe_task.h"
 #include "envs/vec_env.h"
 
@@ -65,13 +66,13 @@ class MpeVecEnv : public VecEnv {
 
  private:
   struct Instance;
-  struct GraphRows;
+  // After a new env.scene: its static grids and reward points rebuilt, step 0, observed.
+  void start_episode(Instance& env) const;
   void observe(Instance& env) const;
   float reward_of(Instance& env) const;
   void write_cost(const Instance& env, float* cost) const;  // [N,H]
   void write_graph(const Instance& env, const GraphRows& rows) const;
   void set_static(Instance& env) const;  // grids of goals and obstacles, reward points
-  core::GraphBatch allocate_graph() const;
 
   EnvSpec spec_;
   MpeParams params_;
