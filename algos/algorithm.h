@@ -17,10 +17,13 @@ namespace smarl::algos {
 
 // What an algorithm is built for.
 struct AlgoContext {
-  envs::EnvSpec env;                         // dimensions of the env it acts in
-  int64_t total_iterations = 1;              // for schedules (the reference's train_steps)
-  uint64_t seed = 0;                         // the run's root seed
+  envs::EnvSpec env;             // dimensions of the env it acts in
+  int64_t total_iterations = 1;  // for schedules (the reference's train_steps)
+  uint64_t seed = 0;             // the run's root seed
   torch::Device device = torch::kCPU;
+  // Envs per training rollout (train.num_envs), so that a batch layout that cannot work is an
+  // error when the algorithm is built; 0 (evaluation only) skips that check.
+  int64_t num_envs = 0;
 };
 
 class Algorithm {

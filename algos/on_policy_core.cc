@@ -41,6 +41,7 @@ OnPolicyCore::OnPolicyCore(const OnPolicyConfig& config, const AlgoContext& cont
       context_(context),
       action_generator_(core::make_torch_generator(core::derive_seed(context.seed, "actions"))),
       minibatch_rng_(core::derive_seed(context.seed, "minibatch")) {
+  if (context.num_envs > 0) check_batch_layout(context.num_envs, context.env.max_steps);
   // Network initialisation draws from LibTorch's default generator: seed it from the run.
   torch::manual_seed(core::derive_seed(context.seed, "init"));
   models::PolicyConfig actor_config;
@@ -137,12 +138,13 @@ PolicyFn OnPolicyCore::eval_policy(bool stochastic, torch::Generator generator) 
 torch::Tensor OnPolicyCore::scan_vl(const Rollout& rollout) {
   torch::NoGradGuard no_grad;
   const auto graphs = on_device(rollout.graphs_with_final(), device());
-  const auto out = vl_->evaluate_sequence(graphs, rollout.steps + 1,
-                                          vl_->initial_state(rollout.num_envs, graphs.nodes.options()));
+  const auto out = vl_->evaluate_sequence(
+      graphs, rollout.steps + 1, vl_->initial_state(rollout.num_envs, graphs.nodes.options()));
   return batch_major(out.value).to(torch::kCPU);  // [B,T+1]
 }
 
-CostAdvantage OnPolicyCore::cost_advantage(const Rollout& rollout, const torch::Tensor& stage_cost) {
+CostAdvantage OnPolicyCore::cost_advantage(const Rollout& rollout,
+                                           const torch::Tensor& stage_cost) {
   torch::NoGradGuard no_grad;
   CostAdvantage out;
   out.vl = scan_vl(rollout);
@@ -171,22 +173,27 @@ int64_t OnPolicyCore::chunk_len(int64_t steps) const {
   return steps / chunks;
 }
 
-std::vector<torch::Tensor> OnPolicyCore::minibatches(int64_t num_envs, int64_t steps) {
+void OnPolicyCore::check_batch_layout(int64_t num_envs, int64_t steps) const {
   const int64_t envs_per_batch = config_.batch_size / steps;
   if (envs_per_batch < 1 || envs_per_batch > num_envs) {
     throw core::ConfigError(
-        "algo.batch_size",
-        std::to_string(config_.batch_size) + " must hold between one episode (" +
-            std::to_string(steps) + " steps) and all num_envs x T = " +
-            std::to_string(num_envs * steps) + " transitions");
+        "algo.batch_size", std::to_string(config_.batch_size) + " must hold between one episode (" +
+                               std::to_string(steps) + " steps) and all num_envs x T = " +
+                               std::to_string(num_envs * steps) + " transitions");
   }
   if (num_envs % envs_per_batch != 0) {
-    throw core::ConfigError("train.num_envs",
-                            std::to_string(num_envs) + " envs do not split into minibatches of " +
-                                std::to_string(envs_per_batch) + " episodes (algo.batch_size " +
-                                std::to_string(config_.batch_size) + " / T " +
-                                std::to_string(steps) + ")");
+    throw core::ConfigError(
+        "train.num_envs", std::to_string(num_envs) + " envs do not split into minibatches of " +
+                              std::to_string(envs_per_batch) + " episodes (algo.batch_size " +
+                              std::to_string(config_.batch_size) + " / T " + std::to_string(steps) +
+                              ")");
   }
+  chunk_len(steps);
+}
+
+std::vector<torch::Tensor> OnPolicyCore::minibatches(int64_t num_envs, int64_t steps) {
+  check_batch_layout(num_envs, steps);
+  const int64_t envs_per_batch = config_.batch_size / steps;
   std::vector<int64_t> order(num_envs);
   for (int64_t i = 0; i < num_envs; ++i) order[i] = i;
   for (int64_t i = num_envs - 1; i > 0; --i) {  // Fisher-Yates with the run's stream
@@ -194,13 +201,14 @@ std::vector<torch::Tensor> OnPolicyCore::minibatches(int64_t num_envs, int64_t s
   }
   std::vector<torch::Tensor> groups;
   for (int64_t g = 0; g < num_envs; g += envs_per_batch) {
-    groups.push_back(torch::tensor(
-        std::vector<int64_t>(order.begin() + g, order.begin() + g + envs_per_batch)));
+    groups.push_back(
+        torch::tensor(std::vector<int64_t>(order.begin() + g, order.begin() + g + envs_per_batch)));
   }
   return groups;
 }
 
-void OnPolicyCore::update_vl(const Rollout& mb, const torch::Tensor& target, core::MetricsRow& row) {
+void OnPolicyCore::update_vl(const Rollout& mb, const torch::Tensor& target,
+                             core::MetricsRow& row) {
   const auto graphs = on_device(mb.graphs, device());
   const auto out = vl_->evaluate_sequence(graphs, mb.steps,
                                           vl_->initial_state(mb.num_envs, graphs.nodes.options()),
@@ -221,9 +229,9 @@ void OnPolicyCore::update_policy(const Rollout& mb, const torch::Tensor& advanta
                                  core::MetricsRow& row) {
   const auto graphs = on_device(mb.graphs, device());
   torch::Generator* noise = config_.entropy_noise == "resample" ? &action_generator_ : nullptr;
-  const auto out = actor_->evaluate_sequence(
-      graphs, mb.steps, mb.actions.to(device()),
-      initial_state(mb.num_envs, mb.actions.size(2)), chunk_len(mb.steps), noise);
+  const auto out = actor_->evaluate_sequence(graphs, mb.steps, mb.actions.to(device()),
+                                             initial_state(mb.num_envs, mb.actions.size(2)),
+                                             chunk_len(mb.steps), noise);
   const auto loss = ppo_policy_loss(out.log_prob, mb.log_probs.to(device()),
                                     advantage.transpose(0, 1).to(device()), out.entropy,
                                     PpoLossConfig{config_.clip_eps, config_.coef_ent});
@@ -277,8 +285,8 @@ void OnPolicyCore::load(const std::string& dir) {
     torch::load(vl_optimizer_->adam(), dir + "/Vl_optimizer.pt");
     load_generator(action_generator_, dir + "/action_generator.pt");
   } catch (const c10::Error& e) {
-    throw core::CheckpointError(dir + ": checkpoint does not match this configuration: " +
-                                e.msg().substr(0, 200));
+    throw core::CheckpointError(
+        dir + ": checkpoint does not match this configuration: " + e.msg().substr(0, 200));
   }
   const auto rng = core::Json::parse(core::read_file(dir + "/minibatch_rng.json"));
   core::Rng::State state;

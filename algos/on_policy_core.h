@@ -64,6 +64,9 @@ class OnPolicyCore {
   // Groups of env indices for one epoch: a permutation of 0..B-1 split into B / (batch_size / T)
   // equal groups of whole episodes (spec §6.16); B must be a multiple of batch_size / T.
   std::vector<torch::Tensor> minibatches(int64_t num_envs, int64_t steps);
+  // The checks of minibatches() and chunk_len() alone (ConfigError naming the key); the
+  // constructor runs them when the context gives num_envs.
+  void check_batch_layout(int64_t num_envs, int64_t steps) const;
 
   // ½·mean (Vl − target)² with the chunked zero-state recurrence; target [B_mb,T].
   void update_vl(const Rollout& minibatch, const torch::Tensor& target, core::MetricsRow& row);

@@ -117,10 +117,34 @@ std::string final_figures(const std::string& run_dir) {
   }
 }
 
+// Builds run `spec`'s algorithm (and one env, for its dimensions) as its training would, so that
+// what only the algorithm checks (a batch size that does not split the envs, unequal RNN chunks,
+// an algorithm that cannot train) fails before the first run starts, naming the run.
+void check_buildable(const ExperimentSpec& spec, const Registries& registries,
+                     const std::string& label) {
+  const auto& algo_entry = registries.algos.get(spec.algo_id);
+  if (!algo_entry.make) {
+    throw core::ConfigError(
+        "algo.id",
+        "'" + spec.algo_id + "' is configuration-only and cannot train (sweep run " + label + ")");
+  }
+  const auto env =
+      registries.envs.get(spec.env_id).make(spec.env_config, envs::EnvBuildOptions{1, 1});
+  try {
+    algo_entry.make(spec.algo_config, algos::AlgoContext{env->spec(), spec.train.iterations,
+                                                         static_cast<uint64_t>(spec.train.seed),
+                                                         torch::kCPU, spec.train.num_envs});
+  } catch (const core::ConfigError& e) {
+    throw core::ConfigError(e.path(), e.message() + " (sweep run " + label + ")");
+  }
+}
+
 }  // namespace
 
-SweepPlan plan_sweep(const std::string& file, const SweepOptions& options, const Registries& registries) {
-  if (options.jobs < 1) throw core::ConfigError("--jobs", std::to_string(options.jobs) + " must be at least 1");
+SweepPlan plan_sweep(const std::string& file, const SweepOptions& options,
+                     const Registries& registries) {
+  if (options.jobs < 1)
+    throw core::ConfigError("--jobs", std::to_string(options.jobs) + " must be at least 1");
   SweepPlan plan;
   try {
     Json doc = core::read_json_with_extends(file);
@@ -134,14 +158,14 @@ SweepPlan plan_sweep(const std::string& file, const SweepOptions& options, const
       const std::string path = assignment.substr(0, assignment.find('='));
       if (path == "sweep" || path.rfind("sweep.", 0) == 0) continue;
       if (first.sweep.contains(path)) {
-        throw core::ConfigError(path, "--set " + assignment +
-                                          " would override the sweep axis " + path +
-                                          " in every run; change the sweep block instead");
+        throw core::ConfigError(path, "--set " + assignment + " would override the sweep axis " +
+                                          path + " in every run; change the sweep block instead");
       }
       for (auto& expansion : expansions) core::apply_override(expansion, assignment);
     }
-    const int cores = options.cores > 0 ? options.cores
-                                        : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    const int cores = options.cores > 0
+                          ? options.cores
+                          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
     plan.name = first.name;
     plan.sweep_dir = (fs::path(first.train.runs_dir) / first.name / "sweep").string();
     plan.jobs = std::min<int>(options.jobs, static_cast<int>(expansions.size()));
@@ -153,6 +177,7 @@ SweepPlan plan_sweep(const std::string& file, const SweepOptions& options, const
       if (run.spec.train.num_threads == 0) run.spec.train.num_threads = plan.threads_per_run;
       run.resolved = run.spec.resolved();
       run.label = first.sweep.empty() ? run.spec.algo_id : sweep_label(first.sweep, i);
+      check_buildable(run.spec, registries, run.label);
       plan.runs.push_back(std::move(run));
     }
   } catch (const core::ConfigError& e) {
@@ -182,12 +207,15 @@ SweepResult run_sweep(const SweepPlan& plan, const SweepOptions& options, std::o
   for (const auto& run : plan.runs) {
     const std::string key = std::to_string(run.index);
     if (const auto it = state["runs"].find(key); it != state["runs"].end()) {
-      const std::string run_dir = (fs::path(plan.sweep_dir) / it->get<std::string>()).lexically_normal().string();
+      const std::string run_dir =
+          (fs::path(plan.sweep_dir) / it->get<std::string>()).lexically_normal().string();
       if (fs::is_regular_file(fs::path(run_dir) / "resolved_config.json")) {
         if (without_threads(read_resolved_config(run_dir)) != without_threads(run.resolved)) {
-          throw core::Error("sweep run #" + key + " (" + run.label + "): " + run_dir +
-                            " was started with a different configuration (did the experiment file or "
-                            "--set change?); move " + plan.sweep_dir + " away to start the sweep afresh");
+          throw core::Error(
+              "sweep run #" + key + " (" + run.label + "): " + run_dir +
+              " was started with a different configuration (did the experiment file or "
+              "--set change?); move " +
+              plan.sweep_dir + " away to start the sweep afresh");
         }
         result.run_dirs[run.index] = run_dir;
       }
@@ -198,14 +226,15 @@ SweepResult run_sweep(const SweepPlan& plan, const SweepOptions& options, std::o
       pending.push_back(run.index);
     }
   }
-  log << "sweep " << plan.name << ": " << result.total << " runs (" << result.skipped << " finished, "
-      << pending.size() << " to run), " << plan.jobs << (plan.jobs == 1 ? " job" : " jobs") << " x "
-      << plan.threads_per_run << (plan.threads_per_run == 1 ? " thread" : " threads")
-      << "; sweep folder " << plan.sweep_dir << "\n";
+  log << "sweep " << plan.name << ": " << result.total << " runs (" << result.skipped
+      << " finished, " << pending.size() << " to run), " << plan.jobs
+      << (plan.jobs == 1 ? " job" : " jobs") << " x " << plan.threads_per_run
+      << (plan.threads_per_run == 1 ? " thread" : " threads") << "; sweep folder " << plan.sweep_dir
+      << "\n";
   for (const auto& run : plan.runs) {
     if (!result.run_dirs[run.index].empty() && run_finished(result.run_dirs[run.index])) {
-      log << "skip   #" << run.index << " " << run.label << ": finished (" << result.run_dirs[run.index]
-          << ")\n";
+      log << "skip   #" << run.index << " " << run.label << ": finished ("
+          << result.run_dirs[run.index] << ")\n";
     }
   }
   log << std::flush;
@@ -216,8 +245,8 @@ SweepResult run_sweep(const SweepPlan& plan, const SweepOptions& options, std::o
   };
   std::map<pid_t, Active> active;
   auto progress = [&] {
-    return "[" + std::to_string(result.skipped + result.completed) + "/" + std::to_string(result.total) +
-           " done] ";
+    return "[" + std::to_string(result.skipped + result.completed) + "/" +
+           std::to_string(result.total) + " done] ";
   };
   size_t next = 0;
   while (next < pending.size() || !active.empty()) {
@@ -246,8 +275,8 @@ SweepResult run_sweep(const SweepPlan& plan, const SweepOptions& options, std::o
       child.env = {{"OMP_NUM_THREADS", threads}, {"OPENBLAS_NUM_THREADS", threads}};
       const pid_t pid = start_child(child);
       active.emplace(pid, Active{run.index, core::Stopwatch()});
-      log << progress() << (resume ? "resume #" : "start  #") << run.index << " " << run.label << ": "
-          << run_dir << " (log: " << child.log_file << ")\n"
+      log << progress() << (resume ? "resume #" : "start  #") << run.index << " " << run.label
+          << ": " << run_dir << " (log: " << child.log_file << ")\n"
           << std::flush;
     }
     const ChildExit exit = wait_child(-1);
@@ -259,8 +288,8 @@ SweepResult run_sweep(const SweepPlan& plan, const SweepOptions& options, std::o
     active.erase(it);
     if (exit.exit_code == 0 && run_finished(run_dir)) {
       ++result.completed;
-      log << progress() << "done   #" << run.index << " " << run.label << " in " << fixed(seconds, 1)
-          << " s: " << final_figures(run_dir) << "\n";
+      log << progress() << "done   #" << run.index << " " << run.label << " in "
+          << fixed(seconds, 1) << " s: " << final_figures(run_dir) << "\n";
     } else {
       std::string reason = describe_exit(exit);
       if (exit.exit_code == 0) reason += " without writing done.json";

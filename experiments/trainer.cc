@@ -24,7 +24,8 @@ torch::Device parse_device(const std::string& text) {
   try {
     torch::Device device(text);
     if (device.is_cuda() && !torch::cuda::is_available()) {
-      throw core::ConfigError("train.device", "\"" + text + "\": this LibTorch build has no CUDA device");
+      throw core::ConfigError("train.device",
+                              "\"" + text + "\": this LibTorch build has no CUDA device");
     }
     return device;
   } catch (const c10::Error&) {
@@ -83,11 +84,13 @@ TrainResult train(const ExperimentSpec& spec, const Registries& registries,
   }
   const torch::Device device = parse_device(spec.train.device);
   const int threads = resolve_threads(spec.train.num_threads);
-  auto train_env = env_entry.make(spec.env_config, envs::EnvBuildOptions{spec.train.num_envs, threads});
-  auto eval_env = env_entry.make(spec.env_config, envs::EnvBuildOptions{spec.train.eval_episodes, threads});
+  auto train_env =
+      env_entry.make(spec.env_config, envs::EnvBuildOptions{spec.train.num_envs, threads});
+  auto eval_env =
+      env_entry.make(spec.env_config, envs::EnvBuildOptions{spec.train.eval_episodes, threads});
   const auto env_spec = train_env->spec();
-  algos::AlgoContext context{env_spec, spec.train.iterations, static_cast<uint64_t>(spec.train.seed),
-                             device};
+  algos::AlgoContext context{env_spec, spec.train.iterations,
+                             static_cast<uint64_t>(spec.train.seed), device, spec.train.num_envs};
   auto algorithm = algo_entry.make(spec.algo_config, context);
 
   TrainResult result;
@@ -95,7 +98,8 @@ TrainResult train(const ExperimentSpec& spec, const Registries& registries,
   double env_steps = 0, wall_offset = 0;
   if (options.resume_dir.empty()) {
     result.run_dir = create_run_folder(spec);
-    core::write_file_atomic(result.run_dir + "/resolved_config.json", spec.resolved().dump(2) + "\n");
+    core::write_file_atomic(result.run_dir + "/resolved_config.json",
+                            spec.resolved().dump(2) + "\n");
   } else {
     result.run_dir = options.resume_dir;
     fs::remove(done_marker_path(result.run_dir));  // unfinished again until this call completes
@@ -148,23 +152,23 @@ TrainResult train(const ExperimentSpec& spec, const Registries& registries,
       const double wall = wall_offset + clock.seconds();
       core::write_dir_atomic(checkpoint_dir(result.run_dir, it), [&](const std::string& tmp) {
         algorithm->save(tmp);
-        core::write_file_atomic(tmp + "/trainer_state.json",
-                                core::Json{{"iteration", it}, {"env_steps", env_steps},
-                                           {"wall_time", wall}}
-                                    .dump());
+        core::write_file_atomic(
+            tmp + "/trainer_state.json",
+            core::Json{{"iteration", it}, {"env_steps", env_steps}, {"wall_time", wall}}.dump());
       });
     }
     if (!last) {
       std::vector<uint64_t> seeds(spec.train.num_envs);
       for (int b = 0; b < spec.train.num_envs; ++b) {
-        seeds[b] = core::derive_seed(seed, "train_env", static_cast<uint64_t>(it) * seeds.size() + b);
+        seeds[b] =
+            core::derive_seed(seed, "train_env", static_cast<uint64_t>(it) * seeds.size() + b);
       }
       const core::Stopwatch collect_clock;
       const auto rollout = algorithm->collect(*train_env, seeds);
       const double collect_s = collect_clock.seconds();
       // The stochastic training episodes' figures (what the update sees).
-      const auto collected = compute_episode_metrics(rollout.rewards.transpose(0, 1),
-                                                     rollout.costs.transpose(0, 1));
+      const auto collected =
+          compute_episode_metrics(rollout.rewards.transpose(0, 1), rollout.costs.transpose(0, 1));
       row.set("rollout/reward", collected.reward)
           .set("rollout/cost", collected.cost)
           .set("rollout/safe_rate", collected.safe_rate);

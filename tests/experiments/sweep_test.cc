@@ -53,7 +53,8 @@ class SweepTest : public ::testing::Test {
 };
 
 TEST_F(SweepTest, PlanOfATwoByThreeGridHasSixResolvedRunsAndAThreadBudget) {
-  const auto file = write_tiny("grid.json", R"({"algo.alpha": [1.0, 2.0], "train.seed": [0, 1, 2]})");
+  const auto file =
+      write_tiny("grid.json", R"({"algo.alpha": [1.0, 2.0], "train.seed": [0, 1, 2]})");
   SweepOptions options;
   options.jobs = 2;
   options.cores = 5;
@@ -72,8 +73,8 @@ TEST_F(SweepTest, PlanOfATwoByThreeGridHasSixResolvedRunsAndAThreadBudget) {
     EXPECT_EQ(doc["algo"]["alpha"].get<double>(), alphas[i]) << i;
     EXPECT_EQ(doc["train"]["seed"].get<int>(), seeds[i]) << i;
     EXPECT_EQ(doc["train"]["num_threads"].get<int>(), 2) << i;
-    EXPECT_EQ(doc["train"]["iterations"].get<int>(), 7) << i;   // --set applies to every run
-    EXPECT_EQ(doc["algo"]["batch_size"].get<int>(), 32) << i;   // the base document is kept
+    EXPECT_EQ(doc["train"]["iterations"].get<int>(), 7) << i;  // --set applies to every run
+    EXPECT_EQ(doc["algo"]["batch_size"].get<int>(), 32) << i;  // the base document is kept
     EXPECT_FALSE(doc.contains("sweep"));
   }
   EXPECT_EQ(plan.runs[0].label, "algo.alpha=1.0 train.seed=0");
@@ -88,7 +89,8 @@ TEST_F(SweepTest, PlanOfATwoByThreeGridHasSixResolvedRunsAndAThreadBudget) {
 }
 
 TEST_F(SweepTest, ObjectValuesAreLabelledByIdAndBadExpansionsNameTheFile) {
-  const auto file = write_tiny("algos.json", R"({"algo": [{"id": "dgppo"}, {"id": "dgppo", "alpha": 5.0}]})");
+  const auto file =
+      write_tiny("algos.json", R"({"algo": [{"id": "dgppo"}, {"id": "dgppo", "alpha": 5.0}]})");
   const auto plan = plan_sweep(file, SweepOptions{}, registries_);
   ASSERT_EQ(plan.runs.size(), 2u);
   EXPECT_EQ(plan.runs[0].label, "algo=dgppo");
@@ -121,6 +123,33 @@ TEST_F(SweepTest, ObjectValuesAreLabelledByIdAndBadExpansionsNameTheFile) {
   }
 }
 
+TEST_F(SweepTest, ABatchLayoutOnlyTheAlgorithmChecksFailsBeforeAnyRunStartsNamingTheRun) {
+  // batch_size 32 / T 16 = minibatches of 2 episodes: 2 envs split, 3 do not.
+  const auto file = write_tiny("layout.json", R"({"train.num_envs": [2, 3]})");
+  try {
+    plan_sweep(file, SweepOptions{}, registries_);
+    FAIL();
+  } catch (const core::ConfigError& e) {
+    EXPECT_EQ(e.path(), "train.num_envs");
+    EXPECT_EQ(e.file(), file);
+    EXPECT_THAT(e.what(), HasSubstr("3 envs do not split into minibatches of 2 episodes"));
+    EXPECT_THAT(e.what(), HasSubstr("(sweep run train.num_envs=3)"));
+  }
+  const auto chunks = write_tiny("chunks.json", R"({"algo.rnn_step": [8, 5]})");  // 16 // 5 = 3
+  try {
+    plan_sweep(chunks, SweepOptions{}, registries_);
+    FAIL();
+  } catch (const core::ConfigError& e) {
+    EXPECT_EQ(e.path(), "algo.rnn_step");
+    EXPECT_THAT(e.what(), HasSubstr("(sweep run algo.rnn_step=5)"));
+  }
+  EXPECT_EQ(plan_sweep(write_tiny("ok.json", R"({"train.num_envs": [2, 4]})"), SweepOptions{},
+                       registries_)
+                .runs.size(),
+            2u);
+  EXPECT_FALSE(fs::exists(dir_ / "runs"));  // nothing was started
+}
+
 // "2 jobs x 1 thread" as the sweep prints it on this machine.
 std::string budget_text(int jobs) {
   const int threads = std::max(1, static_cast<int>(std::thread::hardware_concurrency()) / jobs);
@@ -140,7 +169,9 @@ std::vector<std::string> state_runs(const fs::path& sweep_dir) {
   const auto state = core::read_json_file((sweep_dir / "state.json").string());
   std::vector<std::string> runs;
   for (int i = 0; i < static_cast<int>(state["runs"].size()); ++i) {
-    runs.push_back((sweep_dir / state["runs"][std::to_string(i)].get<std::string>()).lexically_normal().string());
+    runs.push_back((sweep_dir / state["runs"][std::to_string(i)].get<std::string>())
+                       .lexically_normal()
+                       .string());
   }
   return runs;
 }
@@ -149,7 +180,8 @@ TEST_F(SweepTest, InterruptedSweepResumesWithoutRerunningFinishedRuns) {
   const auto file = write_tiny("seeds.json", R"({"train.seed": [0, 1, 2]})");
   auto out = testing::run_smarl("sweep " + file + " --jobs 2");
   ASSERT_EQ(out.exit_code, 0) << out.output;
-  EXPECT_THAT(out.output, HasSubstr("sweep tiny_sweep: 3 runs (0 finished, 3 to run), " + budget_text(2)));
+  EXPECT_THAT(out.output,
+              HasSubstr("sweep tiny_sweep: 3 runs (0 finished, 3 to run), " + budget_text(2)));
   EXPECT_THAT(out.output, HasSubstr("start  #2 train.seed=2: "));
   EXPECT_THAT(out.output, HasSubstr("sweep tiny_sweep: 3 of 3 runs finished\n"));
   const fs::path sweep_dir = dir_ / "runs" / "tiny_sweep" / "sweep";
@@ -158,9 +190,11 @@ TEST_F(SweepTest, InterruptedSweepResumesWithoutRerunningFinishedRuns) {
   for (int i = 0; i < 3; ++i) {
     EXPECT_TRUE(run_finished(runs[i])) << i;
     EXPECT_EQ(read_resolved_config(runs[i])["train"]["seed"], i);
-    EXPECT_EQ(read_resolved_config(runs[i]), core::read_json_file((sweep_dir / (std::to_string(i) + ".json")).string()));
+    EXPECT_EQ(read_resolved_config(runs[i]),
+              core::read_json_file((sweep_dir / (std::to_string(i) + ".json")).string()));
     EXPECT_TRUE(fs::exists(runs[i] + "/train.log"));
-    EXPECT_EQ(core::read_jsonl_metrics(runs[i] + "/metrics.jsonl").size(), 3u);  // iterations 0, 1, 2
+    EXPECT_EQ(core::read_jsonl_metrics(runs[i] + "/metrics.jsonl").size(),
+              3u);  // iterations 0, 1, 2
   }
   const auto done = core::read_json_file(done_marker_path(runs[1]));
   EXPECT_EQ(done["iterations"], 2);
@@ -196,7 +230,7 @@ TEST_F(SweepTest, InterruptedSweepResumesWithoutRerunningFinishedRuns) {
   ASSERT_EQ(resumed.size(), 3u);
   EXPECT_EQ(resumed[2].get("iteration"), 2);
   EXPECT_EQ(resumed[2].get("eval/reward"), original[2].get("eval/reward"));  // as if never killed
-  EXPECT_EQ(state_runs(sweep_dir), runs);  // no new folders
+  EXPECT_EQ(state_runs(sweep_dir), runs);                                    // no new folders
 
   out = testing::run_smarl("sweep " + file);
   EXPECT_EQ(out.exit_code, 0) << out.output;
@@ -210,14 +244,16 @@ TEST_F(SweepTest, InterruptedSweepResumesWithoutRerunningFinishedRuns) {
 }
 
 TEST_F(SweepTest, AFailedRunIsNamedAndTheExitCodeIsNonZero) {
-  // num_envs 3 passes validation but fails at training (minibatches must hold whole envs).
-  const auto file = write_tiny("fails.json", R"({"train.num_envs": [2, 3]})", 1);
+  // A 0.1 x 0.1 arena passes validation and builds, but its first reset cannot place two agents
+  // 4r apart: run #1 fails while training, run #0 finishes.
+  const auto file = write_tiny("fails.json", R"({"env.area_size": [1.5, 0.1]})", 1);
   const auto out = testing::run_smarl("sweep " + file + " --jobs 2");
   EXPECT_EQ(out.exit_code, 1) << out.output;
-  EXPECT_THAT(out.output, HasSubstr("done   #0 train.num_envs=2"));
-  EXPECT_THAT(out.output, HasSubstr("FAILED #1 train.num_envs=3 (exit 2: smarl: error: "));
-  EXPECT_THAT(out.output, HasSubstr("train.num_envs"));
-  EXPECT_THAT(out.output, HasSubstr("sweep tiny_sweep: 1 of 2 runs finished; 1 failed: #1 train.num_envs=3 ("));
+  EXPECT_THAT(out.output, HasSubstr("done   #0 env.area_size=1.5"));
+  EXPECT_THAT(out.output, HasSubstr("FAILED #1 env.area_size=0.1 (exit 2: smarl: error: "));
+  EXPECT_THAT(out.output, HasSubstr("reset could not place"));
+  EXPECT_THAT(out.output,
+              HasSubstr("sweep tiny_sweep: 1 of 2 runs finished; 1 failed: #1 env.area_size=0.1 ("));
 }
 
 }  // namespace

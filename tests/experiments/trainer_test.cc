@@ -41,8 +41,8 @@ class TrainerTest : public ::testing::Test {
   Registries registries_;
 };
 
-std::vector<torch::Tensor> parameters_of(const std::string& checkpoint, const Registries& registries,
-                                         const ExperimentSpec& spec) {
+std::vector<torch::Tensor> parameters_of(const std::string& checkpoint,
+                                         const Registries& registries, const ExperimentSpec& spec) {
   auto env = registries.envs.get(spec.env_id).make(spec.env_config, envs::EnvBuildOptions{1, 1});
   algos::AlgoContext context{env->spec(), spec.train.iterations, 99, torch::kCPU};
   auto algo = registries.algos.get(spec.algo_id).make(spec.algo_config, context);
@@ -101,7 +101,8 @@ TEST_F(TrainerTest, SameSeedIsBitwiseReproducibleAndResumeEqualsUninterrupted) {
                              TrainOptions{killed.string(), false}, log);
   EXPECT_EQ(resumed.run_dir, killed.string());
   const auto rows_c = core::read_jsonl_metrics(killed.string() + "/metrics.jsonl");
-  ASSERT_EQ(rows_c.size(), rows_a.size());  // rows after the checkpoint were replaced, not duplicated
+  ASSERT_EQ(rows_c.size(),
+            rows_a.size());  // rows after the checkpoint were replaced, not duplicated
   for (size_t i = 0; i < rows_a.size(); ++i) {
     EXPECT_EQ(rows_c[i].get("iteration"), rows_a[i].get("iteration"));
     for (const char* key : {"Vl/loss", "policy/loss", "Vh/loss_Vh", "eval/reward"}) {
@@ -114,7 +115,8 @@ TEST_F(TrainerTest, SameSeedIsBitwiseReproducibleAndResumeEqualsUninterrupted) {
   const auto params_c = parameters_of(checkpoint_dir(killed.string(), 3), registries_, spec("a"));
   ASSERT_EQ(params_a.size(), params_c.size());
   ASSERT_FALSE(params_a.empty());
-  for (size_t i = 0; i < params_a.size(); ++i) EXPECT_TRUE(torch::equal(params_a[i], params_c[i])) << i;
+  for (size_t i = 0; i < params_a.size(); ++i)
+    EXPECT_TRUE(torch::equal(params_a[i], params_c[i])) << i;
 }
 
 TEST_F(TrainerTest, MinibatchAndChunkMismatchesNameTheKey) {
@@ -127,6 +129,7 @@ TEST_F(TrainerTest, MinibatchAndChunkMismatchesNameTheKey) {
   } catch (const core::ConfigError& e) {
     EXPECT_EQ(e.path(), "train.num_envs");
   }
+  EXPECT_FALSE(fs::exists(root_ / "a"));  // refused when the algorithm is built: no run folder
   auto bad_chunks = spec("b");
   bad_chunks.algo_config["rnn_step"] = 7;  // 16 // 7 = 2 chunks of 16 / 2: fine
   EXPECT_NO_THROW(train(bad_chunks, registries_, TrainOptions{"", false}, log));
