@@ -23,7 +23,7 @@ TEST(Learning, DgppoSteersASingleLidarAgentToItsGoal) {
   fs::remove_all(root);
   const Registries registries = make_builtin_registries();
   // epoch_ppo 4 and gae_lambda 1: the configuration measured to learn on CPU-sized batches
-  // (README, "The main job"); with the reference's 1 epoch and λ = 0.95 the value bootstraps are
+  // (README, "Status of the main job"); with the reference's 1 epoch and λ = 0.95 the value bootstraps are
   // too poor after a few dozen updates and the policy drifts instead.
   core::Json doc = core::Json::parse(R"({
     "name": "learning",
