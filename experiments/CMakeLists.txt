@@ -4,6 +4,7 @@ add_library(smarl_experiments
   evaluate.cc
   evaluate_run.cc
   experiment_spec.cc
+  local_ranks.cc
   registries.cc
   report.cc
   run_folder.cc

@@ -1,6 +1,9 @@
 #include "experiments/child_process.h"
 
 #include <fcntl.h>
+#include <pthread.h>
+#include <sched.h>
+#include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -25,16 +28,47 @@ pid_t start_child(const ChildSpec& spec) {
   std::vector<char*> argv;
   for (const auto& arg : spec.argv) argv.push_back(const_cast<char*>(arg.c_str()));
   argv.push_back(nullptr);
+  cpu_set_t cpus;
+  CPU_ZERO(&cpus);
+  for (const int cpu : spec.cpus) {
+    SMARL_CHECK(cpu >= 0 && cpu < CPU_SETSIZE, "CPU " + std::to_string(cpu) + " out of range");
+    CPU_SET(cpu, &cpus);
+  }
+  // No signal may run the caller's handlers in the child between fork and exec (a launcher's
+  // handler would forward it instead of ending the child): every signal is blocked across the
+  // fork, the child resets the caught ones to their default and then unblocks everything.
+  sigset_t all_signals, caller_mask;
+  sigfillset(&all_signals);
+  ::pthread_sigmask(SIG_BLOCK, &all_signals, &caller_mask);
   const pid_t pid = ::fork();
+  if (pid != 0) ::pthread_sigmask(SIG_SETMASK, &caller_mask, nullptr);
   if (pid < 0) {
     const int error = errno;
     if (log_fd >= 0) ::close(log_fd);
     throw core::IoError(std::string("cannot start ") + spec.argv[0] + ": " + std::strerror(error));
   }
   if (pid == 0) {
+    struct sigaction default_action {};
+    default_action.sa_handler = SIG_DFL;
+    sigemptyset(&default_action.sa_mask);
+    for (int signal = 1; signal < NSIG; ++signal) {
+      struct sigaction current {};
+      if (signal == SIGKILL || signal == SIGSTOP || ::sigaction(signal, nullptr, &current) != 0) continue;
+      const bool caught = (current.sa_flags & SA_SIGINFO) != 0 ||
+                          (current.sa_handler != SIG_DFL && current.sa_handler != SIG_IGN);
+      if (caught) ::sigaction(signal, &default_action, nullptr);  // ignored ones stay ignored
+    }
+    sigset_t none;
+    sigemptyset(&none);
+    ::pthread_sigmask(SIG_SETMASK, &none, nullptr);
     if (log_fd >= 0) {
       ::dup2(log_fd, STDOUT_FILENO);
       ::dup2(log_fd, STDERR_FILENO);
+    }
+    if (!spec.cpus.empty() && ::sched_setaffinity(0, sizeof(cpus), &cpus) != 0) {
+      const char* what = "cannot set the CPU affinity\n";
+      (void)!::write(STDERR_FILENO, what, std::strlen(what));
+      ::_exit(kExecFailed);
     }
     for (const auto& name : spec.unset_env) ::unsetenv(name.c_str());
     for (const auto& [name, value] : spec.env) ::setenv(name.c_str(), value.c_str(), 1);

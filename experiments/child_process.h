@@ -15,6 +15,7 @@ struct ChildSpec {
   std::string log_file;           // stdout and stderr are appended here; empty: inherited
   std::vector<std::pair<std::string, std::string>> env;  // variables set in the child only
   std::vector<std::string> unset_env = {};                // variables removed in the child only
+  std::vector<int> cpus = {};  // the CPUs the child may run on (its affinity); empty: inherited
 };
 
 // exit_code is the child's exit status, or 128 + signal when a signal ended it. A program that
@@ -27,7 +28,9 @@ struct ChildExit {
 
 inline constexpr int kExecFailed = 127;
 
-// Starts a child; throws core::IoError when the log file cannot be opened or fork fails.
+// Starts a child; throws core::IoError when the log file cannot be opened or fork fails. The child
+// starts with no signal blocked and the caller's signal handlers reset to their defaults (signals
+// the caller ignores stay ignored).
 pid_t start_child(const ChildSpec& spec);
 
 // Waits for the child `pid` (or any child, with -1) to end.

@@ -1,13 +1,16 @@
-// smarl train EXP [--set k=v]... | smarl train --resume RUN
+// smarl train EXP [--set k=v]... | smarl train --resume RUN   [--nproc N]
 // With RANK/WORLD_SIZE/MASTER_ADDR/MASTER_PORT (or Slurm's / Open MPI's rank variables) set for
-// several processes, they train one run data-parallel (core/distributed.h, experiments/trainer.h).
+// several processes, they train one run data-parallel (core/distributed.h, experiments/trainer.h);
+// --nproc N starts such N processes on this machine itself (experiments/local_ranks.h).
 #include <chrono>
 #include <cstdlib>
 #include <iostream>
 #include <memory>
 
 #include "core/distributed.h"
+#include "experiments/child_process.h"
 #include "experiments/experiment_spec.h"
+#include "experiments/local_ranks.h"
 #include "experiments/trainer.h"
 #include "tools/cli/command.h"
 
@@ -19,7 +22,30 @@ struct TrainCommandOptions {
   std::vector<std::string> overrides;
   std::string resume;
   bool no_progress = false;
+  int nproc = 1;
 };
+
+// What every rank of `--nproc` runs: this binary with the same plugins and train arguments.
+std::vector<std::string> rank_command(const TrainCommandOptions& options,
+                                      const std::vector<std::string>& plugins) {
+  std::vector<std::string> argv = {experiments::current_executable("smarl")};
+  for (const auto& plugin : plugins) {
+    argv.push_back("--plugin");
+    argv.push_back(plugin);
+  }
+  argv.push_back("train");
+  if (!options.experiment.empty()) argv.push_back(options.experiment);
+  for (const auto& value : options.overrides) {
+    argv.push_back("--set");
+    argv.push_back(value);
+  }
+  if (!options.resume.empty()) {
+    argv.push_back("--resume");
+    argv.push_back(options.resume);
+  }
+  if (options.no_progress) argv.push_back("--no-progress");
+  return argv;
+}
 
 void print_eval(const char* label, const experiments::EpisodeMetrics& m) {
   std::printf("%s: reward %.4f (min %.4f, max %.4f), cost %.4f, safe rate %.4f\n", label, m.reward,
@@ -27,14 +53,16 @@ void print_eval(const char* label, const experiments::EpisodeMetrics& m) {
 }
 }  // namespace
 
-Command add_train_command(CLI::App& root) {
+Command add_train_command(CLI::App& root, const std::vector<std::string>* plugins) {
   auto options = std::make_shared<TrainCommandOptions>();
   CLI::App* app = root.add_subcommand("train", "Train an experiment (or resume a run)");
   app->add_option("experiment", options->experiment, "Experiment name or file");
   app->add_option("--set", options->overrides, "Override a value: key.path=value (repeatable)");
   app->add_option("--resume", options->resume, "Continue a run folder from its last checkpoint");
   app->add_flag("--no-progress", options->no_progress, "Plain periodic lines even on a terminal");
-  return {app, [options](Registries& registries) {
+  app->add_option("--nproc", options->nproc,
+                  "Train data-parallel as N processes on this machine, each on its share of the CPUs");
+  return {app, [options, plugins](Registries& registries) {
             experiments::ExperimentSpec spec;
             if (!options->resume.empty()) {
               if (!options->experiment.empty() || !options->overrides.empty()) {
@@ -49,6 +77,12 @@ Command add_train_command(CLI::App& root) {
                 std::cerr << "smarl: note: " << file
                           << " has a sweep; train runs its first configuration only\n";
               }
+            }
+            if (options->nproc != 1) {  // the configuration is checked above, before any rank starts
+              experiments::LocalRanksConfig ranks;
+              ranks.num_ranks = options->nproc;
+              ranks.argv = rank_command(*options, *plugins);
+              return experiments::run_local_ranks(ranks, std::cout);
             }
             experiments::TrainOptions train_options;
             train_options.resume_dir = options->resume;
