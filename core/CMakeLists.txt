@@ -1,5 +1,6 @@
 add_library(smarl_core
   atomic_file.cc
+  blas_threads.cc
   config.cc
   distributed.cc
   errors.cc
@@ -11,5 +12,6 @@ add_library(smarl_core
   rng.cc
   thread_pool.cc
 )
-target_link_libraries(smarl_core PUBLIC smarl_torch nlohmann_json::nlohmann_json Threads::Threads)
+target_link_libraries(smarl_core PUBLIC smarl_torch nlohmann_json::nlohmann_json Threads::Threads
+                      ${CMAKE_DL_LIBS})
 smarl_target_settings(smarl_core)

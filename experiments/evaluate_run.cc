@@ -5,6 +5,7 @@
 #include <filesystem>
 
 #include "core/atomic_file.h"
+#include "core/blas_threads.h"
 #include "core/errors.h"
 #include "core/fnv1a.h"
 #include "core/metrics.h"
@@ -83,6 +84,7 @@ EvalRunResult evaluate_run(const std::string& run_dir, const EvalRunOptions& opt
   const auto& env_entry = registries.envs.get(spec.env_id);
   env_entry.validate(result.env_config, "env");
   const int threads = resolve_threads(spec.train.num_threads);
+  core::limit_blas_threads(1);  // the cores are LibTorch's and the env pool's (core/blas_threads.h)
   auto env = env_entry.make(result.env_config, envs::EnvBuildOptions{options.episodes, threads});
   result.num_agents = env->spec().num_agents;
   const algos::AlgoContext context{env->spec(), spec.train.iterations,

@@ -300,7 +300,9 @@ SweepResult run_sweep(const SweepPlan& plan, const SweepOptions& options, std::o
       child.argv.push_back(run_dir);
       child.log_file = run_dir + "/train.log";
       const std::string threads = std::to_string(run.spec.train.num_threads);
-      child.env = {{"OMP_NUM_THREADS", threads}, {"OPENBLAS_NUM_THREADS", threads}};
+      // (The BLAS stays at smarl's one thread unless the user set OPENBLAS_NUM_THREADS:
+      // core/blas_threads.h.)
+      child.env = {{"OMP_NUM_THREADS", threads}};
       // Each run trains alone: a task of a Slurm job (or a sweep under torchrun) must not pass
       // its rank variables on, or the run would wait for a group that never forms.
       child.unset_env = core::launch_variables();

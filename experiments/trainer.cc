@@ -7,6 +7,7 @@
 #include <ostream>
 
 #include "core/atomic_file.h"
+#include "core/blas_threads.h"
 #include "core/errors.h"
 #include "core/fnv1a.h"
 #include "core/metrics.h"
@@ -141,6 +142,7 @@ TrainResult train(const ExperimentSpec& spec, const Registries& registries,
   }
   const torch::Device device = parse_device(spec.train.device);
   const int threads = resolve_threads(spec.train.num_threads);
+  core::limit_blas_threads(1);  // the cores are LibTorch's and the env pool's (core/blas_threads.h)
   auto train_env =
       env_entry.make(spec.env_config, envs::EnvBuildOptions{spec.train.num_envs, threads});
   auto eval_env = writer ? env_entry.make(spec.env_config,

@@ -4,6 +4,7 @@ add_executable(smarl
   cli/bench_command.cc
   cli/bench_env.cc
   cli/bench_models.cc
+  cli/bench_train.cc
   cli/check_command.cc
   cli/eval_command.cc
   cli/list_command.cc

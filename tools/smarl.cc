@@ -22,13 +22,13 @@ int run(int argc, char** argv) {
   app.add_option("--plugin", plugins, "Load a plugin shared library (repeatable)");
 
   std::vector<cli::Command> commands = {
-      cli::add_train_command(app),
+      cli::add_train_command(app, &plugins),
       cli::add_eval_command(app),
       cli::add_sweep_command(app, &plugins),
       cli::add_report_command(app),
       cli::add_list_command(app),
       cli::add_check_command(app),
-      cli::add_bench_command(app),
+      cli::add_bench_command(app, &plugins),
   };
 
   try {

@@ -1,5 +1,6 @@
 smarl_test_binary(smarl_core_tests
   atomic_file_test.cc
+  blas_threads_test.cc
   config_test.cc
   distributed_test.cc
   file_lock_test.cc

@@ -1,10 +1,14 @@
 // Data-parallel training through the built binary: two `smarl train` processes on one machine, as
 // torchrun or srun would start them (RANK, WORLD_SIZE, MASTER_ADDR, MASTER_PORT), train one run.
-#include <netinet/in.h>
-#include <sys/socket.h>
-#include <unistd.h>
+#include <signal.h>
+#include <sys/wait.h>
 
+#include <chrono>
+#include <cstdio>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <sstream>
 #include <thread>
 
 #include <gmock/gmock.h>
@@ -12,6 +16,7 @@
 
 #include "core/atomic_file.h"
 #include "core/metrics.h"
+#include "experiments/local_ranks.h"
 #include "experiments/run_folder.h"
 #include "tests/experiments/smarl_process.h"
 #include "tests/testing/test_dir.h"
@@ -23,21 +28,56 @@ using ::testing::HasSubstr;
 using ::testing::Not;
 namespace fs = std::filesystem;
 
-// A TCP port nobody listens on right now (the kernel's choice for port 0).
-int free_port() {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in address{};
-  address.sin_family = AF_INET;
-  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  address.sin_port = 0;
-  socklen_t length = sizeof(address);
-  if (::bind(fd, reinterpret_cast<sockaddr*>(&address), sizeof(address)) != 0 ||
-      ::getsockname(fd, reinterpret_cast<sockaddr*>(&address), &length) != 0) {
-    ::close(fd);
-    return 0;
+int free_port() { return free_loopback_port(); }
+
+// A command whose output is read line by line while it runs (popen), for tests that act on a
+// running launcher.
+class RunningCommand {
+ public:
+  explicit RunningCommand(const std::string& command) : pipe_(::popen((command + " 2>&1").c_str(), "r")) {}
+  ~RunningCommand() {
+    if (pipe_) finish();
   }
-  ::close(fd);
-  return ntohs(address.sin_port);
+  // Reads until a line contains `text`; returns that line ("" at the end of the output).
+  std::string read_until(const std::string& text) {
+    char line[4096];
+    while (pipe_ && std::fgets(line, sizeof(line), pipe_)) {
+      output_ += line;
+      if (std::string(line).find(text) != std::string::npos) return line;
+    }
+    return "";
+  }
+  // Reads the rest and returns the exit code (-1 when a signal ended it).
+  int finish() {
+    read_until("\x01never\x01");
+    const int status = ::pclose(pipe_);
+    pipe_ = nullptr;
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  }
+  const std::string& output() const { return output_; }
+
+ private:
+  FILE* pipe_;
+  std::string output_;
+};
+
+// The pid in a launcher line "smarl: rank R: pid P, CPUs ...".
+pid_t pid_in(const std::string& line) {
+  const auto at = line.find("pid ");
+  return at == std::string::npos ? -1 : static_cast<pid_t>(std::stol(line.substr(at + 4)));
+}
+
+// The parent of a process (/proc/PID/stat's fourth field).
+pid_t parent_of(pid_t pid) {
+  std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
+  std::string text((std::istreambuf_iterator<char>(stat)), std::istreambuf_iterator<char>());
+  const auto close = text.rfind(')');
+  if (close == std::string::npos) return -1;
+  std::istringstream fields(text.substr(close + 2));
+  char state;
+  pid_t parent = -1;
+  fields >> state >> parent;
+  return parent;
 }
 
 class DataParallel : public ::testing::Test {
@@ -56,10 +96,12 @@ class DataParallel : public ::testing::Test {
   }
   void TearDown() override { fs::remove_all(dir_); }
 
-  // Both ranks of a 2-process run of `args`; extra1 is added to rank 1's command line only.
+  // Both ranks of a 2-process run of `args`; extra1 is added to rank 1's command line only, `env`
+  // to both ranks' variables.
   std::pair<testing::Outcome, testing::Outcome> two_ranks(const std::string& args,
-                                                          const std::string& extra1 = "") {
-    const std::string common = "WORLD_SIZE=2 MASTER_ADDR=127.0.0.1 MASTER_PORT=" +
+                                                          const std::string& extra1 = "",
+                                                          const std::string& env = "") {
+    const std::string common = env + (env.empty() ? "" : " ") + "WORLD_SIZE=2 MASTER_ADDR=127.0.0.1 MASTER_PORT=" +
                                std::to_string(free_port()) + " GLOO_SOCKET_IFNAME=lo SMARL_DIST_TIMEOUT_S=60";
     testing::Outcome rank0, rank1;
     std::thread other([&] { rank1 = testing::run_smarl(args + extra1, "RANK=1 " + common); });
@@ -175,6 +217,129 @@ TEST_F(DataParallel, InconsistentLaunchVariablesFailWithOneLine) {
   EXPECT_EQ(out.exit_code, 2);
   EXPECT_EQ(out.output, "smarl: error: MASTER_ADDR: not set: 2 ranks need the address of rank "
                         "0's host\n");
+}
+
+TEST_F(DataParallel, NprocStartsTheRanksItselfAndTrainsAsAManualLaunchDoes) {
+  const auto launched = testing::run_smarl("train " + file_ + " --no-progress --nproc 2",
+                                           "SMARL_DIST_TIMEOUT_S=60");
+  ASSERT_EQ(launched.exit_code, 0) << launched.output;
+  EXPECT_THAT(launched.output, HasSubstr("smarl: starting 2 ranks of one run on 127.0.0.1:"));
+  EXPECT_THAT(launched.output, HasSubstr("smarl: rank 1: pid "));
+  EXPECT_THAT(launched.output, HasSubstr("rank 1 of 2: networks equal rank 0's after 3 iterations"));
+  const auto folders = run_folders();
+  ASSERT_EQ(folders.size(), 1u);
+  const auto rows = core::read_jsonl_metrics(folders[0] + "/metrics.jsonl");
+  ASSERT_EQ(rows.size(), 4u);
+  EXPECT_EQ(rows[2].get("env_steps"), 192.0);  // 2 ranks x 2 envs x 16 steps x 3 iterations
+
+  // The same file started by hand as two ranks, with the thread variable the launcher sets, gives
+  // the same numbers.
+  const auto shares = share_cpus(affinity_cpus(), 2);
+  if (shares[0].size() != shares[1].size()) GTEST_SKIP() << "an odd CPU count: unequal ranks";
+  const std::string threads = std::to_string(shares[0].size());
+  const auto [rank0, rank1] =
+      two_ranks("train " + file_ + " --no-progress", "",
+                "OMP_NUM_THREADS=" + threads);
+  ASSERT_EQ(rank0.exit_code, 0) << rank0.output;
+  ASSERT_EQ(rank1.exit_code, 0) << rank1.output;
+  std::string manual;
+  for (const auto& f : run_folders()) {
+    if (f != folders[0]) manual = f;
+  }
+  const auto by_hand = core::read_jsonl_metrics(manual + "/metrics.jsonl");
+  ASSERT_EQ(by_hand.size(), 4u);
+  for (const char* key : {"rollout/reward", "eval/reward", "Vl/loss", "Vh/loss_Vh"}) {
+    EXPECT_EQ(by_hand[2].get(key), rows[2].get(key)) << key;
+  }
+}
+
+TEST_F(DataParallel, NprocStopsTheOtherRanksWhenOneDies) {
+  // Rank 0 would wait 300 s for a dead rank 1; the launcher stops it at once.
+  const auto started = std::chrono::steady_clock::now();
+  RunningCommand launcher("env SMARL_DIST_TIMEOUT_S=300 " + std::string(testing::kSmarlBinary) +
+                          " train " + file_ + " --no-progress --nproc 2 --set train.iterations=400");
+  const pid_t rank1 = pid_in(launcher.read_until("smarl: rank 1: pid "));
+  ASSERT_GT(rank1, 0) << launcher.output();
+  ::kill(rank1, SIGKILL);
+  EXPECT_EQ(launcher.finish(), 128 + SIGKILL) << launcher.output();
+  EXPECT_THAT(launcher.output(), HasSubstr("smarl: rank 1 ended (killed by signal 9 (Killed)); "
+                                           "stopping the other ranks"));
+  EXPECT_LT(std::chrono::steady_clock::now() - started, std::chrono::seconds(120));
+  for (const auto& folder : run_folders()) EXPECT_FALSE(run_finished(folder));
+}
+
+TEST_F(DataParallel, NprocPassesATerminateSignalOnToEveryRank) {
+  // Also when the signal comes right after the start, before the ranks' programs run: a rank
+  // that missed it would wait 300 s for the others.
+  const auto started = std::chrono::steady_clock::now();
+  RunningCommand launcher("env SMARL_DIST_TIMEOUT_S=300 " + std::string(testing::kSmarlBinary) +
+                          " train " + file_ + " --no-progress --nproc 2 --set train.iterations=400");
+  const pid_t rank0 = pid_in(launcher.read_until("smarl: rank 0: pid "));
+  const pid_t rank1 = pid_in(launcher.read_until("smarl: rank 1: pid "));
+  ASSERT_GT(rank1, 0) << launcher.output();
+  const pid_t parent = parent_of(rank1);
+  ASSERT_EQ(parent_of(rank0), parent);
+  ::kill(parent, SIGTERM);  // as Slurm or `kill` would end the job
+  EXPECT_EQ(launcher.finish(), 128 + SIGTERM) << launcher.output();
+  EXPECT_THAT(launcher.output(), HasSubstr("ended (killed by signal 15"));
+  EXPECT_LT(std::chrono::steady_clock::now() - started, std::chrono::seconds(120));
+  EXPECT_NE(::kill(rank0, 0), 0);  // both ranks are gone (reaped by the launcher)
+  EXPECT_NE(::kill(rank1, 0), 0);
+}
+
+TEST_F(DataParallel, NprocRefusesTooFewRanksAndAProcessThatIsAlreadyARank) {
+  const auto zero = testing::run_smarl("train " + file_ + " --nproc 0");
+  EXPECT_EQ(zero.exit_code, 2);
+  EXPECT_EQ(zero.output, "smarl: error: --nproc: 0: needs at least 2 ranks (1 is a plain `smarl "
+                         "train`)\n");
+  const auto nested = testing::run_smarl("train " + file_ + " --nproc 2",
+                                         "RANK=1 WORLD_SIZE=2 MASTER_ADDR=127.0.0.1 MASTER_PORT=1");
+  EXPECT_EQ(nested.exit_code, 2);
+  EXPECT_EQ(nested.output, "smarl: error: --nproc: this process is already rank 1 of 2 (torchrun "
+                           "variables); start one process per rank, or --nproc without them\n");
+  EXPECT_TRUE(run_folders().empty());
+}
+
+TEST_F(DataParallel, BenchTrainReportsEachCasesLoopThroughputAndLeavesNoRunBehind) {
+  const auto out = testing::run_smarl("bench train " + file_ + " --iterations 2 --nproc 1 --nproc 2",
+                                      "SMARL_DIST_TIMEOUT_S=60");
+  ASSERT_EQ(out.exit_code, 0) << out.output;
+  EXPECT_THAT(out.output, HasSubstr("bench train: case 2/2: 2 rank(s), BLAS threads as set, 2 "
+                                    "iterations\n"));
+  const auto json_at = out.output.find("\n{");
+  ASSERT_NE(json_at, std::string::npos) << out.output;
+  const auto rows = core::Json::parse(out.output.substr(json_at + 1)).at("results");
+  ASSERT_EQ(rows.size(), 2u);
+  // One iteration is 2 envs x 16 steps per rank.
+  const double steps[2] = {32.0, 64.0};
+  for (int i = 0; i < 2; ++i) {
+    const auto& row = rows[i];
+    EXPECT_EQ(row.at("nproc").get<int>(), i + 1);
+    EXPECT_EQ(row.at("iterations").get<double>(), 2.0);
+    EXPECT_EQ(row.at("env_steps_per_iteration").get<double>(), steps[i]);
+    const double iteration_s =
+        row.at("mean_collect_s").get<double>() + row.at("mean_update_s").get<double>();
+    EXPECT_DOUBLE_EQ(row.at("iteration_s").get<double>(), iteration_s);
+    EXPECT_DOUBLE_EQ(row.at("env_steps_per_s").get<double>(), steps[i] / iteration_s);
+    EXPECT_GT(row.at("mean_det_rollout_s").get<double>(), 0.0);  // DGPPO's, inside the update
+    EXPECT_DOUBLE_EQ(row.at("env_steps_per_s_ratio").get<double>(),
+                     row.at("env_steps_per_s").get<double>() /
+                         rows[0].at("env_steps_per_s").get<double>());
+  }
+  EXPECT_TRUE(run_folders().empty());  // the cases trained in a temporary folder
+  for (const auto& entry : fs::directory_iterator(fs::temp_directory_path())) {
+    EXPECT_THAT(entry.path().filename().string(), Not(HasSubstr("smarl_bench_train_")));
+  }
+  const auto missing = testing::run_smarl("bench train no_such_experiment --iterations 1");
+  EXPECT_EQ(missing.exit_code, 2);
+  EXPECT_THAT(missing.output, HasSubstr("no_such_experiment"));
+}
+
+TEST(ShareCpus, GivesEachRankConsecutiveCpusAndWrapsWhenRanksOutnumberThem) {
+  using Shares = std::vector<std::vector<int>>;
+  EXPECT_EQ(share_cpus({0, 1, 2, 3, 4}, 2), (Shares{{0, 1, 2}, {3, 4}}));
+  EXPECT_EQ(share_cpus({2, 3, 6, 7}, 4), (Shares{{2}, {3}, {6}, {7}}));
+  EXPECT_EQ(share_cpus({0, 1}, 3), (Shares{{0}, {1}, {0}}));
 }
 
 }  // namespace

@@ -39,13 +39,14 @@ Command add_bench_matmul(CLI::App& bench) {
 }
 }  // namespace
 
-Command add_bench_command(CLI::App& root) {
+Command add_bench_command(CLI::App& root, const std::vector<std::string>* plugins) {
   CLI::App* app = root.add_subcommand("bench", "Throughput benchmarks, printed as JSON");
   app->require_subcommand(1);
   auto subcommands = std::make_shared<std::vector<Command>>(std::vector<Command>{
       add_bench_matmul(*app),
       add_bench_env(*app),
       add_bench_models(*app),
+      add_bench_train(*app, plugins),
   });
   return {app, [subcommands](Registries& registries) {
             for (auto& command : *subcommands) {

@@ -7,6 +7,7 @@
 
 #include <torch/torch.h>
 
+#include "core/blas_threads.h"
 #include "models/agent_value_net.h"
 #include "models/global_value_net.h"
 #include "models/policy.h"
@@ -65,6 +66,7 @@ Command add_bench_models(CLI::App& bench) {
   return {
       app, [options](Registries&) {
         if (options->threads > 0) torch::set_num_threads(options->threads);
+        core::limit_blas_threads(1);  // as training runs them (core/blas_threads.h)
         torch::manual_seed(0);
         const models::GraphDims dims{7, 4};
         models::TanhGaussianPolicy actor(models::PolicyConfig{}, models::PolicyDims{dims, 2});

@@ -23,8 +23,10 @@ struct Command {
 
 Command add_list_command(CLI::App& root);
 Command add_check_command(CLI::App& root);
-Command add_bench_command(CLI::App& root);
-Command add_train_command(CLI::App& root);
+// `plugins` (the root's --plugin values) is passed on to the runs of `bench train`.
+Command add_bench_command(CLI::App& root, const std::vector<std::string>* plugins);
+// `plugins` (the root's --plugin values) is passed on to the ranks of `train --nproc`.
+Command add_train_command(CLI::App& root, const std::vector<std::string>* plugins);
 Command add_eval_command(CLI::App& root);
 // `plugins` (the root's --plugin values, filled in by parsing) is passed on to the sweep's runs.
 Command add_sweep_command(CLI::App& root, const std::vector<std::string>* plugins);
@@ -33,5 +35,7 @@ Command add_report_command(CLI::App& root);
 Command add_bench_env(CLI::App& bench);
 // smarl bench models (tools/cli/bench_models.cc), added by add_bench_command.
 Command add_bench_models(CLI::App& bench);
+// smarl bench train (tools/cli/bench_train.cc), added by add_bench_command.
+Command add_bench_train(CLI::App& bench, const std::vector<std::string>* plugins);
 
 }  // namespace smarl::cli

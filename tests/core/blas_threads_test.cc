@@ -1,0 +1,26 @@
+#include "core/blas_threads.h"
+
+#include <dlfcn.h>
+
+#include <cstdlib>
+
+#include <gtest/gtest.h>
+
+namespace smarl::core {
+namespace {
+
+TEST(BlasThreads, OpenBlasGetsOneThreadUnlessTheUserChoseACount) {
+  using GetThreads = int (*)();
+  const auto get = reinterpret_cast<GetThreads>(::dlsym(RTLD_DEFAULT, "openblas_get_num_threads"));
+  if (get == nullptr) GTEST_SKIP() << "LibTorch's BLAS here is not OpenBLAS";
+  ::setenv("OPENBLAS_NUM_THREADS", "2", 1);
+  EXPECT_FALSE(limit_blas_threads(1));  // the user's choice stands
+  ::unsetenv("OPENBLAS_NUM_THREADS");
+  EXPECT_FALSE(limit_blas_threads(0));
+  // (OpenBLAS caps a request at the cores it started with, so only 1 is exact everywhere.)
+  EXPECT_TRUE(limit_blas_threads(1));
+  EXPECT_EQ(get(), 1);
+}
+
+}  // namespace
+}  // namespace smarl::core
