@@ -17,4 +17,10 @@ bool limit_blas_threads(int threads) {
   return true;
 }
 
+int blas_threads() {
+  using GetThreads = int (*)();
+  const auto get = reinterpret_cast<GetThreads>(::dlsym(RTLD_DEFAULT, "openblas_get_num_threads"));
+  return get == nullptr ? 0 : get();
+}
+
 }  // namespace smarl::core

@@ -4,6 +4,7 @@
 #include <pthread.h>
 #include <sched.h>
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -15,8 +16,38 @@
 
 namespace smarl::experiments {
 
+namespace {
+
+// This process's environment without spec.unset_env and with spec.env set, as NAME=value entries.
+std::vector<std::string> child_environment(const ChildSpec& spec) {
+  auto replaced = [&spec](const std::string& name) {
+    for (const auto& unset : spec.unset_env) {
+      if (unset == name) return true;
+    }
+    for (const auto& entry : spec.env) {
+      if (entry.first == name) return true;
+    }
+    return false;
+  };
+  std::vector<std::string> out;
+  for (char** entry = environ; entry != nullptr && *entry != nullptr; ++entry) {
+    const std::string text(*entry);
+    if (!replaced(text.substr(0, text.find('=')))) out.push_back(text);
+  }
+  for (const auto& [name, value] : spec.env) out.push_back(name + "=" + value);
+  return out;
+}
+
+}  // namespace
+
 pid_t start_child(const ChildSpec& spec) {
   SMARL_CHECK(!spec.argv.empty(), "a child needs a program");
+  cpu_set_t cpus;
+  CPU_ZERO(&cpus);
+  for (const int cpu : spec.cpus) {
+    SMARL_CHECK(cpu >= 0 && cpu < CPU_SETSIZE, "CPU " + std::to_string(cpu) + " out of range");
+    CPU_SET(cpu, &cpus);
+  }
   int log_fd = -1;
   if (!spec.log_file.empty()) {
     log_fd = ::open(spec.log_file.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
@@ -25,18 +56,17 @@ pid_t start_child(const ChildSpec& spec) {
     }
   }
   // Everything the child needs is built before fork: only async-signal-safe calls after it.
+  const std::vector<std::string> environment = child_environment(spec);
+  std::vector<char*> envp;
+  for (const auto& entry : environment) envp.push_back(const_cast<char*>(entry.c_str()));
+  envp.push_back(nullptr);
   std::vector<char*> argv;
   for (const auto& arg : spec.argv) argv.push_back(const_cast<char*>(arg.c_str()));
   argv.push_back(nullptr);
-  cpu_set_t cpus;
-  CPU_ZERO(&cpus);
-  for (const int cpu : spec.cpus) {
-    SMARL_CHECK(cpu >= 0 && cpu < CPU_SETSIZE, "CPU " + std::to_string(cpu) + " out of range");
-    CPU_SET(cpu, &cpus);
-  }
   // No signal may run the caller's handlers in the child between fork and exec (a launcher's
   // handler would forward it instead of ending the child): every signal is blocked across the
   // fork, the child resets the caught ones to their default and then unblocks everything.
+  const pid_t parent = ::getpid();
   sigset_t all_signals, caller_mask;
   sigfillset(&all_signals);
   ::pthread_sigmask(SIG_BLOCK, &all_signals, &caller_mask);
@@ -65,14 +95,18 @@ pid_t start_child(const ChildSpec& spec) {
       ::dup2(log_fd, STDOUT_FILENO);
       ::dup2(log_fd, STDERR_FILENO);
     }
+    if (spec.end_with_parent &&
+        (::prctl(PR_SET_PDEATHSIG, SIGTERM) != 0 || ::getppid() != parent)) {
+      const char* what = "the parent is gone\n";
+      (void)!::write(STDERR_FILENO, what, std::strlen(what));
+      ::_exit(kExecFailed);
+    }
     if (!spec.cpus.empty() && ::sched_setaffinity(0, sizeof(cpus), &cpus) != 0) {
       const char* what = "cannot set the CPU affinity\n";
       (void)!::write(STDERR_FILENO, what, std::strlen(what));
       ::_exit(kExecFailed);
     }
-    for (const auto& name : spec.unset_env) ::unsetenv(name.c_str());
-    for (const auto& [name, value] : spec.env) ::setenv(name.c_str(), value.c_str(), 1);
-    ::execvp(argv[0], argv.data());
+    ::execvpe(argv[0], argv.data(), envp.data());
     const char* what = "cannot start program: ";
     (void)!::write(STDERR_FILENO, what, std::strlen(what));
     (void)!::write(STDERR_FILENO, argv[0], std::strlen(argv[0]));

@@ -1,5 +1,7 @@
-// Child processes of the CLI: the runs of a sweep (`smarl train` started by `smarl sweep`) and the
-// plot script of `smarl report`. POSIX fork + exec; the child's stdout and stderr go to a log file.
+// Child processes of the CLI: the runs of a sweep (`smarl train` started by `smarl sweep`), the
+// ranks of `smarl train --nproc`, the cases of `smarl bench train` and the plot script of
+// `smarl report`. POSIX fork + exec; the child's stdout and stderr go to a log file or are
+// inherited.
 #pragma once
 
 #include <sys/types.h>
@@ -16,10 +18,12 @@ struct ChildSpec {
   std::vector<std::pair<std::string, std::string>> env;  // variables set in the child only
   std::vector<std::string> unset_env = {};                // variables removed in the child only
   std::vector<int> cpus = {};  // the CPUs the child may run on (its affinity); empty: inherited
+  bool end_with_parent = false;  // SIGTERM to the child when the parent dies (PR_SET_PDEATHSIG)
 };
 
 // exit_code is the child's exit status, or 128 + signal when a signal ended it. A program that
-// could not be started (not found, not executable) exits with kExecFailed.
+// could not be started (not found, not executable, its CPU affinity refused, its parent already
+// gone with end_with_parent) exits with kExecFailed, after one line on its stderr.
 struct ChildExit {
   pid_t pid = -1;
   int exit_code = 0;

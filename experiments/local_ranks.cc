@@ -29,17 +29,25 @@ void forward_signal(int signal) {
   }
 }
 
-// Installs forward_signal for SIGINT, SIGTERM and SIGHUP while alive; restores the old handlers.
+// Installs forward_signal for SIGINT, SIGTERM and SIGHUP while alive, except for a signal this
+// process ignores (under nohup, or a background job of a script): the ranks keep ignoring that
+// one, as a plain `smarl train` would. Restores the old handlers.
 class ForwardSignals {
  public:
   ForwardSignals() {
     struct sigaction action {};
     action.sa_handler = forward_signal;
     sigemptyset(&action.sa_mask);
-    for (int i = 0; i < 3; ++i) ::sigaction(kSignals[i], &action, &previous_[i]);
+    for (int i = 0; i < 3; ++i) {
+      ::sigaction(kSignals[i], nullptr, &previous_[i]);
+      installed_[i] = previous_[i].sa_handler != SIG_IGN;
+      if (installed_[i]) ::sigaction(kSignals[i], &action, nullptr);
+    }
   }
   ~ForwardSignals() {
-    for (int i = 0; i < 3; ++i) ::sigaction(kSignals[i], &previous_[i], nullptr);
+    for (int i = 0; i < 3; ++i) {
+      if (installed_[i]) ::sigaction(kSignals[i], &previous_[i], nullptr);
+    }
     g_num_ranks = 0;
   }
   ForwardSignals(const ForwardSignals&) = delete;
@@ -48,6 +56,7 @@ class ForwardSignals {
  private:
   static constexpr int kSignals[3] = {SIGINT, SIGTERM, SIGHUP};
   struct sigaction previous_[3];
+  bool installed_[3] = {false, false, false};
 };
 
 std::string join(const std::vector<int>& cpus) {
@@ -138,12 +147,13 @@ int run_local_ranks(const LocalRanksConfig& config, std::ostream& log) {
   log << "smarl: starting " << config.num_ranks << " ranks of one run on 127.0.0.1:" << port
       << "\n";
 
-  ForwardSignals forward;
-  // A signal that arrives while the ranks start waits until every pid is known, then reaches all.
+  // A signal that arrives while the ranks start waits until every pid is known, then reaches all
+  // (blocked before the handlers exist, so none is lost in between).
   sigset_t ending, caller_mask;
   sigemptyset(&ending);
   for (const int signal : {SIGINT, SIGTERM, SIGHUP}) sigaddset(&ending, signal);
   ::pthread_sigmask(SIG_BLOCK, &ending, &caller_mask);
+  ForwardSignals forward;
   std::map<pid_t, int> running;  // pid -> rank
   int first_failure = 0;
   auto stop_others = [&] {
@@ -159,10 +169,11 @@ int run_local_ranks(const LocalRanksConfig& config, std::ostream& log) {
     // The BLAS keeps smarl's one thread, or the user's OPENBLAS_NUM_THREADS (core/blas_threads.h).
     child.env.emplace_back("OMP_NUM_THREADS", std::to_string(shares[r].size()));
     child.cpus = shares[r];
+    child.end_with_parent = true;  // a launcher killed outright (OOM, SIGKILL) takes its ranks along
     pid_t pid = -1;
     try {
       pid = start_child(child);
-    } catch (const core::Error&) {
+    } catch (...) {
       stop_others();
       ::pthread_sigmask(SIG_SETMASK, &caller_mask, nullptr);
       while (!running.empty()) running.erase(wait_child(-1).pid);

@@ -306,6 +306,7 @@ TrainResult train(const ExperimentSpec& spec, const Registries& registries,
   if (final_row.get("wall_time") > 0) {
     done["env_steps_per_s"] = final_row.get("env_steps") / final_row.get("wall_time");
   }
+  if (core::blas_threads() > 0) done["blas_threads"] = core::blas_threads();  // what OpenBLAS ran
   core::write_file_atomic(done_marker_path(result.run_dir), done.dump(2) + "\n");
   return result;
 }

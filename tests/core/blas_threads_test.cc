@@ -20,6 +20,7 @@ TEST(BlasThreads, OpenBlasGetsOneThreadUnlessTheUserChoseACount) {
   // (OpenBLAS caps a request at the cores it started with, so only 1 is exact everywhere.)
   EXPECT_TRUE(limit_blas_threads(1));
   EXPECT_EQ(get(), 1);
+  EXPECT_EQ(blas_threads(), 1);
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
 // Data-parallel training through the built binary: two `smarl train` processes on one machine, as
 // torchrun or srun would start them (RANK, WORLD_SIZE, MASTER_ADDR, MASTER_PORT), train one run.
+#include <pthread.h>
 #include <signal.h>
 #include <sys/wait.h>
 
@@ -16,6 +17,7 @@
 
 #include "core/atomic_file.h"
 #include "core/metrics.h"
+#include "experiments/child_process.h"
 #include "experiments/local_ranks.h"
 #include "experiments/run_folder.h"
 #include "tests/experiments/smarl_process.h"
@@ -31,13 +33,21 @@ namespace fs = std::filesystem;
 int free_port() { return free_loopback_port(); }
 
 // A command whose output is read line by line while it runs (popen), for tests that act on a
-// running launcher.
+// running launcher. The command is exec'ed by a shell that first prints its pid, so a test that
+// stops early can kill it (SIGKILL; a launcher's ranks end with it).
 class RunningCommand {
  public:
-  explicit RunningCommand(const std::string& command) : pipe_(::popen((command + " 2>&1").c_str(), "r")) {}
-  ~RunningCommand() {
-    if (pipe_) finish();
+  explicit RunningCommand(const std::string& command)
+      : pipe_(::popen(("sh -c 'echo pid $$; exec " + command + "' 2>&1").c_str(), "r")) {
+    const std::string first = read_until("pid ");
+    pid_ = first.empty() ? -1 : static_cast<pid_t>(std::stol(first.substr(4)));
   }
+  ~RunningCommand() {
+    if (!pipe_) return;
+    if (pid_ > 0) ::kill(pid_, SIGKILL);
+    finish();
+  }
+  pid_t pid() const { return pid_; }
   // Reads until a line contains `text`; returns that line ("" at the end of the output).
   std::string read_until(const std::string& text) {
     char line[4096];
@@ -58,8 +68,28 @@ class RunningCommand {
 
  private:
   FILE* pipe_;
+  pid_t pid_ = -1;
   std::string output_;
 };
+
+// The CPUs a process may run on: its Cpus_allowed_list ("0-2,5") in /proc/PID/status.
+std::vector<int> allowed_cpus(pid_t pid) {
+  std::ifstream status("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  std::vector<int> cpus;
+  while (std::getline(status, line)) {
+    if (line.rfind("Cpus_allowed_list:", 0) != 0) continue;
+    std::istringstream list(line.substr(line.find(':') + 1));
+    std::string range;
+    while (std::getline(list, range, ',')) {
+      const auto dash = range.find('-');
+      const int low = std::stoi(range.substr(0, dash));
+      const int high = dash == std::string::npos ? low : std::stoi(range.substr(dash + 1));
+      for (int cpu = low; cpu <= high; ++cpu) cpus.push_back(cpu);
+    }
+  }
+  return cpus;
+}
 
 // The pid in a launcher line "smarl: rank R: pid P, CPUs ...".
 pid_t pid_in(const std::string& line) {
@@ -232,14 +262,8 @@ TEST_F(DataParallel, NprocStartsTheRanksItselfAndTrainsAsAManualLaunchDoes) {
   ASSERT_EQ(rows.size(), 4u);
   EXPECT_EQ(rows[2].get("env_steps"), 192.0);  // 2 ranks x 2 envs x 16 steps x 3 iterations
 
-  // The same file started by hand as two ranks, with the thread variable the launcher sets, gives
-  // the same numbers.
-  const auto shares = share_cpus(affinity_cpus(), 2);
-  if (shares[0].size() != shares[1].size()) GTEST_SKIP() << "an odd CPU count: unequal ranks";
-  const std::string threads = std::to_string(shares[0].size());
-  const auto [rank0, rank1] =
-      two_ranks("train " + file_ + " --no-progress", "",
-                "OMP_NUM_THREADS=" + threads);
+  // The same file (one thread per rank) started by hand as two ranks gives the same numbers.
+  const auto [rank0, rank1] = two_ranks("train " + file_ + " --no-progress");
   ASSERT_EQ(rank0.exit_code, 0) << rank0.output;
   ASSERT_EQ(rank1.exit_code, 0) << rank1.output;
   std::string manual;
@@ -277,14 +301,57 @@ TEST_F(DataParallel, NprocPassesATerminateSignalOnToEveryRank) {
   const pid_t rank0 = pid_in(launcher.read_until("smarl: rank 0: pid "));
   const pid_t rank1 = pid_in(launcher.read_until("smarl: rank 1: pid "));
   ASSERT_GT(rank1, 0) << launcher.output();
-  const pid_t parent = parent_of(rank1);
-  ASSERT_EQ(parent_of(rank0), parent);
-  ::kill(parent, SIGTERM);  // as Slurm or `kill` would end the job
+  ASSERT_EQ(parent_of(rank0), launcher.pid());
+  ASSERT_EQ(parent_of(rank1), launcher.pid());
+  ::kill(launcher.pid(), SIGTERM);  // as Slurm or `kill` would end the job
   EXPECT_EQ(launcher.finish(), 128 + SIGTERM) << launcher.output();
   EXPECT_THAT(launcher.output(), HasSubstr("ended (killed by signal 15"));
   EXPECT_LT(std::chrono::steady_clock::now() - started, std::chrono::seconds(120));
   EXPECT_NE(::kill(rank0, 0), 0);  // both ranks are gone (reaped by the launcher)
   EXPECT_NE(::kill(rank1, 0), 0);
+}
+
+TEST_F(DataParallel, NprocPinsEachRankToItsShareOfTheCpus) {
+  RunningCommand launcher("env SMARL_DIST_TIMEOUT_S=300 " + std::string(testing::kSmarlBinary) +
+                          " train " + file_ + " --no-progress --nproc 2 --set train.iterations=400");
+  const pid_t rank0 = pid_in(launcher.read_until("smarl: rank 0: pid "));
+  const pid_t rank1 = pid_in(launcher.read_until("smarl: rank 1: pid "));
+  ASSERT_GT(rank1, 0) << launcher.output();
+  for (int ranks_up = 0; ranks_up < 2; ++ranks_up) {  // both programs run (affinity set)
+    ASSERT_NE(launcher.read_until(" of 2: 2 envs; "), "") << launcher.output();
+  }
+  const auto shares = share_cpus(affinity_cpus(), 2);
+  EXPECT_EQ(allowed_cpus(rank0), shares[0]);
+  EXPECT_EQ(allowed_cpus(rank1), shares[1]);
+  ::kill(launcher.pid(), SIGTERM);
+  EXPECT_EQ(launcher.finish(), 128 + SIGTERM) << launcher.output();
+}
+
+TEST(StartChild, TheChildStartsWithNoSignalBlockedAndKeepsTheIgnoredOnes) {
+  const auto dir = testing::fresh_test_dir("smarl_start_child_test");
+  sigset_t term, before;
+  sigemptyset(&term);
+  sigaddset(&term, SIGTERM);
+  ::pthread_sigmask(SIG_BLOCK, &term, &before);
+  struct sigaction ignore {}, previous {};
+  ignore.sa_handler = SIG_IGN;
+  ::sigaction(SIGHUP, &ignore, &previous);
+  ChildSpec child;
+  child.argv = {"cat", "/proc/self/status"};
+  child.log_file = (dir / "status.txt").string();
+  const auto exit = run_child(child);
+  ::sigaction(SIGHUP, &previous, nullptr);
+  ::pthread_sigmask(SIG_SETMASK, &before, nullptr);
+  ASSERT_EQ(exit.exit_code, 0);
+  std::ifstream in(child.log_file);
+  std::string line, blocked, ignored;
+  while (std::getline(in, line)) {
+    if (line.rfind("SigBlk:", 0) == 0) blocked = line.substr(7);
+    if (line.rfind("SigIgn:", 0) == 0) ignored = line.substr(7);
+  }
+  fs::remove_all(dir);
+  EXPECT_EQ(std::stoull(blocked, nullptr, 16), 0u);                  // SIGTERM unblocked
+  EXPECT_NE(std::stoull(ignored, nullptr, 16) & (1ull << (SIGHUP - 1)), 0u);  // still ignored
 }
 
 TEST_F(DataParallel, NprocRefusesTooFewRanksAndAProcessThatIsAlreadyARank) {
@@ -301,8 +368,10 @@ TEST_F(DataParallel, NprocRefusesTooFewRanksAndAProcessThatIsAlreadyARank) {
 }
 
 TEST_F(DataParallel, BenchTrainReportsEachCasesLoopThroughputAndLeavesNoRunBehind) {
+  const fs::path scratch = dir_ / "tmp";
+  fs::create_directories(scratch);
   const auto out = testing::run_smarl("bench train " + file_ + " --iterations 2 --nproc 1 --nproc 2",
-                                      "SMARL_DIST_TIMEOUT_S=60");
+                                      "SMARL_DIST_TIMEOUT_S=60 TMPDIR=" + scratch.string());
   ASSERT_EQ(out.exit_code, 0) << out.output;
   EXPECT_THAT(out.output, HasSubstr("bench train: case 2/2: 2 rank(s), BLAS threads as set, 2 "
                                     "iterations\n"));
@@ -317,6 +386,8 @@ TEST_F(DataParallel, BenchTrainReportsEachCasesLoopThroughputAndLeavesNoRunBehin
     EXPECT_EQ(row.at("nproc").get<int>(), i + 1);
     EXPECT_EQ(row.at("iterations").get<double>(), 2.0);
     EXPECT_EQ(row.at("env_steps_per_iteration").get<double>(), steps[i]);
+    EXPECT_EQ(row.at("warmup_iterations_left_out").get<int>(), 1);
+    EXPECT_EQ(row.at("blas_threads_used").get<int>(), 1);  // smarl's one BLAS thread
     const double iteration_s =
         row.at("mean_collect_s").get<double>() + row.at("mean_update_s").get<double>();
     EXPECT_DOUBLE_EQ(row.at("iteration_s").get<double>(), iteration_s);
@@ -327,9 +398,7 @@ TEST_F(DataParallel, BenchTrainReportsEachCasesLoopThroughputAndLeavesNoRunBehin
                          rows[0].at("env_steps_per_s").get<double>());
   }
   EXPECT_TRUE(run_folders().empty());  // the cases trained in a temporary folder
-  for (const auto& entry : fs::directory_iterator(fs::temp_directory_path())) {
-    EXPECT_THAT(entry.path().filename().string(), Not(HasSubstr("smarl_bench_train_")));
-  }
+  EXPECT_TRUE(fs::is_empty(scratch));  // its temporary folder is gone
   const auto missing = testing::run_smarl("bench train no_such_experiment --iterations 1");
   EXPECT_EQ(missing.exit_code, 2);
   EXPECT_THAT(missing.output, HasSubstr("no_such_experiment"));

@@ -2,20 +2,25 @@
 // deterministic rollout, update), measured on separate short `smarl train` processes, one per
 // case: every --nproc value (ranks on this machine, `train --nproc`) times every --blas-threads
 // value (OPENBLAS_NUM_THREADS for the run; 0 keeps the environment's, i.e. smarl's default of one).
-// Each case trains --iterations iterations without checkpoints, evaluating once at the end, in a
-// temporary runs folder that is removed afterwards, and is read back from its done.json: env
-// steps per second of the loop (the steps of one iteration, over every rank, divided by the mean
-// collect + update seconds; evaluation excluded), iterations per second, the phases, and the ratio
-// of both rates to the first case's.
+// Each case trains --iterations iterations (only the final checkpoint, one evaluation at the end)
+// in a fresh temporary folder that is removed afterwards, and is read back from its metrics rows
+// (iteration 0 left out as warm-up when there are more) and done.json: env steps per second of the
+// loop (the steps of one iteration, over every rank, divided by the mean collect + update
+// seconds), iterations per second, the phases, the BLAS threads the run had, and the ratio of both
+// rates to the first case's.
 #include <unistd.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <memory>
 
 #include "core/atomic_file.h"
+#include "core/distributed.h"
 #include "core/errors.h"
+#include "core/metrics.h"
 #include "core/thread_pool.h"
 #include "experiments/child_process.h"
 #include "experiments/experiment_spec.h"
@@ -53,13 +58,29 @@ std::string last_line(const std::string& file) {
   return last;
 }
 
-core::Json read_done(const fs::path& runs_dir) {
+fs::path find_run(const fs::path& runs_dir) {
   for (const auto& entry : fs::recursive_directory_iterator(runs_dir)) {
-    if (entry.path().filename() == "done.json") {
-      return core::Json::parse(core::read_file(entry.path().string()));
-    }
+    if (entry.path().filename() == "done.json") return entry.path().parent_path();
   }
   throw core::Error(runs_dir.string() + ": the run wrote no done.json");
+}
+
+// The mean of each time/* key over the training rows, without the first when there are more.
+std::map<std::string, double> mean_phases(const fs::path& run) {
+  std::vector<core::MetricsRow> rows;
+  for (auto& row : core::read_jsonl_metrics((run / "metrics.jsonl").string())) {
+    if (row.has("time/update")) rows.push_back(std::move(row));
+  }
+  if (rows.empty()) throw core::Error(run.string() + ": no training rows in metrics.jsonl");
+  const size_t first = rows.size() > 1 ? 1 : 0;
+  std::map<std::string, double> means;
+  for (const char* key : {"time/collect", "time/update", "time/det_rollout"}) {
+    if (!rows[first].has(key)) continue;
+    double sum = 0.0;
+    for (size_t i = first; i < rows.size(); ++i) sum += rows[i].get(key);
+    means[key] = sum / static_cast<double>(rows.size() - first);
+  }
+  return means;
 }
 
 }  // namespace
@@ -82,10 +103,11 @@ Command add_bench_train(CLI::App& bench, const std::vector<std::string>* plugins
             // A bad file or --set fails here, once, before any case runs.
             const std::string file = experiments::find_experiment_file(options->experiment);
             experiments::load_experiment(file, options->overrides, registries);
-            const RemovedAtExit scratch{fs::temp_directory_path() /
-                                        ("smarl_bench_train_" + std::to_string(::getpid()))};
-            fs::remove_all(scratch.path);
-            fs::create_directories(scratch.path);
+            std::string pattern = (fs::temp_directory_path() / "smarl_bench_train_XXXXXX").string();
+            if (::mkdtemp(pattern.data()) == nullptr) {
+              throw core::IoError(pattern + ": cannot create a temporary folder");
+            }
+            const RemovedAtExit scratch{pattern};
 
             nlohmann::json rows = nlohmann::json::array();
             const size_t cases = options->nproc.size() * options->blas_threads.size();
@@ -116,6 +138,11 @@ Command add_bench_train(CLI::App& bench, const std::vector<std::string>* plugins
                   child.argv.push_back(std::to_string(nproc));
                 }
                 if (blas > 0) child.env.emplace_back("OPENBLAS_NUM_THREADS", std::to_string(blas));
+                // A case is its own run (or its own --nproc group), never a rank of the caller's.
+                child.unset_env = core::launch_variables();
+                if (const char* timeout = std::getenv("SMARL_DIST_TIMEOUT_S")) {
+                  child.env.emplace_back("SMARL_DIST_TIMEOUT_S", timeout);
+                }
                 child.log_file = (scratch.path / (name + ".log")).string();
                 std::cerr << "bench train: case " << rows.size() + 1 << "/" << cases << ": "
                           << nproc << " rank(s), BLAS threads "
@@ -128,20 +155,25 @@ Command add_bench_train(CLI::App& bench, const std::vector<std::string>* plugins
                                     " rank(s) failed (" + experiments::describe_exit(exit) +
                                     "): " + last_line(child.log_file));
                 }
-                const auto done = read_done(runs_dir);
+                const fs::path run = find_run(runs_dir);
+                const auto done = core::Json::parse(core::read_file((run / "done.json").string()));
+                const auto phases = mean_phases(run);
                 const double iterations = done.at("iterations").get<double>();
-                const double iteration_s =
-                    done.at("mean_collect_s").get<double>() + done.at("mean_update_s").get<double>();
+                const double iteration_s = phases.at("time/collect") + phases.at("time/update");
                 nlohmann::json row = {
                     {"nproc", nproc},
                     {"blas_threads", blas},
+                    {"blas_threads_used", done.value("blas_threads", 0)},
                     {"iterations", iterations},
+                    {"warmup_iterations_left_out", iterations > 1 ? 1 : 0},
                     {"env_steps_per_iteration", done.at("env_steps").get<double>() / iterations},
-                    {"mean_collect_s", done.at("mean_collect_s")},
-                    {"mean_update_s", done.at("mean_update_s")},
+                    {"mean_collect_s", phases.at("time/collect")},
+                    {"mean_update_s", phases.at("time/update")},
                     {"iteration_s", iteration_s},
                     {"iterations_per_s", 1.0 / iteration_s}};
-                if (done.contains("mean_det_rollout_s")) row["mean_det_rollout_s"] = done["mean_det_rollout_s"];
+                if (phases.count("time/det_rollout")) {
+                  row["mean_det_rollout_s"] = phases.at("time/det_rollout");
+                }
                 row["env_steps_per_s"] = row["env_steps_per_iteration"].get<double>() / iteration_s;
                 rows.push_back(row);
               }
