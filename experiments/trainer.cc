@@ -16,6 +16,7 @@
 #include "core/thread_pool.h"
 #include "core/timer.h"
 #include "experiments/evaluate.h"
+#include "experiments/rank_sync.h"
 #include "experiments/run_folder.h"
 
 namespace smarl::experiments {
@@ -79,42 +80,6 @@ ExperimentSpec load_run_spec(const std::string& run_dir, const Registries& regis
 }
 
 namespace {
-
-// Throws unless every parameter equals rank 0's bit for bit (the averaged steps keep them equal;
-// a difference means the ranks ran different configurations or code).
-void check_ranks_in_sync(core::Communicator& ranks, const std::vector<torch::Tensor>& parameters) {
-  std::vector<torch::Tensor> reference;
-  for (const auto& p : parameters) reference.push_back(p.detach().clone());
-  ranks.broadcast(reference, 0);
-  for (size_t i = 0; i < parameters.size(); ++i) {
-    if (!torch::equal(reference[i], parameters[i].detach())) {
-      throw core::Error("rank " + std::to_string(ranks.rank()) + ": parameter tensor " +
-                        std::to_string(i) +
-                        " differs from rank 0's after training (did the ranks get the same "
-                        "configuration and binary?)");
-    }
-  }
-}
-
-// Stops every rank (one line each) unless all ranks hold rank 0's `value`: otherwise their
-// collectives would not line up. `what` names it in the messages.
-void stop_unless_ranks_agree(core::Communicator& ranks, uint64_t value, const std::string& what,
-                             const std::string& hint) {
-  auto reference = torch::tensor({static_cast<int64_t>(value)}, torch::kInt64);
-  ranks.broadcast({reference}, 0);
-  const bool same = reference.item<int64_t>() == static_cast<int64_t>(value);
-  auto mismatches = torch::tensor({same ? 0.0 : 1.0}, torch::kFloat64);
-  ranks.average({mismatches});
-  if (!same) {
-    throw core::Error("rank " + std::to_string(ranks.rank()) + ": its " + what +
-                      " differs from rank 0's (" + hint + ")");
-  }
-  if (mismatches.item<double>() > 0) {
-    throw core::Error("rank " + std::to_string(ranks.rank()) + ": " +
-                      std::to_string(std::lround(mismatches.item<double>() * ranks.world_size())) +
-                      " rank(s) started with another " + what + " than rank 0's; every rank stops");
-  }
-}
 
 // The resolved configuration without train.num_threads (nodes may differ in cores).
 uint64_t configuration_hash(const ExperimentSpec& spec) {
@@ -269,7 +234,9 @@ TrainResult train(const ExperimentSpec& spec, const Registries& registries,
       const core::Stopwatch update_clock;
       const auto update = algorithm->update(rollout, it, *train_env);
       row.set("time/collect", collect_s).set("time/update", update_clock.seconds());
-      for (const auto& [key, value] : update.items()) row.set(key, value);
+      // Each rank's losses are of its own minibatches: the row logs their mean over the ranks.
+      const auto logged = ranks ? average_over_ranks(update, *ranks) : update;
+      for (const auto& [key, value] : logged.items()) row.set(key, value);
       env_steps += static_cast<double>(steps_per_iteration);
     }
     row.set("env_steps", env_steps).set("wall_time", wall_offset + clock.seconds());

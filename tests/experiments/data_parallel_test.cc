@@ -19,8 +19,10 @@
 #include "core/metrics.h"
 #include "experiments/child_process.h"
 #include "experiments/local_ranks.h"
+#include "experiments/rank_sync.h"
 #include "experiments/run_folder.h"
 #include "tests/experiments/smarl_process.h"
+#include "tests/testing/local_ranks.h"
 #include "tests/testing/test_dir.h"
 
 namespace smarl::experiments {
@@ -402,6 +404,38 @@ TEST_F(DataParallel, BenchTrainReportsEachCasesLoopThroughputAndLeavesNoRunBehin
   const auto missing = testing::run_smarl("bench train no_such_experiment --iterations 1");
   EXPECT_EQ(missing.exit_code, 2);
   EXPECT_THAT(missing.output, HasSubstr("no_such_experiment"));
+}
+
+TEST(AverageOverRanks, EveryRankLogsTheMeanOfItsFiguresAndTheSameKeysAreRequired) {
+  std::vector<core::MetricsRow> out(2);
+  testing::run_local_ranks("average_rows", 2, [&](std::shared_ptr<core::Communicator> ranks) {
+    const int r = ranks->rank();
+    core::MetricsRow row;
+    row.set("Vl/loss", 1.0 + 2.0 * r).set("policy/entropy", 10.0 * r).set("Vl/grad_norm", 0.3);
+    out[r] = average_over_ranks(row, *ranks);
+  });
+  for (const auto& row : out) {
+    ASSERT_EQ(row.items().size(), 3u);
+    EXPECT_EQ(row.items()[0].first, "Vl/loss");
+    EXPECT_EQ(row.get("Vl/loss"), 2.0);
+    EXPECT_EQ(row.get("policy/entropy"), 5.0);
+    EXPECT_EQ(row.get("Vl/grad_norm"), 0.3);  // shared by both: bit for bit
+  }
+  std::vector<std::string> errors(2);
+  testing::run_local_ranks("average_rows_keys", 2, [&](std::shared_ptr<core::Communicator> ranks) {
+    core::MetricsRow row;
+    row.set("Vl/loss", 1.0);
+    if (ranks->rank() == 1) row.set("Vh/loss_Vh", 2.0);
+    try {
+      average_over_ranks(row, *ranks);
+    } catch (const core::Error& e) {
+      errors[ranks->rank()] = e.what();
+    }
+  });
+  EXPECT_EQ(errors[1], "rank 1: its set of logged update keys differs from rank 0's (every rank "
+                       "must run the same algorithm and binary)");
+  EXPECT_THAT(errors[0], HasSubstr("rank 0: 1 rank(s) started with another set of logged update "
+                                   "keys than rank 0's; every rank stops"));
 }
 
 TEST(ShareCpus, GivesEachRankConsecutiveCpusAndWrapsWhenRanksOutnumberThem) {
