@@ -2,8 +2,8 @@
 // OpenBLAS (Debian's default) runs each of them on OPENBLAS_NUM_THREADS threads, one per core
 // unless set. Beside LibTorch's intra-op threads (which spin after each parallel region) and the
 // env thread pool, those threads oversubscribe the cores for the 64-wide products of smarl's
-// networks: on 2 cores a training iteration of quickstart took 1.34x longer with 2 BLAS threads
-// than with 1 (`smarl bench train`, README).
+// networks: on 2 cores a training iteration of quickstart took 1.05-1.65x longer with 2 BLAS
+// threads than with 1, never shorter (`smarl bench train`, README).
 #pragma once
 
 namespace smarl::core {
