@@ -11,6 +11,7 @@
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 
 #include "core/errors.h"
 
@@ -142,6 +143,15 @@ std::string describe_exit(const ChildExit& exit) {
     return "killed by signal " + std::to_string(exit.signal) + " (" + ::strsignal(exit.signal) + ")";
   }
   return "exit " + std::to_string(exit.exit_code);
+}
+
+std::string last_log_line(const std::string& file) {
+  std::ifstream in(file);
+  std::string line, last;
+  while (std::getline(in, line)) {
+    if (line.find_first_not_of(" \t\r") != std::string::npos) last = line;
+  }
+  return last;
 }
 
 std::string current_executable(const std::string& fallback) {

@@ -46,6 +46,9 @@ ChildExit run_child(const ChildSpec& spec);
 // "exit 2" or "killed by signal 9 (Killed)".
 std::string describe_exit(const ChildExit& exit);
 
+// The last non-blank line of a child's log file ("" when there is none or it cannot be read).
+std::string last_log_line(const std::string& file);
+
 // The path of the running executable (/proc/self/exe), or `fallback` where it cannot be read.
 std::string current_executable(const std::string& fallback);
 

@@ -62,16 +62,6 @@ Json without_threads(Json doc) {
   return doc;
 }
 
-// The last non-empty line of a log file ("" when there is none).
-std::string last_line(const std::string& file) {
-  std::ifstream in(file);
-  std::string line, last;
-  while (std::getline(in, line)) {
-    if (line.find_first_not_of(" \t\r") != std::string::npos) last = line;
-  }
-  return last;
-}
-
 std::string fixed(double value, int digits) {
   if (!std::isfinite(value)) return "nan";
   char buffer[64];
@@ -326,7 +316,7 @@ SweepResult run_sweep(const SweepPlan& plan, const SweepOptions& options, std::o
     } else {
       std::string reason = describe_exit(exit);
       if (exit.exit_code == 0) reason += " without writing done.json";
-      const std::string line = last_line(run_dir + "/train.log");
+      const std::string line = last_log_line(run_dir + "/train.log");
       if (!line.empty()) reason += ": " + line;
       result.failed.push_back({run.index, run.label, run_dir, reason});
       log << progress() << "FAILED #" << run.index << " " << run.label << " (" << reason

@@ -150,6 +150,15 @@ class DataParallel : public ::testing::Test {
     return out;
   }
 
+  // The one run folder other than `known` (a second run of the same file).
+  std::string other_run_folder(const std::string& known) const {
+    std::string other;
+    for (const auto& f : run_folders()) {
+      if (f != known) other = f;
+    }
+    return other;
+  }
+
   fs::path dir_;
   std::string file_;
 };
@@ -177,10 +186,7 @@ TEST_F(DataParallel, TwoRanksTrainOneRunWithEqualNetworksAndEveryRanksSteps) {
   // gradients moved the networks elsewhere.
   const auto single = testing::run_smarl("train " + file_ + " --no-progress");
   ASSERT_EQ(single.exit_code, 0) << single.output;
-  std::string single_dir;
-  for (const auto& f : run_folders()) {
-    if (f != folders[0]) single_dir = f;
-  }
+  const std::string single_dir = other_run_folder(folders[0]);
   const auto one = core::read_jsonl_metrics(single_dir + "/metrics.jsonl");
   ASSERT_EQ(one.size(), 4u);
   EXPECT_NE(one[0].get("rollout/reward"), rows[0].get("rollout/reward"));
@@ -268,10 +274,7 @@ TEST_F(DataParallel, NprocStartsTheRanksItselfAndTrainsAsAManualLaunchDoes) {
   const auto [rank0, rank1] = two_ranks("train " + file_ + " --no-progress");
   ASSERT_EQ(rank0.exit_code, 0) << rank0.output;
   ASSERT_EQ(rank1.exit_code, 0) << rank1.output;
-  std::string manual;
-  for (const auto& f : run_folders()) {
-    if (f != folders[0]) manual = f;
-  }
+  const std::string manual = other_run_folder(folders[0]);
   const auto by_hand = core::read_jsonl_metrics(manual + "/metrics.jsonl");
   ASSERT_EQ(by_hand.size(), 4u);
   for (const char* key : {"rollout/reward", "eval/reward", "Vl/loss", "Vh/loss_Vh"}) {

@@ -49,15 +49,6 @@ struct RemovedAtExit {
   }
 };
 
-std::string last_line(const std::string& file) {
-  std::ifstream in(file);
-  std::string line, last;
-  while (std::getline(in, line)) {
-    if (!line.empty()) last = line;
-  }
-  return last;
-}
-
 fs::path find_run(const fs::path& runs_dir) {
   for (const auto& entry : fs::recursive_directory_iterator(runs_dir)) {
     if (entry.path().filename() == "done.json") return entry.path().parent_path();
@@ -153,7 +144,7 @@ Command add_bench_train(CLI::App& bench, const std::vector<std::string>* plugins
                 if (exit.exit_code != 0) {
                   throw core::Error("bench train: the case with " + std::to_string(nproc) +
                                     " rank(s) failed (" + experiments::describe_exit(exit) +
-                                    "): " + last_line(child.log_file));
+                                    "): " + experiments::last_log_line(child.log_file));
                 }
                 const fs::path run = find_run(runs_dir);
                 const auto done = core::Json::parse(core::read_file((run / "done.json").string()));
