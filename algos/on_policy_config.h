@@ -27,6 +27,10 @@ struct OnPolicyConfig {
   // The entropy estimate's noise: "fixed" (the reference: one draw for the whole run) or
   // "resample" (a fresh draw at every evaluation).
   std::string entropy_noise = "fixed";
+  // Our addition, off in the reference: make the actor equivariant under the env's 180° rotation
+  // symmetry (EnvSpec::point_reflection; models/policy.h), so that no state-independent action
+  // bias can be learned. An env without that symmetry is a configuration error.
+  bool equivariant_actor = false;
 
   template <class V>
   void visit(V& v) {
@@ -46,6 +50,7 @@ struct OnPolicyConfig {
     v("actor_gnn_layers", actor_gnn_layers, core::Range<int>{1, 16});
     v("Vl_gnn_layers", Vl_gnn_layers, core::Range<int>{1, 16});
     v("entropy_noise", entropy_noise, core::OneOf{{"fixed", "resample"}});
+    v("equivariant_actor", equivariant_actor);
   }
 };
 

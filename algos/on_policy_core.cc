@@ -51,8 +51,14 @@ OnPolicyCore::OnPolicyCore(const OnPolicyConfig& config, const AlgoContext& cont
   actor_config.entropy_noise = config.entropy_noise;
   actor_config.entropy_noise_seed =
       static_cast<int64_t>(core::derive_seed(context.seed, "entropy_noise") >> 2);
-  actor_ = models::TanhGaussianPolicy(actor_config,
-                                      models::PolicyDims{graph_dims(), context.env.action_dim});
+  actor_config.equivariant = config.equivariant_actor;
+  if (config.equivariant_actor && !context.env.point_reflection) {
+    throw core::ConfigError("algo.equivariant_actor",
+                            "env " + context.env.id + " declares no point reflection symmetry");
+  }
+  actor_ = models::TanhGaussianPolicy(
+      actor_config,
+      models::PolicyDims{graph_dims(), context.env.action_dim, context.env.point_reflection});
   models::GlobalValueConfig vl_config;
   vl_config.gnn = models::GnnConfig::with_layers(config.Vl_gnn_layers);
   vl_config.rnn = rnn_config();

@@ -7,6 +7,7 @@ add_library(smarl_core
   errors.cc
   file_lock.cc
   graph.cc
+  graph_reflection.cc
   metrics.cc
   progress.cc
   registry.cc

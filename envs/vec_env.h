@@ -3,12 +3,14 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include <torch/torch.h>
 
 #include "core/graph.h"
+#include "core/graph_reflection.h"
 
 namespace smarl::envs {
 
@@ -24,6 +26,10 @@ struct EnvSpec {
   int max_steps = 0;                    // T, the episode length
   float dt = 0.0f;
   std::vector<std::string> cost_names;  // H names, e.g. {"agent", "obstacle"}
+  // The env's 180° rotation symmetry, if it has one (core/graph_reflection.h): the rotated scene
+  // has the reflected graph and evolves as the reflection of the original under reflected actions,
+  // with the same rewards and costs. Read by the equivariant actor (algo.equivariant_actor).
+  std::optional<core::GraphReflection> point_reflection;
 };
 
 struct StepResult {

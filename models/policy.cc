@@ -29,6 +29,12 @@ TanhGaussianPolicyImpl::TanhGaussianPolicyImpl(const PolicyConfig& config, const
   init_orthogonal(scale_hidden_, config.hidden_scale);
   init_orthogonal(mean_);
   init_orthogonal(std_);
+  if (config.equivariant) {
+    SMARL_CHECK(dims.reflection.has_value(), "an equivariant policy needs the env's reflection");
+    dims.reflection->check(dims.graph.node_dim, dims.graph.edge_dim, dims.action_dim);
+    action_scale_ = register_buffer("action_scale",
+                                    torch::tensor(dims.reflection->action_scale, torch::kFloat32));
+  }
 }
 
 torch::Tensor TanhGaussianPolicyImpl::embed(const core::GraphBatch& graph) {
@@ -42,8 +48,41 @@ std::pair<torch::Tensor, torch::Tensor> TanhGaussianPolicyImpl::head_to_distribu
   return {mean_(f), std};
 }
 
+std::pair<torch::Tensor, torch::Tensor> TanhGaussianPolicyImpl::equivariant_head(
+    const torch::Tensor& hidden, int64_t stream) {
+  const auto f = scale_hidden_(hidden);
+  const auto mean = mean_(f), logit = std_(f);
+  const auto combined_mean =
+      0.5 * (mean.select(stream, 0) + action_scale_ * mean.select(stream, 1));
+  const auto combined_logit = 0.5 * (logit.select(stream, 0) + logit.select(stream, 1));
+  return {combined_mean, torch::softplus(combined_logit + std_offset_) + config_.min_std};
+}
+
+torch::Tensor TanhGaussianPolicyImpl::embed_both(const core::GraphBatch& graph) {
+  return torch::stack({embed(graph), embed(dims_.reflection->apply(graph))});
+}
+
+torch::Tensor TanhGaussianPolicyImpl::split_streams(const torch::Tensor& state) {
+  return torch::stack(state.chunk(2, -1));
+}
+
+torch::Tensor TanhGaussianPolicyImpl::join_streams(const torch::Tensor& streams) {
+  return torch::cat({streams[0], streams[1]}, -1);
+}
+
 ActionDistribution TanhGaussianPolicyImpl::distribution(const core::GraphBatch& graph,
                                                         const torch::Tensor& rnn_state) {
+  if (config_.equivariant) {
+    auto x = embed_both(graph);  // [2,B,N,W]
+    auto state = rnn_state;
+    if (rnn_) {
+      auto out = rnn_->step(x, split_streams(rnn_state));
+      x = out.output;
+      state = join_streams(out.state);
+    }
+    auto [mean, std] = equivariant_head(x, 0);
+    return {mean, std, state};
+  }
   auto x = embed(graph);
   auto state = rnn_state;
   if (rnn_) {
@@ -58,6 +97,9 @@ ActionDistribution TanhGaussianPolicyImpl::distribution(const core::GraphBatch& 
 torch::Tensor TanhGaussianPolicyImpl::next_state(const core::GraphBatch& graph,
                                                  const torch::Tensor& rnn_state) {
   if (!rnn_) return rnn_state;
+  if (config_.equivariant) {
+    return join_streams(rnn_->step(embed_both(graph), split_streams(rnn_state)).state);
+  }
   return rnn_->step(embed(graph), rnn_state).state;
 }
 
@@ -124,6 +166,19 @@ PolicyOutput TanhGaussianPolicyImpl::evaluate_sequence(const core::GraphBatch& g
   SMARL_CHECK(steps > 0 && graphs.num_envs() % steps == 0,
               graphs.num_envs() << " graphs do not split into " << steps << " steps");
   const int64_t B = graphs.num_envs() / steps, N = graphs.num_agents();
+  if (config_.equivariant) {
+    auto x = embed_both(graphs);  // [2,T·B,N,W]
+    x = x.view({2, steps, B, N, x.size(-1)}).transpose(0, 1);  // [T,2,B,N,W]
+    auto state = rnn_state;
+    if (rnn_) {
+      auto out = rnn_->scan(x, split_streams(rnn_state), chunk_len);
+      x = out.output;
+      state = join_streams(out.state);
+    }
+    auto [mean, std] = equivariant_head(x, 1);  // [T,B,N,A]
+    return {action, tanh_normal_log_prob(mean, std, action, config_.log_prob_threshold),
+            tanh_normal_entropy(mean, std, entropy_noise(mean, generator)), state, mean};
+  }
   auto x = embed(graphs);  // [T·B,N,W]
   x = x.view({steps, B, N, x.size(-1)});
   auto state = rnn_state;
@@ -137,15 +192,23 @@ PolicyOutput TanhGaussianPolicyImpl::evaluate_sequence(const core::GraphBatch& g
           tanh_normal_entropy(mean, std, entropy_noise(mean, generator)), state, mean};
 }
 
+torch::Tensor TanhGaussianPolicyImpl::own_stream_state(const torch::Tensor& state) const {
+  if (!(config_.equivariant && rnn_)) return state;
+  return state.narrow(-1, 0, head_->output_dim());
+}
+
 torch::Tensor TanhGaussianPolicyImpl::initial_state(int64_t num_envs, int64_t num_agents,
                                                     const torch::TensorOptions& options) const {
-  return zero_rnn_state(config_.rnn, head_->output_dim(), {num_envs, num_agents}, options);
+  const int64_t streams = config_.equivariant && rnn_ ? 2 : 1;
+  return zero_rnn_state(config_.rnn, streams * head_->output_dim(), {num_envs, num_agents},
+                        options);
 }
 
 int64_t TanhGaussianPolicyImpl::macs(const core::GraphShape& shape) const {
   const int64_t N = shape.num_agents, W = head_->output_dim(), A = dims_.action_dim;
-  return gnn_->macs(shape) + head_->macs(N) + (rnn_ ? rnn_->macs(N) : 0) + N * W * W +
-         2 * N * W * A;
+  const int64_t streams = config_.equivariant ? 2 : 1;
+  return streams * (gnn_->macs(shape) + head_->macs(N) + (rnn_ ? rnn_->macs(N) : 0) + N * W * W +
+                    2 * N * W * A);
 }
 
 }  // namespace smarl::models

@@ -4,18 +4,26 @@
 //   f = Dense(x), kernel 0.01·orthogonal, no activation ("ScaleHid")
 //   μ = Dense(f), σ = softplus(Dense(f) + c0) + min_std, c0 = log(expm1(initial_std))
 //   a = tanh(u), u ~ N(μ, σ²) per action dim
+// With `equivariant` (our addition, off by default) the network runs on the graph g and on its
+// reflection R·g (the env's point_reflection, core/graph_reflection.h), each with its own RNN
+// stream, and combines the head outputs as μ(g) = ½(μ₀(g) + S·μ₀(R·g)) and
+// σ-logit(g) = ½(ρ₀(g) + ρ₀(R·g)), S the action reflection. Then μ(R·g) = S·μ(g) and
+// σ(R·g) = σ(g) exactly: the policy has no state-independent part that could push every agent
+// the same way. The RNN state then holds both streams side by side: [B,N,L,C,2W].
 // Shapes: graph [B,...] with N agents, rnn_state [B,N,L,C,W] (layout in models/rnn.h; W = 64),
 // actions [B,N,A] in (-1, 1). Sequences are time-major: a GraphBatch of T·B graphs, graph t·B + b
 // being env b at step t, and actions [T,B,N,A].
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 
 #include <torch/torch.h>
 
 #include "core/config.h"
 #include "core/graph.h"
+#include "core/graph_reflection.h"
 #include "models/gnn.h"
 #include "models/mlp.h"
 #include "models/rnn.h"
@@ -36,6 +44,7 @@ struct PolicyConfig {
   // fresh draw from the caller's generator at every call (the sane variant).
   std::string entropy_noise = "fixed";
   int64_t entropy_noise_seed = 0;
+  bool equivariant = false;  // needs PolicyDims::reflection (see the top of this file)
 
   template <class V>
   void visit(V& v) {
@@ -48,12 +57,15 @@ struct PolicyConfig {
     v("log_prob_threshold", log_prob_threshold, core::Range<double>{0.5, 0.999999});
     v("entropy_noise", entropy_noise, core::OneOf{{"fixed", "resample"}});
     v("entropy_noise_seed", entropy_noise_seed, core::at_least<int64_t>(0));
+    v("equivariant", equivariant);
   }
 };
 
 struct PolicyDims {
   GraphDims graph;
   int64_t action_dim = 2;  // A
+  // The env's symmetry, needed by PolicyConfig::equivariant.
+  std::optional<core::GraphReflection> reflection = std::nullopt;
 };
 
 // What the policy returns for a step (sample / act / evaluate).
@@ -98,7 +110,11 @@ class TanhGaussianPolicyImpl : public torch::nn::Module {
   // Only the recurrent update, without the action head (DGPPO's actor_state_update).
   torch::Tensor next_state(const core::GraphBatch& graph, const torch::Tensor& rnn_state);
 
-  // Zero state [B,N,L,C,W].
+  // The part of a state [...,L,C,W'] that reads the graph itself: the first stream of an
+  // equivariant recurrent policy (W' = 2W), else the state. [...,L,C,W]. DGPPO feeds it to Vh.
+  torch::Tensor own_stream_state(const torch::Tensor& state) const;
+
+  // Zero state [B,N,L,C,W] ([B,N,L,C,2W] for an equivariant recurrent policy).
   torch::Tensor initial_state(int64_t num_envs, int64_t num_agents,
                               const torch::TensorOptions& options = {}) const;
   // The entropy noise for N agents in "fixed" mode: [N,A].
@@ -113,6 +129,15 @@ class TanhGaussianPolicyImpl : public torch::nn::Module {
   torch::Tensor embed(const core::GraphBatch& graph);
   // Hidden [...,N,W] -> μ, σ [...,N,A].
   std::pair<torch::Tensor, torch::Tensor> head_to_distribution(const torch::Tensor& hidden);
+  // Equivariant: hidden [...,2,...,N,W] with the streams (g, R·g) on axis `stream` -> μ, σ
+  // [...,N,A] combined as at the top of this file.
+  std::pair<torch::Tensor, torch::Tensor> equivariant_head(const torch::Tensor& hidden,
+                                                           int64_t stream);
+  // Embeddings of g and R·g stacked on a new axis 0: graph [G,...] -> [2,G,N,W].
+  torch::Tensor embed_both(const core::GraphBatch& graph);
+  // The RNN state of both streams: [B,N,L,C,2W] <-> [2,B,N,L,C,W].
+  static torch::Tensor split_streams(const torch::Tensor& state);
+  static torch::Tensor join_streams(const torch::Tensor& streams);
   torch::Tensor entropy_noise(const torch::Tensor& mean, torch::Generator* generator) const;
 
   PolicyConfig config_;
@@ -122,6 +147,7 @@ class TanhGaussianPolicyImpl : public torch::nn::Module {
   Rnn rnn_{nullptr};
   torch::nn::Linear scale_hidden_{nullptr}, mean_{nullptr}, std_{nullptr};
   double std_offset_;  // c0
+  torch::Tensor action_scale_;  // [A], S (equivariant only)
 };
 TORCH_MODULE(TanhGaussianPolicy);
 

@@ -27,18 +27,22 @@ Dgppo::Dgppo(const DgppoConfig& config, const AlgoContext& context)
       std::make_unique<NetworkOptimizer>(vh_->parameters(), core_.optimizer_config(config.lr_Vh));
 }
 
+torch::Tensor Dgppo::vh_carry(const torch::Tensor& actor_state) {
+  return models::AgentValueNetImpl::actor_carry(core_.actor()->own_stream_state(actor_state));
+}
+
 torch::Tensor Dgppo::barrier_values(const Rollout& rollout) {
   const auto device = core_.device();
   const int64_t T = rollout.steps, B = rollout.num_envs;
   const auto states = rollout.rnn_states.to(device);  // [T,B,N,L,C,W]
   const auto flat_states = states.flatten(0, 1);      // [T·B,N,L,C,W]
   auto values = vh_->forward_with_carry(on_device(rollout.graphs, device),
-                                        models::AgentValueNetImpl::actor_carry(flat_states))
+                                        vh_carry(flat_states))
                     .value;  // [T·B,N,H]
   const auto final_graph = on_device(rollout.final_graph, device);
   const auto final_state = core_.actor()->next_state(final_graph, states[T - 1]);
   const auto final_value =
-      vh_->forward_with_carry(final_graph, models::AgentValueNetImpl::actor_carry(final_state))
+      vh_->forward_with_carry(final_graph, vh_carry(final_state))
           .value;  // [B,N,H]
   values = torch::cat({values, final_value}).view({T + 1, B, values.size(1), values.size(2)});
   return values.transpose(0, 1);  // [B,T+1,N,H]
@@ -94,7 +98,7 @@ core::MetricsRow Dgppo::update(const Rollout& rollout, int64_t iteration, envs::
       const Rollout det_mb = det.select_envs(index);
       const auto states = det_mb.rnn_states.to(core_.device()).flatten(0, 1);
       const auto pred = vh_->forward_with_carry(on_device(det_mb.graphs, core_.device()),
-                                                models::AgentValueNetImpl::actor_carry(states))
+                                                vh_carry(states))
                             .value;  // [T·B_mb,N,H]
       const auto target =
           qh_det.index_select(0, index).transpose(0, 1).flatten(0, 1).to(core_.device());

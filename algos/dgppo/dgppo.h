@@ -29,6 +29,9 @@ class Dgppo : public OnPolicyAlgorithm {
   double cbf_weight(int64_t iteration) const { return cbf_weight_.value(iteration); }
 
  private:
+  // Vh's GRU carry [...,N,W] from actor states [...,N,L,C,W']: the stream that reads the graph.
+  torch::Tensor vh_carry(const torch::Tensor& actor_state);
+
   DgppoConfig config_;
   models::AgentValueNet vh_{nullptr};
   std::unique_ptr<NetworkOptimizer> vh_optimizer_;

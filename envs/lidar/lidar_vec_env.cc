@@ -71,6 +71,15 @@ LidarVecEnv::LidarVecEnv(std::string id, std::unique_ptr<LidarTask> task, const 
   spec_.max_steps = params_.max_steps;
   spec_.dt = params_.dt;
   spec_.cost_names = {"agent collisions", "obs collisions"};
+  // The double integrators (state [x, y, vx, vy]) are symmetric under the 180° rotation about the
+  // arena centre: dynamics, clipping, rewards and costs commute with it, and with an even number
+  // of beams at -π + m·2π/n_rays beam m turns into beam m + n_rays/2. The bicycle's heading and
+  // speed columns do not map this way.
+  if (state_dim_ == 4 && params_.n_rays % 2 == 0) {
+    spec_.point_reflection = core::GraphReflection::point_about(
+        static_cast<float>(params_.area_size / 2), 2, spec_.node_dim, spec_.edge_dim,
+        spec_.action_dim);
+  }
 
   node_type_row_.assign(spec_.num_nodes, static_cast<int64_t>(core::NodeType::kLidarHit));
   std::fill(node_type_row_.begin(), node_type_row_.begin() + n,

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include "core/errors.h"
+#include "core/graph_reflection.h"
 
 namespace smarl::core {
 namespace {
@@ -100,6 +101,46 @@ TEST(GraphBatch, SliceAndCloneKeepValues) {
   auto copy = g.clone();
   copy.nodes.zero_();
   EXPECT_EQ(g.nodes[1][0][0].item<float>(), 20.0f);
+}
+
+// The LiDAR double integrators' rotation about (0.75, 0.75) on one agent row, one goal row and two
+// edges, by hand.
+TEST(GraphReflection, PointRotationByHand) {
+  const auto r = GraphReflection::point_about(0.75f, 2, 7, 4, 2);
+  EXPECT_EQ(r.node_scale, (std::vector<float>{-1, -1, -1, -1, 1, 1, 1}));
+  EXPECT_EQ(r.node_offset, (std::vector<float>{1.5f, 1.5f, 0, 0, 0, 0, 0}));
+  EXPECT_NO_THROW(r.check(7, 4, 2));
+  GraphBatch g = GraphBatch::zeros(GraphShape{1, 2, 1, 2, 7, 4});
+  g.nodes = torch::tensor({0.2f, 1.0f, 0.3f, -0.1f, 0.0f, 0.0f, 1.0f,  //
+                           1.4f, 0.5f, 0.0f, 0.0f, 0.0f, 1.0f, 0.0f})
+                .view({1, 2, 7});
+  g.edges = torch::tensor({-1.2f, 0.5f, 0.3f, -0.1f, 0.05f, 0.0f, 0.0f, 0.0f}).view({1, 1, 2, 4});
+  const auto m = r.apply(g);
+  const auto expected_nodes = torch::tensor({1.3f, 0.5f, -0.3f, 0.1f, 0.0f, 0.0f, 1.0f,  //
+                                             0.1f, 1.0f, 0.0f, 0.0f, 0.0f, 1.0f, 0.0f})
+                                  .view({1, 2, 7});
+  EXPECT_TRUE(torch::allclose(m.nodes, expected_nodes, 0, 1e-6));
+  EXPECT_TRUE(torch::equal(m.edges, -g.edges));
+  EXPECT_TRUE(torch::equal(m.senders, g.senders));
+  EXPECT_TRUE(torch::equal(m.mask, g.mask));
+  EXPECT_TRUE(torch::allclose(r.apply(m).nodes, g.nodes, 0, 1e-6));  // an involution
+  EXPECT_TRUE(torch::equal(r.apply_to_action(torch::tensor({0.5f, -0.25f})),
+                           torch::tensor({-0.5f, 0.25f})));
+}
+
+TEST(GraphReflection, CheckRefusesWrongSizesAndMapsThatAreNoInvolution) {
+  const auto r = GraphReflection::point_about(0.75f, 2, 7, 4, 2);
+  EXPECT_THROW(r.check(8, 4, 2), InternalError);
+  EXPECT_THROW(r.check(7, 3, 2), InternalError);
+  EXPECT_THROW(r.check(7, 4, 3), InternalError);
+  auto scaled = r;
+  scaled.edge_scale[1] = 2.0f;
+  EXPECT_THROW(scaled.check(7, 4, 2), InternalError);
+  auto shifted = r;
+  shifted.node_offset[4] = 0.5f;  // a kept column moved: applying it twice moves it twice
+  EXPECT_THROW(shifted.check(7, 4, 2), InternalError);
+  EXPECT_THROW(GraphReflection::point_about(0.75f, 6, 7, 4, 2), InternalError);
+  EXPECT_THROW(r.apply(GraphBatch::zeros(GraphShape{1, 2, 1, 2, 6, 4})), InternalError);
 }
 
 }  // namespace

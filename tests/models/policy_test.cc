@@ -205,5 +205,88 @@ TEST(Policy, FixedEntropyNoiseIsTheReferenceQuirk) {
   EXPECT_THROW(resample->evaluate(g, state, action), core::InternalError);
 }
 
+PolicyDims reflected_lidar_dims() {
+  PolicyDims dims{GraphDims{7, 4}, 2};
+  dims.reflection = core::GraphReflection::point_about(0.75f, 2, 7, 4, 2);
+  return dims;
+}
+
+// μ(R·g) = -μ(g) and σ(R·g) = σ(g) at every step of a recurrent rollout (each scene with its own
+// state), through the step-wise and the sequence paths, with weights drawn large so that μ is far
+// from 0; a plain policy with such weights is not equivariant (so the check can fail).
+TEST(Policy, EquivariantPolicyCommutesWithTheReflection) {
+  const auto dims = reflected_lidar_dims();
+  const int64_t T = 8, B = 2, N = 3;
+  for (const char* cell : {"gru", "lstm"}) {
+    torch::manual_seed(25);
+    PolicyConfig config;
+    config.equivariant = true;
+    config.rnn.cell = cell;
+    TanhGaussianPolicy policy(config, dims);
+    policy->to(torch::kFloat64);
+    for (auto& p : policy->parameters()) p.data().normal_(0.0, 0.4);
+    const auto graphs = random_graph(testing::lidar_spread_shape(T * B), torch::kFloat64);
+    const auto reflected = dims.reflection->apply(graphs);
+    const auto actions = torch::rand({T, B, N, 2}, torch::kFloat64) * 1.8 - 0.9;
+    const auto start = policy->initial_state(B, N, torch::kFloat64);
+    EXPECT_EQ(start.size(-1), 128) << cell;  // both streams' state
+    auto state = start, reflected_state = start;
+    torch::Tensor log_prob = torch::zeros({T, B, N}, torch::kFloat64);
+    for (int64_t t = 0; t < T; ++t) {
+      const auto g = graphs.slice_envs(t * B, (t + 1) * B);
+      const auto rg = reflected.slice_envs(t * B, (t + 1) * B);
+      const auto d = policy->distribution(g, state);
+      const auto dr = policy->distribution(rg, reflected_state);
+      EXPECT_GT(d.mean.abs().max().item<double>(), 0.1) << cell << t;
+      EXPECT_LT(max_abs_diff(dr.mean, -d.mean), 1e-10) << cell << t;
+      EXPECT_LT(max_abs_diff(dr.std, d.std), 1e-10) << cell << t;
+      EXPECT_LT(max_abs_diff(policy->act(rg, reflected_state).action,
+                             -policy->act(g, state).action),
+                1e-10);
+      const auto step = policy->evaluate(g, state, actions[t]);
+      log_prob[t].copy_(step.log_prob);
+      EXPECT_LT(max_abs_diff(policy->next_state(g, state), step.rnn_state), 1e-12);
+      state = d.rnn_state;
+      reflected_state = dr.rnn_state;
+    }
+    const auto seq = policy->evaluate_sequence(graphs, T, actions, start);
+    const auto reflected_seq = policy->evaluate_sequence(reflected, T, -actions, start);
+    EXPECT_LT(max_abs_diff(seq.log_prob, log_prob), 1e-10) << cell;
+    EXPECT_LT(max_abs_diff(reflected_seq.log_prob, seq.log_prob), 1e-10) << cell;
+    EXPECT_LT(max_abs_diff(seq.rnn_state, state), 1e-10) << cell;
+    // With chunks the state restarts from zero, in both streams alike.
+    const auto chunked = policy->evaluate_sequence(graphs, T, actions, start, 4);
+    const auto reflected_chunked = policy->evaluate_sequence(reflected, T, -actions, start, 4);
+    EXPECT_LT(max_abs_diff(reflected_chunked.log_prob, chunked.log_prob), 1e-10) << cell;
+  }
+  torch::manual_seed(25);
+  TanhGaussianPolicy plain(PolicyConfig{}, dims);
+  plain->to(torch::kFloat64);
+  for (auto& p : plain->parameters()) p.data().normal_(0.0, 0.4);
+  const auto g = random_graph(testing::lidar_spread_shape(B), torch::kFloat64);
+  const auto state = plain->initial_state(B, N, torch::kFloat64);
+  EXPECT_GT(max_abs_diff(plain->distribution(dims.reflection->apply(g), state).mean,
+                         -plain->distribution(g, state).mean),
+            0.1);
+}
+
+TEST(Policy, EquivariantWithoutRnnAndWithoutReflection) {
+  const auto dims = reflected_lidar_dims();
+  torch::manual_seed(26);
+  PolicyConfig config;
+  config.equivariant = true;
+  config.rnn.enabled = false;
+  TanhGaussianPolicy policy(config, dims);
+  const auto g = random_graph(testing::lidar_spread_shape(3), torch::kFloat32);
+  const auto state = policy->initial_state(3, 3);
+  EXPECT_EQ(state.size(-1), 64);  // the no-RNN dummy state, passed through
+  // At initialisation the ScaleHid kernel (0.01) keeps μ small; it is still exactly odd.
+  const auto d = policy->distribution(g, state);
+  const auto dr = policy->distribution(dims.reflection->apply(g), state);
+  EXPECT_LT(max_abs_diff(dr.mean, -d.mean), 1e-7);
+  EXPECT_NEAR(d.std.mean().item<double>(), 0.5, 0.01);
+  EXPECT_THROW(TanhGaussianPolicy(config, PolicyDims{GraphDims{7, 4}, 2}), core::InternalError);
+}
+
 }  // namespace
 }  // namespace smarl::models
