@@ -260,8 +260,9 @@ void OnPolicyCore::update_policy(const Rollout& mb, const torch::Tensor& advanta
       .set("policy/clip_frac", loss.clip_frac)
       .set("policy/entropy", loss.entropy)
       .set("policy/total_variation_dist", loss.total_variation);
-  // The drift diagnostics: how far the state-independent part of μ has moved from 0, and how
-  // much μ varies across states (a policy that learns the task must grow the second).
+  // The drift diagnostics: how far μ's batch mean (for a plain actor early on, its
+  // state-independent part; an equivariant actor has none) has moved from 0, and how much μ
+  // varies across states (a policy that learns the task must grow the second).
   torch::NoGradGuard no_grad;
   const auto mu = out.mean.reshape({-1, out.mean.size(-1)});  // [T·B·N,A]
   row.set("policy/mu_mean_norm", mu.mean(0).norm().item<double>())

@@ -4,10 +4,11 @@
 //   edges' = edges · edge_scale                 (edge_scale: [E])
 //   action' = action · action_scale             (action_scale: [A])
 // Node types, senders and masks are unchanged. The env promises that the scene mapped by the
-// symmetry (for the LiDAR double integrators: the 180° rotation about the arena centre) has exactly
-// the reflected graph, up to the order of equivalent slots, and that stepping it with the reflected
-// action gives the reflected next graph with the same reward and cost. Every scale is ±1, and a
-// column with scale +1 has offset 0, so applying the map twice is the identity.
+// symmetry (for the LiDAR and MPE double integrators: the 180° rotation about the arena centre)
+// has the reflected graph on its agent and goal rows and in every active slot, up to the order of
+// the slots (a masked slot may point at another node: nothing reads it), and that stepping it with
+// the reflected action gives the reflected next graph with the same reward and cost. Every scale
+// is ±1, and a column with scale +1 has offset 0, so applying the map twice is the identity.
 #pragma once
 
 #include <cstdint>

@@ -71,6 +71,7 @@ class GoalsTask : public MpeTask {
   int num_goals(const MpeParams& p) const override { return p.num_agents; }
   GoalSlots goal_slots() const override { return slots_; }
   GoalReward goal_reward() const override { return reward_; }
+  bool rotation_symmetric(const MpeParams&) const override { return true; }
   MpeScene reset(core::Rng& rng, const MpeParams& p) const override {
     NodesAndGoals placed =
         sample_free(rng, p.num_agents, p.area_size, p.area_size, 2.0f * p.car_radius);
@@ -103,6 +104,8 @@ class FormationTask : public MpeTask {
     }
     return out;
   }
+  // The circle's points -g_m are the same set iff N is even.
+  bool rotation_symmetric(const MpeParams& p) const override { return p.num_agents % 2 == 0; }
   // The landmark box [R + 2r, A - R - 2r)^2.
   static float box_lo(float radius, const MpeParams& p) { return radius + 2.0f * p.car_radius; }
   static float box_hi(float radius, const MpeParams& p) {
@@ -129,6 +132,8 @@ class LineTask : public MpeTask {
   int num_goals(const MpeParams&) const override { return 2; }
   GoalSlots goal_slots() const override { return GoalSlots::kAll; }
   GoalReward goal_reward() const override { return GoalReward::kCoverage; }
+  // Rotating both landmarks rotates every point L0 + m (L1 - L0) / (N - 1) of the line.
+  bool rotation_symmetric(const MpeParams&) const override { return true; }
   core::NodeType goal_type() const override { return core::NodeType::kLandmark; }
   std::vector<V2> targets(const std::vector<V2>& goals, const MpeParams& p) const override {
     const int n = p.num_agents;

@@ -68,6 +68,13 @@ class MpeTask {
     return goals;
   }
   virtual MpeScene reset(core::Rng& rng, const MpeParams& params) const = 0;
+  // True if the task's goal nodes, reward points and reward commute with the 180° rotation about
+  // the arena centre (the engine checks its own part: a square arena). Then the env declares
+  // EnvSpec::point_reflection. A task opts in.
+  virtual bool rotation_symmetric(const MpeParams& params) const {
+    (void)params;
+    return false;
+  }
 };
 
 }  // namespace smarl::envs::mpe

@@ -85,6 +85,12 @@ MpeVecEnv::MpeVecEnv(std::string id, std::unique_ptr<MpeTask> task, const MpePar
   spec_.dt = params_.dt;
   spec_.cost_names = {"agent collisions", "obs collisions"};
   if (connect) spec_.cost_names.push_back("connectivity");
+  // Dynamics (clip to [0, A] x [0, y_limit], |v| <= max_speed), neighbour and obstacle slots
+  // (nearest first) and the costs commute with the rotation about the centre of a square arena.
+  if (params_.y_limit == params_.area_size && task_->rotation_symmetric(params_)) {
+    spec_.point_reflection = core::GraphReflection::point_about(
+        params_.area_size / 2, 2, spec_.node_dim, spec_.edge_dim, spec_.action_dim);
+  }
 
   node_type_row_.assign(spec_.num_nodes, static_cast<int64_t>(core::NodeType::kObstacle));
   std::fill(node_type_row_.begin(), node_type_row_.begin() + n,

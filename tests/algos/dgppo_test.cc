@@ -81,7 +81,7 @@ TEST(Dgppo, EquivariantActorUsesTheEnvsSymmetry) {
   for (int t = 0; t < 3; ++t) {
     const auto a = policy(graph, state), b = policy(reflection.apply(graph), reflected_state);
     EXPECT_LT((a.action + b.action).abs().max().item<float>(), 1e-6) << t;
-    EXPECT_GT(a.action.abs().max().item<float>(), 0.0f);
+    EXPECT_GT(a.action.abs().max().item<float>(), 1e-4f);
     state = a.rnn_state;
     reflected_state = b.rnn_state;
     graph = env.step(a.action).graph;

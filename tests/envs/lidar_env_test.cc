@@ -7,6 +7,7 @@
 #include <cmath>
 
 #include "envs/lidar/lidar_envs.h"
+#include "tests/testing/rotation_symmetry.h"
 
 namespace smarl::envs::lidar {
 namespace {
@@ -214,7 +215,6 @@ TEST(LidarTarget, ScriptedGoToGoalControllerReachesEveryGoal) {
   EXPECT_LT(error.max().item<float>(), 0.05f);
 }
 
-
 namespace symmetry {
 
 // The scene turned by 180° about the arena centre (A/2, A/2): positions p -> A - p, velocities
@@ -233,46 +233,7 @@ LidarScene rotated(const LidarScene& s, float area) {
   return r;
 }
 
-// Every active slot of agent i as (edge features, sender features), sorted.
-std::vector<std::vector<float>> active_slots(const core::GraphBatch& g, int64_t i) {
-  std::vector<std::vector<float>> slots;
-  const auto edges = g.edges[0][i], mask = g.mask[0][i], senders = g.senders[0][i];
-  for (int64_t k = 0; k < mask.size(0); ++k) {
-    if (!mask[k].item<bool>()) continue;
-    const auto e = edges[k].contiguous(), f = g.nodes[0][senders[k].item<int64_t>()].contiguous();
-    std::vector<float> row(e.data_ptr<float>(), e.data_ptr<float>() + e.numel());
-    row.insert(row.end(), f.data_ptr<float>(), f.data_ptr<float>() + f.numel());
-    for (auto& v : row) v = std::round(v * 1e4f) / 1e4f;  // ties of rounding noise sort alike
-    slots.push_back(row);
-  }
-  std::sort(slots.begin(), slots.end());
-  return slots;
-}
-
-// `rotated` is the graph of the rotated scene: it must equal reflection(original) on the agent
-// and goal nodes, and slot by slot up to the order of the slots.
-void expect_reflected(const core::GraphBatch& original, const core::GraphBatch& rotated,
-                      const core::GraphReflection& reflection, int64_t agents_and_goals,
-                      int* active_lidar_slots) {
-  const auto mapped = reflection.apply(original);
-  EXPECT_LT((mapped.nodes.narrow(1, 0, agents_and_goals) -
-             rotated.nodes.narrow(1, 0, agents_and_goals))
-                .abs()
-                .max()
-                .item<float>(),
-            1e-5f);
-  for (int64_t i = 0; i < original.num_agents(); ++i) {
-    const auto a = active_slots(mapped, i), b = active_slots(rotated, i);
-    ASSERT_EQ(a.size(), b.size()) << "agent " << i;
-    for (size_t k = 0; k < a.size(); ++k) {
-      for (size_t c = 0; c < a[k].size(); ++c) EXPECT_NEAR(a[k][c], b[k][c], 2e-4) << i << k << c;
-      if (a[k].back() == 0.0f && a[k][a[k].size() - 3] == 1.0f) ++*active_lidar_slots;  // a hit
-    }
-  }
-}
-
-// Steps a scene and its rotation side by side (actions a and -a): same rewards and costs, and
-// the rotated env's graphs stay the reflection of the original's.
+// A scene and its rotation stepped side by side (tests/testing/rotation_symmetry.h).
 template <class Env, class Config>
 void check_rotation_symmetry(const Config& config, uint64_t seed) {
   const float area = static_cast<float>(config.area_size);
@@ -288,20 +249,10 @@ void check_rotation_symmetry(const Config& config, uint64_t seed) {
   original.set_scene(0, scene);
   turned.set_scene(0, rotated(scene, area));
   const int64_t agents_and_goals = config.num_agents + static_cast<int64_t>(scene.goals.size());
-  int active_lidar_slots = 0;
-  expect_reflected(original.graph(), turned.graph(), *reflection, agents_and_goals,
-                   &active_lidar_slots);
-  torch::manual_seed(seed);
-  for (int t = 0; t < 40; ++t) {
-    const auto action = torch::rand({1, config.num_agents, 2}) * 2 - 1;
-    const StepResult a = original.step(action);
-    const StepResult b = turned.step(reflection->apply_to_action(action));
-    EXPECT_NEAR(a.reward.item<float>(), b.reward.item<float>(), 1e-5) << t;
-    EXPECT_LT((a.cost - b.cost).abs().max().item<float>(), 1e-4) << t;
-    if (a.done.item<bool>()) break;
-    expect_reflected(a.graph, b.graph, *reflection, agents_and_goals, &active_lidar_slots);
-  }
-  EXPECT_GT(active_lidar_slots, 0);
+  const int hit_column = 4;
+  EXPECT_GT(testing::expect_rotation_commutes(original, turned, original.graph(), turned.graph(),
+                                              agents_and_goals, hit_column, 40, seed),
+            0);
 }
 
 TEST(LidarSymmetry, RotatedSceneHasTheReflectedGraphAndEvolvesAsItsReflection) {
@@ -310,6 +261,9 @@ TEST(LidarSymmetry, RotatedSceneHasTheReflectedGraphAndEvolvesAsItsReflection) {
   LidarConfig target = config_with(4, 2);
   target.area_size = 2.0;
   check_rotation_symmetry<LidarTarget>(target, 6);
+  LidarLineConfig line;
+  line.num_agents = 3;
+  check_rotation_symmetry<LidarLine>(line, 7);
 }
 
 TEST(LidarSymmetry, OnlyDoubleIntegratorsWithAnEvenBeamCountDeclareIt) {

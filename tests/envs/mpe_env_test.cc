@@ -1,7 +1,8 @@
 // Hand-computed numbers of the MPE envs: one step of the dynamics, the graph's rows and slots,
 // every reward and cost component on hand-built scenes (formation circle, line spacing for several
 // N, corridor walls, the connectivity rule), reset invariants, infeasible configurations, and the
-// slots of a 512-agent scene against brute force.
+// slots of a 512-agent scene against brute force, and the 180° rotation symmetry the square-arena
+// tasks declare.
 #include <gtest/gtest.h>
 
 #include <array>
@@ -12,6 +13,7 @@
 #include "envs/mpe/mpe_envs.h"
 #include "envs/mpe/mpe_sampling.h"
 #include "envs/neighbor_grid.h"
+#include "tests/testing/rotation_symmetry.h"
 
 namespace smarl::envs::mpe {
 namespace {
@@ -593,6 +595,64 @@ TEST(MpeScale, SlotsOf512AgentsMatchBruteForce) {
     EXPECT_FLOAT_EQ(c[0][i][1].item<float>(), expected) << i;
   }
 }
+
+namespace symmetry {
+
+// The scene turned by 180° about the arena centre: positions p -> A - p, velocities negated.
+MpeScene rotated(const MpeScene& s, float area) {
+  MpeScene r = s;
+  for (size_t i = 0; i < r.agents.size(); i += 4) {
+    r.agents[i] = area - r.agents[i];
+    r.agents[i + 1] = area - r.agents[i + 1];
+    r.agents[i + 2] = -r.agents[i + 2];
+    r.agents[i + 3] = -r.agents[i + 3];
+  }
+  for (auto& g : r.goals) g = V2(area, area) - g;
+  for (auto& o : r.obstacles) o = V2(area, area) - o;
+  return r;
+}
+
+// A scene and its rotation stepped side by side (tests/testing/rotation_symmetry.h).
+template <class Env, class Config>
+void check_rotation_symmetry(const Config& config, uint64_t seed) {
+  const float area = static_cast<float>(config.area_size);
+  Env original(config, kOne), turned(config, kOne);
+  ASSERT_TRUE(original.spec().point_reflection.has_value()) << original.spec().id;
+  original.reset({seed});
+  MpeScene scene = original.scene(0);
+  // An obstacle 0.2 from agent 0, so that its obstacle slots are in use.
+  scene.obstacles[0] = V2(scene.agents[0] + 0.2f, scene.agents[1] - 0.05f);
+  original.set_scene(0, scene);
+  turned.set_scene(0, rotated(scene, area));
+  const int obstacle_column = 4;
+  EXPECT_GT(testing::expect_rotation_commutes(original, turned, original.graph(), turned.graph(),
+                                              original.spec().num_nodes, obstacle_column, 40,
+                                              seed),
+            0)
+      << original.spec().id;
+}
+
+TEST(MpeSymmetry, RotatedSceneHasTheReflectedGraphAndEvolvesAsItsReflection) {
+  check_rotation_symmetry<MpeTarget>(config_with(3, 3), 11);
+  check_rotation_symmetry<MpeSpread>(config_with(4, 2), 12);
+  MpeFormationConfig formation;
+  formation.num_agents = 4;
+  check_rotation_symmetry<MpeFormation>(formation, 13);
+  check_rotation_symmetry<MpeLine>(config_with(3, 3), 14);  // points at m / (N + 1)
+  check_rotation_symmetry<MpeLine>(config_with(5, 3), 15);  // points at m / (N - 1)
+}
+
+TEST(MpeSymmetry, OnlySquareArenasWithSymmetricTargetsDeclareIt) {
+  EXPECT_TRUE(MpeTarget(config_with(3, 3), kOne).spec().point_reflection.has_value());
+  MpeFormationConfig odd;
+  odd.num_agents = 3;  // the circle's points are not their own rotation
+  EXPECT_FALSE(MpeFormation(odd, kOne).spec().point_reflection.has_value());
+  EXPECT_FALSE(MpeCorridor(MpeCorridorConfig{}, kOne).spec().point_reflection.has_value());
+  EXPECT_FALSE(
+      MpeConnectSpread(MpeConnectSpreadConfig{}, kOne).spec().point_reflection.has_value());
+}
+
+}  // namespace symmetry
 
 }  // namespace
 }  // namespace smarl::envs::mpe

@@ -248,16 +248,25 @@ TEST(Policy, EquivariantPolicyCommutesWithTheReflection) {
       EXPECT_LT(max_abs_diff(policy->next_state(g, state), step.rnn_state), 1e-12);
       state = d.rnn_state;
       reflected_state = dr.rnn_state;
+      // The streams trade places under the reflection, and the own stream is the one on g.
+      EXPECT_LT(max_abs_diff(policy->own_stream_state(state), reflected_state.narrow(-1, 64, 64)),
+                1e-10);
+      EXPECT_GT(max_abs_diff(policy->own_stream_state(state), state.narrow(-1, 64, 64)), 1e-3);
     }
     const auto seq = policy->evaluate_sequence(graphs, T, actions, start);
     const auto reflected_seq = policy->evaluate_sequence(reflected, T, -actions, start);
     EXPECT_LT(max_abs_diff(seq.log_prob, log_prob), 1e-10) << cell;
     EXPECT_LT(max_abs_diff(reflected_seq.log_prob, seq.log_prob), 1e-10) << cell;
     EXPECT_LT(max_abs_diff(seq.rnn_state, state), 1e-10) << cell;
-    // With chunks the state restarts from zero, in both streams alike.
-    const auto chunked = policy->evaluate_sequence(graphs, T, actions, start, 4);
-    const auto reflected_chunked = policy->evaluate_sequence(reflected, T, -actions, start, 4);
+    // With chunks both streams restart from zero: each chunk is its own sequence from zeros.
+    const auto chunked = policy->evaluate_sequence(graphs, T, actions, state, 4);
+    const auto reflected_chunked =
+        policy->evaluate_sequence(reflected, T, -actions, reflected_state, 4);
     EXPECT_LT(max_abs_diff(reflected_chunked.log_prob, chunked.log_prob), 1e-10) << cell;
+    const auto second_chunk = policy->evaluate_sequence(
+        graphs.slice_envs(4 * B, 8 * B), 4, actions.narrow(0, 4, 4), start);
+    EXPECT_LT(max_abs_diff(chunked.log_prob.narrow(0, 4, 4), second_chunk.log_prob), 1e-10);
+    EXPECT_GT(max_abs_diff(seq.log_prob.narrow(0, 4, 4), second_chunk.log_prob), 1e-6);
   }
   torch::manual_seed(25);
   TanhGaussianPolicy plain(PolicyConfig{}, dims);
