@@ -221,12 +221,7 @@ namespace symmetry {
 // negated, rectangles moved (a rectangle is symmetric about its own centre).
 LidarScene rotated(const LidarScene& s, float area) {
   LidarScene r = s;
-  for (size_t i = 0; i < r.agents.size(); i += 4) {
-    r.agents[i] = area - r.agents[i];
-    r.agents[i + 1] = area - r.agents[i + 1];
-    r.agents[i + 2] = -r.agents[i + 2];
-    r.agents[i + 3] = -r.agents[i + 3];
-  }
+  testing::rotate_agent_states(r.agents, area);
   for (auto& g : r.goals) g = V2(area, area) - g;
   for (auto& t : r.targets) t = V2(area, area) - t;
   for (auto& o : r.obstacles) o.center = V2(area, area) - o.center;

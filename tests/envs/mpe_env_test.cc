@@ -601,12 +601,7 @@ namespace symmetry {
 // The scene turned by 180° about the arena centre: positions p -> A - p, velocities negated.
 MpeScene rotated(const MpeScene& s, float area) {
   MpeScene r = s;
-  for (size_t i = 0; i < r.agents.size(); i += 4) {
-    r.agents[i] = area - r.agents[i];
-    r.agents[i + 1] = area - r.agents[i + 1];
-    r.agents[i + 2] = -r.agents[i + 2];
-    r.agents[i + 3] = -r.agents[i + 3];
-  }
+  testing::rotate_agent_states(r.agents, area);
   for (auto& g : r.goals) g = V2(area, area) - g;
   for (auto& o : r.obstacles) o = V2(area, area) - o;
   return r;

@@ -19,6 +19,17 @@
 
 namespace smarl::testing {
 
+// Double-integrator agent states [x, y, vx, vy, x, y, ...] (N * 4 floats) rotated by 180° about
+// the centre of the square arena [0, area]²: positions p -> (area, area) - p, velocities -v.
+inline void rotate_agent_states(std::vector<float>& agents, float area) {
+  for (size_t i = 0; i + 3 < agents.size(); i += 4) {
+    agents[i] = area - agents[i];
+    agents[i + 1] = area - agents[i + 1];
+    agents[i + 2] = -agents[i + 2];
+    agents[i + 3] = -agents[i + 3];
+  }
+}
+
 // Every active slot of agent i of env 0 as (edge features, sender features), rounded to 1e-4 so
 // that rounding noise sorts alike, and sorted.
 inline std::vector<std::vector<float>> active_slots(const core::GraphBatch& g, int64_t i) {
