@@ -1,4 +1,5 @@
 add_library(smarl_envs
+  agent_neighbourhood.cc
   batch_buffers.cc
   builtin_envs.cc
   contact/contact_render.cc
@@ -7,6 +8,7 @@ add_library(smarl_envs
   contact/reverse_transport.cc
   contact/transport.cc
   contact/wheel.cc
+  goal_reward.cc
   line_landmarks.cc
   neighbor_grid.cc
   node_goal_sampler.cc

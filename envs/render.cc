@@ -3,6 +3,7 @@
 #include <cairo.h>
 
 #include <algorithm>
+#include <sstream>
 
 #include "core/errors.h"
 
@@ -33,6 +34,14 @@ Frame frame_from_surface(cairo_surface_t* surface) {
   return frame;
 }
 }  // namespace
+
+std::string unsafe_agents_text(const std::vector<int>& unsafe_agents) {
+  std::ostringstream text;
+  text << "Unsafe: [";
+  for (size_t u = 0; u < unsafe_agents.size(); ++u) text << (u ? ", " : "") << unsafe_agents[u];
+  text << "]";
+  return text.str();
+}
 
 Frame render_scene(const RenderScene& scene) {
   SMARL_CHECK(scene.width > 0 && scene.height > 0, "frame size must be positive");

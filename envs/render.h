@@ -58,6 +58,9 @@ struct RenderScene {
 
 Frame render_scene(const RenderScene& scene);
 
+// The reference's top-right status line: "Unsafe: [0, 2]" for unsafe agents 0 and 2.
+std::string unsafe_agents_text(const std::vector<int>& unsafe_agents);
+
 // Writes `frame` as a PNG file; throws core::IoError naming the path on failure.
 void write_png(const Frame& frame, const std::string& path);
 

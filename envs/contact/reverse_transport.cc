@@ -209,15 +209,12 @@ RenderScene ReverseTransportTask::render() const {
     scene.discs.push_back(
         {s.agents[i], kAgentRadius, is_unsafe ? kUnsafeAgentColor : kAgentColor, ""});
   }
-  std::ostringstream left, right;
+  std::ostringstream left;
   left.precision(3);
   left << "Cost: agent " << max_agent << ", obs " << max_obs << "  dist_goal "
        << distance(s.goal, s.box);
-  right << "Unsafe: [";
-  for (size_t u = 0; u < unsafe.size(); ++u) right << (u ? ", " : "") << unsafe[u];
-  right << "]";
   scene.text_top_left = left.str();
-  scene.text_top_right = right.str();
+  scene.text_top_right = unsafe_agents_text(unsafe);
   shift_scene(scene, kViewHalf);
   return scene;
 }

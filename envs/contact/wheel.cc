@@ -217,15 +217,12 @@ RenderScene WheelTask::render() const {
     scene.discs.push_back(
         {s.agents[i], kAgentRadius, is_unsafe ? kUnsafeAgentColor : kAgentColor, ""});
   }
-  std::ostringstream left, right;
+  std::ostringstream left;
   left.precision(3);
   left << "Cost: agent " << max_agent << ", sector " << max_sector << "  dist_goal "
        << angle_diff(s.angle, goal_) << "  omega " << s.angular_velocity;
-  right << "Unsafe: [";
-  for (size_t q = 0; q < unsafe.size(); ++q) right << (q ? ", " : "") << unsafe[q];
-  right << "]";
   scene.text_top_left = left.str();
-  scene.text_top_right = right.str();
+  scene.text_top_right = unsafe_agents_text(unsafe);
   shift_scene(scene, 1.02f * kArenaHalf);
   return scene;
 }

@@ -8,6 +8,8 @@
 #include <Eigen/Core>
 
 #include "core/rng.h"
+#include "envs/agent_neighbourhood.h"
+#include "envs/goal_reward.h"
 #include "envs/rectangle.h"
 
 namespace smarl::envs::lidar {
@@ -37,16 +39,6 @@ struct LidarScene {
   std::vector<Eigen::Vector2f> goals;    // [G] goal or landmark nodes of the graph
   std::vector<Eigen::Vector2f> targets;  // reward points: goal i of agent i, or points to cover
   std::vector<Rectangle> obstacles;      // [n_obs]
-};
-
-enum class GoalSlots {
-  kAssigned,  // one slot per agent: its own goal (LidarTarget, LidarBicycleTarget)
-  kAll,       // every goal node (LidarSpread, LidarLine), nearest kept beyond max_neighbors + 1
-};
-
-enum class GoalReward {
-  kAssigned,  // d_i = |target_i - p_i|
-  kCoverage,  // d_j = min_i |target_j - p_i|
 };
 
 class LidarTask {

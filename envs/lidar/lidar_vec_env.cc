@@ -31,11 +31,8 @@ struct LidarVecEnv::Instance {
   int steps = 0;
   // Derived from the current state by observe().
   std::vector<Eigen::Vector2f> positions;  // [N]
-  NeighborGrid agent_grid, goal_grid;
-  std::vector<int> neighbor_index;    // [N * Ka]
-  std::vector<int> neighbor_count;    // [N]
-  std::vector<float> nearest_agent;   // [N] distance to the nearest other agent, inf if >= 0.6
-  std::vector<int> goal_index;        // [N * Kg] when goals are picked per agent
+  NeighborGrid goal_grid;
+  AgentNeighbours near;               // of positions
   std::vector<Eigen::Vector2f> hits;  // [N * k] hit points, nearest first
   std::vector<float> hit_distance;    // [N * k]
   // Scratch.
@@ -53,17 +50,16 @@ LidarVecEnv::LidarVecEnv(std::string id, std::unique_ptr<LidarTask> task, const 
   const int n = params_.num_agents;
   state_dim_ = task_->state_dim();
   num_goals_ = task_->num_goals(params_);
-  agent_slots_ = std::min(params_.max_neighbors, n - 1);
-  goal_slots_ = task_->goal_slots() == GoalSlots::kAssigned
-                    ? 1
-                    : std::min(num_goals_, params_.max_neighbors + 1);
+  // The agent cost saturates at -1 once the nearest agent is 2r + 0.5 away (h <= -0.5).
+  layout_ = NeighbourhoodLayout(neighbourhood_config(params_, num_goals_, task_->goal_slots(),
+                                                     2.0f * params_.car_radius + 0.5f));
   lidar_slots_ = params_.num_obstacles > 0 ? params_.top_k_rays : 0;
   directions_ = lidar_directions(params_.n_rays);
 
   spec_.id = std::move(id);
   spec_.num_agents = n;
   spec_.num_nodes = n + num_goals_ + n * lidar_slots_;
-  spec_.num_slots = agent_slots_ + goal_slots_ + lidar_slots_;
+  spec_.num_slots = layout_.agent_slots() + layout_.goal_slots() + lidar_slots_;
   spec_.node_dim = state_dim_ + 3;
   spec_.edge_dim = kEdgeDim;
   spec_.action_dim = kActionDim;
@@ -136,74 +132,20 @@ void LidarVecEnv::observe(Instance& env) const {
     env.positions[i] = Eigen::Vector2f(env.scene.agents[i * s], env.scene.agents[i * s + 1]);
     task_->edge_feature(&env.scene.agents[i * s], &env.feature[i * kEdgeDim]);
   }
-  // Costs saturate at -1 once the nearest agent is 2r + 0.5 away (h <= -0.5), so the search for the
-  // cost's nearest neighbour can stop there and still give the reference's value.
-  const float cost_reach = 2.0f * params_.car_radius + 0.5f;
-  env.agent_grid.build(env.positions, std::max(params_.comm_radius, cost_reach));
-  env.neighbor_index.assign(static_cast<size_t>(n) * agent_slots_, -1);
-  env.neighbor_count.assign(n, 0);
-  env.nearest_agent.assign(n, std::numeric_limits<float>::infinity());
-  for (int i = 0; i < n; ++i) {
-    env.agent_grid.k_nearest(env.positions[i], agent_slots_, params_.comm_radius, i, env.found);
-    env.neighbor_count[i] = static_cast<int>(env.found.size());
-    for (size_t t = 0; t < env.found.size(); ++t) {
-      env.neighbor_index[i * agent_slots_ + t] = env.found[t].index;
-    }
-    if (!env.found.empty()) {
-      env.nearest_agent[i] = env.found[0].distance;
-    } else if (n > 1) {
-      env.agent_grid.k_nearest(env.positions[i], 1, cost_reach, i, env.found);
-      if (!env.found.empty()) env.nearest_agent[i] = env.found[0].distance;
-    }
-  }
-  if (task_->goal_slots() == GoalSlots::kAll && goal_slots_ < num_goals_) {
-    env.goal_index.assign(static_cast<size_t>(n) * goal_slots_, 0);
-    for (int i = 0; i < n; ++i) {
-      env.goal_grid.k_nearest(env.positions[i], goal_slots_, std::numeric_limits<float>::infinity(),
-                              -1, env.found);
-      for (int t = 0; t < goal_slots_; ++t)
-        env.goal_index[i * goal_slots_ + t] = env.found[t].index;
-    }
-  }
+  layout_.update(env.positions, env.goal_grid, env.near);
   cast_lidar(env);
 }
 
-float LidarVecEnv::reward_of(const Instance& env, const float* action) const {
-  // reward = -0.01 mean_j d_j - 0.001 mean_j 1[d_j > 0.01] - 0.0001 mean_i |u_i|^2 (spec §0).
-  const int n = params_.num_agents;
-  const auto& targets = env.scene.targets;
-  const int num_targets = static_cast<int>(targets.size());
-  float dist_sum = 0.0f, far_sum = 0.0f;
-  std::vector<Neighbor> nearest;
-  for (int j = 0; j < num_targets; ++j) {
-    float d;
-    if (task_->goal_reward() == GoalReward::kAssigned) {
-      d = norm2(targets[j].x() - env.positions[j].x(), targets[j].y() - env.positions[j].y());
-    } else {
-      env.agent_grid.k_nearest(targets[j], 1, std::numeric_limits<float>::infinity(), -1, nearest);
-      d = nearest[0].distance;
-    }
-    dist_sum += d;
-    far_sum += d > params_.dist2goal ? 1.0f : 0.0f;
-  }
-  float action_sum = 0.0f;
-  for (int i = 0; i < n; ++i) {
-    const float ux = action[i * 2], uy = action[i * 2 + 1];
-    action_sum += ux * ux + uy * uy;
-  }
-  float reward = 0.0f;
-  if (num_targets > 0) {
-    reward -= 0.01f * (dist_sum / num_targets) + 0.001f * (far_sum / num_targets);
-  }
-  reward -= 0.0001f * (action_sum / n);
-  return reward;
+float LidarVecEnv::reward_of(Instance& env) const {
+  return goal_reward(task_->goal_reward(), env.scene.targets, env.positions, env.near.agent_grid,
+                     env.action.data(), params_.dist2goal, env.found);
 }
 
 void LidarVecEnv::write_cost(const Instance& env, float* cost) const {
   const int n = params_.num_agents, k = lidar_slots_;
   const float r = params_.car_radius;
   for (int i = 0; i < n; ++i) {
-    const float h_agent = 2.0f * r - env.nearest_agent[i];
+    const float h_agent = 2.0f * r - env.near.nearest_agent[i];
     float h_obs = 0.0f;  // the reference's value without obstacles (-0.5 after the margin)
     if (k > 0) {
       float nearest_hit = std::numeric_limits<float>::infinity();
@@ -241,38 +183,11 @@ void LidarVecEnv::write_graph(const Instance& env, const GraphRows& rows) const 
   // Slots.
   std::fill(rows.edges, rows.edges + static_cast<size_t>(n) * K * kEdgeDim, 0.0f);
   for (int i = 0; i < n; ++i) {
-    const float* fi = &env.feature[i * kEdgeDim];
     int64_t* senders = rows.senders + static_cast<size_t>(i) * K;
     bool* mask = rows.mask + static_cast<size_t>(i) * K;
     float* edges = rows.edges + static_cast<size_t>(i) * K * kEdgeDim;
-    int slot = 0;
-    for (int t = 0; t < agent_slots_; ++t, ++slot) {
-      const bool valid = t < env.neighbor_count[i];
-      const int j = valid ? env.neighbor_index[i * agent_slots_ + t] : i;
-      senders[slot] = j;
-      mask[slot] = valid;
-      if (valid) {
-        const float* fj = &env.feature[j * kEdgeDim];
-        for (int e = 0; e < kEdgeDim; ++e) edges[slot * kEdgeDim + e] = fi[e] - fj[e];
-      }
-    }
-    for (int t = 0; t < goal_slots_; ++t, ++slot) {
-      int goal;
-      if (task_->goal_slots() == GoalSlots::kAssigned) {
-        goal = i;
-      } else if (goal_slots_ == g) {
-        goal = t;
-      } else {
-        goal = env.goal_index[i * goal_slots_ + t];
-      }
-      senders[slot] = n + goal;
-      mask[slot] = true;
-      float* e = &edges[slot * kEdgeDim];
-      e[0] = fi[0] - env.scene.goals[goal].x();
-      e[1] = fi[1] - env.scene.goals[goal].y();
-      e[2] = fi[2];
-      e[3] = fi[3];
-    }
+    int slot = layout_.write_agent_and_goal_slots(env.near, i, env.feature.data(), env.scene.goals,
+                                                  n, senders, mask, edges);
     const float hit_reach = params_.comm_radius - 0.1f;
     for (int m = 0; m < k; ++m, ++slot) {
       const bool valid = env.hit_distance[i * k + m] < hit_reach;
@@ -334,7 +249,7 @@ StepResult LidarVecEnv::step(const torch::Tensor& actions) {
                      Instance& env = *envs_[b];
                      clip_actions(out.action, n * kActionDim, env.action.data());
                      // Reward and cost of the pre-step state (spec §0).
-                     *out.reward = reward_of(env, env.action.data());
+                     *out.reward = reward_of(env);
                      write_cost(env, out.cost);
                      for (int i = 0; i < n; ++i) {
                        task_->integrate(params_, &env.action[i * kActionDim],
@@ -373,16 +288,12 @@ Frame LidarVecEnv::render_frame(int env_index) const {
   }
   // Graph edges: green into goals, grey otherwise (as the reference's render_lidar).
   for (int i = 0; i < n; ++i) {
-    for (int t = 0; t < env.neighbor_count[i]; ++t) {
-      const int j = env.neighbor_index[i * agent_slots_ + t];
+    for (int t = 0; t < env.near.neighbor_count[i]; ++t) {
+      const int j = env.near.neighbor_index[i * layout_.agent_slots() + t];
       scene.segments.push_back({env.positions[i], env.positions[j], kEdgeColor});
     }
-    for (int t = 0; t < goal_slots_; ++t) {
-      int goal = t;
-      if (task_->goal_slots() == GoalSlots::kAssigned)
-        goal = i;
-      else if (goal_slots_ < num_goals_)
-        goal = env.goal_index[i * goal_slots_ + t];
+    for (int t = 0; t < layout_.goal_slots(); ++t) {
+      const int goal = layout_.goal_in_slot(env.near, i, t);
       scene.segments.push_back({env.positions[i], env.scene.goals[goal], kGoalEdgeColor});
     }
     for (int m = 0; m < k; ++m) {
@@ -412,15 +323,12 @@ Frame LidarVecEnv::render_frame(int env_index) const {
       scene.segments.push_back({env.positions[i], tip, kHeadingColor});
     }
   }
-  std::ostringstream top_left, top_right;
+  std::ostringstream top_left;
   top_left.precision(3);
   top_left << "Cost: agent " << max_agent_cost << ", obs " << max_obs_cost << "  step "
            << env.steps;
-  top_right << "Unsafe: [";
-  for (size_t u = 0; u < unsafe.size(); ++u) top_right << (u ? ", " : "") << unsafe[u];
-  top_right << "]";
   scene.text_top_left = top_left.str();
-  scene.text_top_right = top_right.str();
+  scene.text_top_right = unsafe_agents_text(unsafe);
   return render_scene(scene);
 }
 

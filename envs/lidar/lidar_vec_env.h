@@ -24,6 +24,7 @@
 #include <torch/torch.h>
 
 #include "core/thread_pool.h"
+#include "envs/agent_neighbourhood.h"
 #include "envs/env_registry.h"
 #include "envs/graph_rows.h"
 #include "envs/lidar/lidar_config.h"
@@ -82,7 +83,7 @@ class LidarVecEnv : public VecEnv {
   void start_episode(Instance& env) const;
   void observe(Instance& env) const;
   void cast_lidar(Instance& env) const;
-  float reward_of(const Instance& env, const float* action) const;
+  float reward_of(Instance& env) const;
   void write_cost(const Instance& env, float* cost) const;  // [N,2]
   void write_graph(const Instance& env, const GraphRows& rows) const;
 
@@ -90,7 +91,8 @@ class LidarVecEnv : public VecEnv {
   LidarParams params_;
   std::unique_ptr<LidarTask> task_;
   int state_dim_ = 0, num_goals_ = 0;
-  int agent_slots_ = 0, goal_slots_ = 0, lidar_slots_ = 0;
+  NeighbourhoodLayout layout_;  // agent and goal slots
+  int lidar_slots_ = 0;
   std::vector<Eigen::Vector2f> directions_;  // [n_rays] beam directions
   std::vector<int64_t> node_type_row_;       // [V]
   std::vector<std::unique_ptr<Instance>> envs_;

@@ -9,6 +9,8 @@
 
 #include "core/graph.h"
 #include "core/rng.h"
+#include "envs/agent_neighbourhood.h"
+#include "envs/goal_reward.h"
 
 namespace smarl::envs::mpe {
 
@@ -40,16 +42,6 @@ struct MpeScene {
   std::vector<float> agents;               // [N * 4] agent states [x, y, vx, vy]
   std::vector<Eigen::Vector2f> goals;      // [G] goal or landmark nodes of the graph
   std::vector<Eigen::Vector2f> obstacles;  // [n_obs] disc centres (radius R_o)
-};
-
-enum class GoalSlots {
-  kAssigned,  // one slot per agent: its own goal (MPETarget)
-  kAll,       // every goal node, nearest kept beyond max_neighbors + 1
-};
-
-enum class GoalReward {
-  kAssigned,  // d_i = |target_i - p_i|
-  kCoverage,  // d_j = min_i |target_j - p_i|
 };
 
 class MpeTask {

@@ -33,14 +33,8 @@ struct MpeVecEnv::Instance {
   NeighborGrid goal_grid, obstacle_grid;
   // Derived from the current state by observe().
   std::vector<Eigen::Vector2f> positions;  // [N]
-  NeighborGrid agent_grid;
-  std::vector<int> neighbor_index;  // [N * Ka]
-  std::vector<int> neighbor_count;  // [N]
-  // [N] distance to the nearest other agent, capped at the distance where every cost using it
-  // saturates (see agent_reach_).
-  std::vector<float> nearest_agent;
-  std::vector<float> nearest_obstacle;  // [N] the same for obstacles
-  std::vector<int> goal_index;          // [N * Kg] when goals are picked per agent
+  AgentNeighbours near;  // of positions; nearest_agent capped at agent_reach()
+  std::vector<float> nearest_obstacle;  // [N] capped at obstacle_reach()
   std::vector<int> obstacle_index;      // [N * Ko] when obstacles are picked per agent
   std::vector<int> obstacle_count;      // [N]
   // Scratch.
@@ -66,17 +60,15 @@ MpeVecEnv::MpeVecEnv(std::string id, std::unique_ptr<MpeTask> task, const MpePar
   SMARL_CHECK(options.num_envs >= 1, "num_envs must be >= 1, got " << options.num_envs);
   const int n = params_.num_agents;
   num_goals_ = task_->num_goals(params_);
-  agent_slots_ = std::min(params_.max_neighbors, n - 1);
-  goal_slots_ = task_->goal_slots() == GoalSlots::kAssigned
-                    ? 1
-                    : std::min(num_goals_, params_.max_neighbors + 1);
+  layout_ = NeighbourhoodLayout(
+      neighbourhood_config(params_, num_goals_, task_->goal_slots(), agent_reach(params_)));
   obstacle_slots_ = std::min(params_.num_obstacles, params_.max_neighbors);
   const bool connect = params_.connect_radius > 0.0f;
 
   spec_.id = std::move(id);
   spec_.num_agents = n;
   spec_.num_nodes = n + num_goals_ + params_.num_obstacles;
-  spec_.num_slots = agent_slots_ + goal_slots_ + obstacle_slots_;
+  spec_.num_slots = layout_.agent_slots() + layout_.goal_slots() + obstacle_slots_;
   spec_.node_dim = kNodeDim;
   spec_.edge_dim = kEdgeDim;
   spec_.action_dim = kActionDim;
@@ -128,32 +120,7 @@ void MpeVecEnv::observe(Instance& env) const {
     env.positions[i] =
         Eigen::Vector2f(env.scene.agents[i * kStateDim], env.scene.agents[i * kStateDim + 1]);
   }
-  const float reach = agent_reach(params_);
-  env.agent_grid.build(env.positions, std::max(params_.comm_radius, reach));
-  env.neighbor_index.assign(static_cast<size_t>(n) * agent_slots_, -1);
-  env.neighbor_count.assign(n, 0);
-  env.nearest_agent.assign(n, reach);
-  for (int i = 0; i < n; ++i) {
-    env.agent_grid.k_nearest(env.positions[i], agent_slots_, params_.comm_radius, i, env.found);
-    env.neighbor_count[i] = static_cast<int>(env.found.size());
-    for (size_t t = 0; t < env.found.size(); ++t) {
-      env.neighbor_index[i * agent_slots_ + t] = env.found[t].index;
-    }
-    if (!env.found.empty()) {
-      env.nearest_agent[i] = std::min(env.found[0].distance, reach);
-    } else if (n > 1) {
-      env.agent_grid.k_nearest(env.positions[i], 1, reach, i, env.found);
-      if (!env.found.empty()) env.nearest_agent[i] = env.found[0].distance;
-    }
-  }
-  if (task_->goal_slots() == GoalSlots::kAll && goal_slots_ < num_goals_) {
-    env.goal_index.assign(static_cast<size_t>(n) * goal_slots_, 0);
-    for (int i = 0; i < n; ++i) {
-      env.goal_grid.k_nearest(env.positions[i], goal_slots_, kInf, -1, env.found);
-      for (int t = 0; t < goal_slots_; ++t)
-        env.goal_index[i * goal_slots_ + t] = env.found[t].index;
-    }
-  }
+  layout_.update(env.positions, env.goal_grid, env.near);
   const float o_reach = obstacle_reach(params_);
   env.nearest_obstacle.assign(n, o_reach);
   if (n_obs > 0) {
@@ -177,33 +144,8 @@ void MpeVecEnv::observe(Instance& env) const {
 }
 
 float MpeVecEnv::reward_of(Instance& env) const {
-  // reward = -0.01 mean_j d_j - 0.001 mean_j 1[d_j > 0.01] - 0.0001 mean_i |u_i|^2 (spec §0).
-  const int n = params_.num_agents;
-  const auto& targets = env.targets;
-  const int num_targets = static_cast<int>(targets.size());
-  float dist_sum = 0.0f, far_sum = 0.0f;
-  for (int j = 0; j < num_targets; ++j) {
-    float d;
-    if (task_->goal_reward() == GoalReward::kAssigned) {
-      d = norm2(targets[j].x() - env.positions[j].x(), targets[j].y() - env.positions[j].y());
-    } else {
-      env.agent_grid.k_nearest(targets[j], 1, kInf, -1, env.found);
-      d = env.found[0].distance;
-    }
-    dist_sum += d;
-    far_sum += d > params_.dist2goal ? 1.0f : 0.0f;
-  }
-  float action_sum = 0.0f;
-  for (int i = 0; i < n; ++i) {
-    const float ux = env.action[i * 2], uy = env.action[i * 2 + 1];
-    action_sum += ux * ux + uy * uy;
-  }
-  float reward = 0.0f;
-  if (num_targets > 0) {
-    reward -= 0.01f * (dist_sum / num_targets) + 0.001f * (far_sum / num_targets);
-  }
-  reward -= 0.0001f * (action_sum / n);
-  return reward;
+  return goal_reward(task_->goal_reward(), env.targets, env.positions, env.near.agent_grid,
+                     env.action.data(), params_.dist2goal, env.found);
 }
 
 void MpeVecEnv::write_cost(const Instance& env, float* cost) const {
@@ -217,11 +159,11 @@ void MpeVecEnv::write_cost(const Instance& env, float* cost) const {
   float h_conn = 0.0f;
   if (h == 3) {
     float widest = -kInf;
-    for (int i = 0; i < n; ++i) widest = std::max(widest, env.nearest_agent[i]);
+    for (int i = 0; i < n; ++i) widest = std::max(widest, env.near.nearest_agent[i]);
     h_conn = widest - params_.connect_radius;
   }
   for (int i = 0; i < n; ++i) {
-    const float h_agent = 2.0f * r - env.nearest_agent[i];
+    const float h_agent = 2.0f * r - env.near.nearest_agent[i];
     // Without obstacles the reference's value is 0 (-0.5 after the margin).
     const float h_obs =
         params_.num_obstacles > 0 ? r + params_.obstacle_radius - env.nearest_obstacle[i] : 0.0f;
@@ -261,38 +203,9 @@ void MpeVecEnv::write_graph(const Instance& env, const GraphRows& rows) const {
     int64_t* senders = rows.senders + static_cast<size_t>(i) * K;
     bool* mask = rows.mask + static_cast<size_t>(i) * K;
     float* edges = rows.edges + static_cast<size_t>(i) * K * kEdgeDim;
-    int slot = 0;
-    for (int t = 0; t < agent_slots_; ++t, ++slot) {
-      const bool valid = t < env.neighbor_count[i];
-      const int j = valid ? env.neighbor_index[i * agent_slots_ + t] : i;
-      senders[slot] = j;
-      mask[slot] = valid;
-      if (valid) {
-        const float* xj = &agents[j * kStateDim];
-        for (int e = 0; e < kEdgeDim; ++e) edges[slot * kEdgeDim + e] = xi[e] - xj[e];
-      }
-    }
-    // [p_i - q, v_i] for a point node q (goal or obstacle).
-    auto point_edge = [&](int s, const Eigen::Vector2f& q) {
-      float* e = &edges[s * kEdgeDim];
-      e[0] = xi[0] - q.x();
-      e[1] = xi[1] - q.y();
-      e[2] = xi[2];
-      e[3] = xi[3];
-    };
-    for (int t = 0; t < goal_slots_; ++t, ++slot) {
-      int goal;
-      if (task_->goal_slots() == GoalSlots::kAssigned) {
-        goal = i;
-      } else if (goal_slots_ == g) {
-        goal = t;
-      } else {
-        goal = env.goal_index[i * goal_slots_ + t];
-      }
-      senders[slot] = n + goal;
-      mask[slot] = true;
-      point_edge(slot, env.scene.goals[goal]);
-    }
+    // The agent state is the edge feature of every MPE task.
+    int slot = layout_.write_agent_and_goal_slots(env.near, i, agents.data(), env.scene.goals, n,
+                                                  senders, mask, edges);
     for (int t = 0; t < obstacle_slots_; ++t, ++slot) {
       bool valid;
       int k;
@@ -307,7 +220,13 @@ void MpeVecEnv::write_graph(const Instance& env, const GraphRows& rows) const {
       }
       senders[slot] = k >= 0 ? n + g + k : i;
       mask[slot] = valid;
-      if (valid) point_edge(slot, env.scene.obstacles[k]);
+      if (valid) {  // [p_i - o, v_i]
+        float* e = &edges[slot * kEdgeDim];
+        e[0] = xi[0] - env.scene.obstacles[k].x();
+        e[1] = xi[1] - env.scene.obstacles[k].y();
+        e[2] = xi[2];
+        e[3] = xi[3];
+      }
     }
   }
 }
@@ -408,17 +327,13 @@ Frame MpeVecEnv::render_frame(int env_index) const {
   // Graph edges: green into goals, grey otherwise (as the reference's render_mpe).
   for (int i = 0; i < n; ++i) {
     const Eigen::Vector2f& p = env.positions[i];
-    for (int t = 0; t < env.neighbor_count[i]; ++t) {
+    for (int t = 0; t < env.near.neighbor_count[i]; ++t) {
       scene.segments.push_back(
-          {p, env.positions[env.neighbor_index[i * agent_slots_ + t]], kEdgeColor});
+          {p, env.positions[env.near.neighbor_index[i * layout_.agent_slots() + t]], kEdgeColor});
     }
-    for (int t = 0; t < goal_slots_; ++t) {
-      int goal = t;
-      if (task_->goal_slots() == GoalSlots::kAssigned)
-        goal = i;
-      else if (goal_slots_ < num_goals_)
-        goal = env.goal_index[i * goal_slots_ + t];
-      scene.segments.push_back({p, env.scene.goals[goal], kGoalEdgeColor});
+    for (int t = 0; t < layout_.goal_slots(); ++t) {
+      scene.segments.push_back(
+          {p, env.scene.goals[layout_.goal_in_slot(env.near, i, t)], kGoalEdgeColor});
     }
     if (obstacle_slots_ == n_obs) {
       for (const auto& o : env.scene.obstacles) {
@@ -451,16 +366,13 @@ Frame MpeVecEnv::render_frame(int env_index) const {
     scene.discs.push_back({env.positions[i], params_.car_radius,
                            is_unsafe ? kUnsafeAgentColor : kAgentColor, std::to_string(i)});
   }
-  std::ostringstream top_left, top_right;
+  std::ostringstream top_left;
   top_left.precision(3);
   top_left << "Cost: agent " << max_cost[0] << ", obs " << max_cost[1];
   if (h == 3) top_left << ", conn " << max_cost[2];
   top_left << "  step " << env.steps;
-  top_right << "Unsafe: [";
-  for (size_t u = 0; u < unsafe.size(); ++u) top_right << (u ? ", " : "") << unsafe[u];
-  top_right << "]";
   scene.text_top_left = top_left.str();
-  scene.text_top_right = top_right.str();
+  scene.text_top_right = unsafe_agents_text(unsafe);
   return render_scene(scene);
 }
 

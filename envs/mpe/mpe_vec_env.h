@@ -33,6 +33,7 @@
 #include <torch/torch.h>
 
 #include "core/thread_pool.h"
+#include "envs/agent_neighbourhood.h"
 #include "envs/env_registry.h"
 #include "envs/graph_rows.h"
 #include "envs/mpe/mpe_task.h"
@@ -78,7 +79,8 @@ class MpeVecEnv : public VecEnv {
   MpeParams params_;
   std::unique_ptr<MpeTask> task_;
   int num_goals_ = 0;
-  int agent_slots_ = 0, goal_slots_ = 0, obstacle_slots_ = 0;
+  NeighbourhoodLayout layout_;  // agent and goal slots
+  int obstacle_slots_ = 0;
   std::vector<int64_t> node_type_row_;  // [V]
   std::vector<std::unique_ptr<Instance>> envs_;
   mutable core::ThreadPool pool_;

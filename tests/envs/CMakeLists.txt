@@ -1,4 +1,5 @@
 smarl_test_binary(smarl_envs_tests
+  agent_neighbourhood_test.cc
   contact_env_test.cc
   env_conformance_test.cc
   geometry_test.cc
