@@ -6,6 +6,7 @@
 #include <numeric>
 #include <sstream>
 
+#include "envs/contact/agent_bodies.h"
 #include "envs/contact/contact_render.h"
 #include "envs/node_goal_sampler.h"
 
@@ -16,15 +17,6 @@ constexpr float kPi = static_cast<float>(M_PI);
 constexpr int kNumCosts = 2;
 constexpr float kWallThickness = 0.1f;
 constexpr float kViewHalf = 0.85f;  // the reference draws +-1.01 x 0.8
-
-BodyMaterial agent_material(const ContactPhysics& p) {
-  BodyMaterial m;
-  m.mass = static_cast<float>(p.agent_mass);
-  m.linear_damping = static_cast<float>(p.agent_damping);
-  m.friction = static_cast<float>(p.friction);
-  m.restitution = static_cast<float>(p.restitution);
-  return m;
-}
 }  // namespace
 
 ReverseTransportTask::ReverseTransportTask(const ReverseTransportConfig& config) : config_(config) {
@@ -37,10 +29,7 @@ ReverseTransportTask::ReverseTransportTask(const ReverseTransportConfig& config)
   box_ =
       world_.add_hollow_box(Eigen::Vector2f(kBoxInnerHalf, kBoxInnerHalf),
                             static_cast<float>(config_.wall_thickness), Motion::kTranslating, box);
-  for (int i = 0; i < config_.num_agents; ++i) {
-    agents_.push_back(
-        world_.add_disc(kAgentRadius, Motion::kTranslating, agent_material(config_.physics)));
-  }
+  agents_ = add_agent_discs(world_, config_.physics, config_.num_agents, kAgentRadius);
   world_.add_arena_walls(kArenaHalf, kWallThickness);
 }
 

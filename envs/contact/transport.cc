@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "core/errors.h"
+#include "envs/contact/agent_bodies.h"
 #include "envs/contact/contact_render.h"
 #include "envs/node_goal_sampler.h"
 
@@ -30,14 +31,7 @@ TransportTask::TransportTask(const TransportConfig& config) : config_(config) {
   box.restitution = static_cast<float>(p.restitution);
   const float half = 0.5f * static_cast<float>(config_.box_size);
   box_ = world_.add_box(Eigen::Vector2f(half, half), Motion::kFree, box);
-  BodyMaterial agent;
-  agent.mass = static_cast<float>(p.agent_mass);
-  agent.linear_damping = static_cast<float>(p.agent_damping);
-  agent.friction = static_cast<float>(p.friction);
-  agent.restitution = static_cast<float>(p.restitution);
-  for (int i = 0; i < config_.num_agents; ++i) {
-    agents_.push_back(world_.add_disc(kAgentRadius, Motion::kTranslating, agent));
-  }
+  agents_ = add_agent_discs(world_, p, config_.num_agents, kAgentRadius);
   world_.add_arena_walls(kArenaHalf, kWallThickness);
 }
 

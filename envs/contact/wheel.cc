@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "core/errors.h"
+#include "envs/contact/agent_bodies.h"
 #include "envs/contact/contact_render.h"
 #include "envs/node_goal_sampler.h"
 
@@ -38,14 +39,7 @@ WheelTask::WheelTask(const WheelConfig& config) : config_(config) {
       world_.add_box(Eigen::Vector2f(kBarHalfLength, 0.5f * static_cast<float>(config_.bar_width)),
                      Motion::kPinned, bar);
   world_.set_max_angular_speed(bar_, static_cast<float>(config_.max_angular_speed));
-  BodyMaterial agent;
-  agent.mass = static_cast<float>(p.agent_mass);
-  agent.linear_damping = static_cast<float>(p.agent_damping);
-  agent.friction = static_cast<float>(p.friction);
-  agent.restitution = static_cast<float>(p.restitution);
-  for (int i = 0; i < config_.num_agents; ++i) {
-    agents_.push_back(world_.add_disc(kAgentRadius, Motion::kTranslating, agent));
-  }
+  agents_ = add_agent_discs(world_, p, config_.num_agents, kAgentRadius);
   world_.add_arena_walls(kArenaHalf, kWallThickness);
   contact_forces_.assign(config_.num_agents, Eigen::Vector2f::Zero());
 }
