@@ -40,32 +40,48 @@ GraphTransformerLayerImpl::GraphTransformerLayerImpl(int64_t input_dim, int64_t 
 GraphTransformerLayerImpl::Attention GraphTransformerLayerImpl::attend(
     const torch::Tensor& x, const core::GraphBatch& graph) {
   const int64_t B = x.size(0), N = graph.num_agents(), K = graph.num_slots();
-  const int64_t H = heads_, d = out_dim_;
+  const int64_t H = heads_, d = out_dim_, F = input_dim_;
   SMARL_CHECK(x.dim() == 3 && x.size(2) == input_dim_,
               "GraphTransformer expects x [B,V," << input_dim_ << "], got " << x.sizes());
-  const auto kv = gather_senders(key_value(x), graph.senders).view({B, N, K, 2, H, d});
-  const auto keys = kv.select(3, 0);                                              // [B,N,K,H,d]
-  const auto values = kv.select(3, 1) + edge(graph.edges).view({B, N, K, H, d});  // [B,N,K,H,d]
-  const auto queries = query(x.narrow(1, 0, N)).view({B, N, 1, H, d});
-  const auto logits = (queries * keys).sum(-1) * (1.0 / std::sqrt(static_cast<double>(d)));
-  return {masked_softmax(logits, graph.mask.unsqueeze(-1), 2), values};
+  const auto senders = gather_senders(x, graph.senders);                 // [B,N,K,F]
+  const auto queries = query(x.narrow(1, 0, N)).view({B * N, H, 1, d});  // [B·N,H,1,d]
+  const auto key_kernel = key_value->weight.narrow(0, 0, H * d).view({1, H, d, F});
+  // q'_h = K_hᵀ q_h: [B·N,H,1,d] x [1,H,d,F] -> [B·N,H,1,F] -> [B·N,H,F].
+  const auto query_inputs = torch::matmul(queries, key_kernel).view({B * N, H, F});
+  // logits [B·N,H,K] = q' x_sᵀ, softmax over the slots (the last axis).
+  const auto logits =
+      torch::bmm(query_inputs, senders.reshape({B * N, K, F}).transpose(1, 2)).view({B, N, H, K}) *
+      (1.0 / std::sqrt(static_cast<double>(d)));
+  return {masked_softmax(logits, graph.mask.unsqueeze(2), 3), senders};
 }
 
 torch::Tensor GraphTransformerLayerImpl::attention(const torch::Tensor& x,
                                                    const core::GraphBatch& graph) {
-  return attend(x, graph).alpha;
+  return attend(x, graph).alpha.permute({0, 1, 3, 2});  // [B,N,K,H]
 }
 
 torch::Tensor GraphTransformerLayerImpl::forward(const torch::Tensor& x,
                                                  const core::GraphBatch& graph, bool agents_only) {
   const int64_t B = x.size(0), V = x.size(1), N = graph.num_agents(), K = graph.num_slots();
-  const int64_t H = heads_, d = out_dim_;
-  const auto [alpha, values] = attend(x, graph);
-  // Σ_h Σ_k α_{k,h} value_{k,h} as one batched [1, K·H] x [K·H, d] product per agent.
-  const auto message =
-      torch::bmm(alpha.reshape({B * N, 1, K * H}), values.reshape({B * N, K * H, d}))
-          .view({B, N, d}) *
-      (1.0 / static_cast<double>(H));
+  const int64_t H = heads_, d = out_dim_, F = input_dim_, E = edge_dim_;
+  const auto [alpha, senders] = attend(x, graph);
+  const auto alpha_t = alpha.view({B * N, H, K});
+  // Σ_k α x_s [B·N,H,F], Σ_k α e [B·N,H,E], Σ_k α [B·N,H].
+  const auto pooled_inputs = torch::bmm(alpha_t, senders.reshape({B * N, K, F}));
+  const auto pooled_edges = torch::bmm(alpha_t, graph.edges.reshape({B * N, K, E}));
+  const auto alpha_sum = alpha_t.sum(-1);
+  // Per-head kernels as [H·F, d] (value) and [H·E, d] (edge), so that one product sums the heads.
+  const auto value_kernel = key_value->weight.narrow(0, H * d, H * d)
+                                .view({H, d, F})
+                                .permute({0, 2, 1})
+                                .reshape({H * F, d});
+  const auto edge_kernel = edge->weight.view({H, d, E}).permute({0, 2, 1}).reshape({H * E, d});
+  const auto value_bias = key_value->bias.narrow(0, H * d, H * d).view({H, d});
+  const auto message = (torch::mm(pooled_inputs.reshape({B * N, H * F}), value_kernel) +
+                        torch::mm(pooled_edges.reshape({B * N, H * E}), edge_kernel) +
+                        torch::mm(alpha_sum, value_bias))
+                           .view({B, N, d}) *
+                       (1.0 / static_cast<double>(H));
   if (agents_only) return torch::relu(update(x.narrow(1, 0, N)) + message);
   // Only the first N rows receive a message: pad it with zero rows for the other V-N nodes.
   const auto padded = torch::constant_pad_nd(message, {0, 0, 0, V - N});
@@ -75,11 +91,11 @@ torch::Tensor GraphTransformerLayerImpl::forward(const torch::Tensor& x,
 int64_t GraphTransformerLayerImpl::macs(const core::GraphShape& s, bool agents_only) const {
   const int64_t width = heads_ * out_dim_;
   const int64_t slots = s.num_agents * s.num_slots;
-  return s.num_nodes * input_dim_ * 2 * width                                   // k|v per node
-         + s.num_agents * input_dim_ * width                                    // q per agent
-         + slots * edge_dim_ * width                                            // edge projection
-         + slots * width                                                        // logits
-         + slots * width                                                        // α · value
+  return s.num_agents * input_dim_ * width                                      // q per agent
+         + s.num_agents * width * input_dim_                                    // q' = Kᵀ q
+         + slots * heads_ * input_dim_                                          // logits
+         + slots * heads_ * (input_dim_ + edge_dim_ + 1)                        // Σ α x, e, 1
+         + s.num_agents * heads_ * (input_dim_ + edge_dim_ + 1) * out_dim_      // projections
          + (agents_only ? s.num_agents : s.num_nodes) * input_dim_ * out_dim_;  // update
 }
 

@@ -9,9 +9,13 @@
 // same way (its only other receiver is the pad node, on masked edges), so stacking two layers
 // carries two-hop information (agent <- hit <- ...) exactly as it does.
 //
-// k and v are computed once per node by one fused Linear and gathered once with index_select on
-// the flattened [B·V] rows (DESIGN §11: ~3x faster than gather on [B,N,K,...]); q is computed for
-// the N agents only, since nothing else receives.
+// Computed without per-slot keys or values: the senders' input rows x_s [B,N,K,F] are gathered
+// once (index_select on the flattened [B·V] rows, DESIGN §11), the query is taken back through the
+// key kernel, q'_h = K_hᵀ q_h, so that logit_{k,h} = <q'_h, x_{s_k}> / sqrt(d) (the key bias adds
+// <q_h, b_k,h> to every slot of a head, which the softmax removes), and the message is projected
+// after the sum over slots: m_i = mean_h (V_h Σ_k α x_{s_k} + b_v,h Σ_k α + W_e,h Σ_k α e_k).
+// The same function as the per-slot form up to float rounding, with F (7 or 32) instead of
+// 2·heads·d (192 or 384) values per slot; q is computed for the N agents only.
 #pragma once
 
 #include <cstdint>
@@ -51,8 +55,8 @@ class GraphTransformerLayerImpl : public torch::nn::Module {
 
  private:
   struct Attention {
-    torch::Tensor alpha;   // [B,N,K,H]
-    torch::Tensor values;  // [B,N,K,H,d], v + W_e e
+    torch::Tensor alpha;    // [B,N,H,K]
+    torch::Tensor senders;  // [B,N,K,F] the senders' input rows x_s
   };
   Attention attend(const torch::Tensor& x, const core::GraphBatch& graph);
 

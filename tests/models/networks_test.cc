@@ -53,19 +53,23 @@ TEST(Networks, ParameterCountsMatchTheReference) {
   EXPECT_EQ(count_parameters(*AgentValueNet(lagr, kLidar, 2)), 18690);
 }
 
-// Multiply-accumulates of one LidarSpread graph (V 31, N 3, K 14), layer by layer by hand:
-// GT 7->32: k|v 31·7·192 + q 3·7·96 + edge 42·4·96 + logits 42·96 + α·v 42·96 + update 31·7·32
-// = 74,816; GT 32->64 (last, agents only): 380,928 + 18,432 + 32,256 + 8,064 + 8,064 + 6,144
-// = 453,888; head 3·8,192; GRU 3·24,576; tail 3·(4,096 + 256).
+// Multiply-accumulates of one LidarSpread graph (V 31, N 3, K 14, F 7, E 4), layer by layer by
+// hand (models/graph_transformer.h: H heads of width d, W = H·d):
+// GT 7->32 (W 96): q 3·7·96 + q' = Kᵀq 3·96·7 + logits 42·3·7 + Σα(x, e, 1) 42·3·12
+//   + projections 3·3·12·32 + update 31·7·32 = 2,016 + 2,016 + 882 + 1,512 + 3,456 + 6,944
+//   = 16,826;
+// GT 32->64 (last, agents only, W 192): 3·32·192 + 3·192·32 + 42·3·32 + 42·3·37 + 3·3·37·64
+//   + 3·32·64 = 18,432 + 18,432 + 4,032 + 4,662 + 21,312 + 6,144 = 73,014;
+// head 3·8,192; GRU 3·24,576; tail 3·(4,096 + 256).
 TEST(Networks, MacCountsByHand) {
   const auto shape = lidar_spread_shape(1);
   EXPECT_EQ(TanhGaussianPolicy(PolicyConfig{}, PolicyDims{kLidar, 2})->macs(shape),
-            74816 + 453888 + 24576 + 73728 + 13056);
+            16826 + 73014 + 24576 + 73728 + 13056);
   EXPECT_EQ(GlobalValueNet(GlobalValueConfig{}, kLidar)->macs(shape),
-            74816 + 453888 + 8192 + 24576 + 64);
-  // GT 7->64 (last): 31·7·384 + 3·7·192 + 42·4·192 + 2·42·192 + 3·7·64 = 137,088.
+            16826 + 73014 + 8192 + 24576 + 64);
+  // GT 7->64 (last, W 192): 3·7·192 + 3·192·7 + 42·3·7 + 42·3·12 + 3·3·12·64 + 3·7·64 = 18,714.
   EXPECT_EQ(AgentValueNet(AgentValueConfig{}, kLidar, 2)->macs(shape),
-            137088 + 24576 + 73728 + 384);
+            18714 + 24576 + 73728 + 384);
 }
 
 core::GraphBatch sequence_graphs(int64_t steps, int64_t envs, torch::Dtype dtype) {
