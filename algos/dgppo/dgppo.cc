@@ -73,9 +73,12 @@ core::MetricsRow Dgppo::update(const Rollout& rollout, int64_t iteration, envs::
   const double weight = cbf_weight_.value(iteration);
   core::MetricsRow row;
   if (own_rollout) row.set("time/det_rollout", det_seconds);  // part of the trainer's time/update
+  // Seconds of each part of the update (beyond the deterministic rollout), over all epochs.
+  double advantage_s = 0.0, vl_s = 0.0, vh_s = 0.0, policy_s = 0.0;
   for (int epoch = 0; epoch < config_.common.epoch_ppo; ++epoch) {
     torch::Tensor advantage, qh_det;
     double safe_data = 0.0;
+    const core::Stopwatch advantage_clock;
     const CostAdvantage cost = core_.cost_advantage(rollout, -rollout.rewards.transpose(0, 1));
     const auto& ql = cost.ql;  // [B,T]
     {
@@ -91,10 +94,14 @@ core::MetricsRow Dgppo::update(const Rollout& rollout, int64_t iteration, envs::
                                    cost.vl, gae)
                    .qh;  // [B,T,N,H]
     }
+    advantage_s += advantage_clock.seconds();
     for (const auto& index : core_.minibatches(B, T)) {
+      const core::Stopwatch vl_clock;
       const Rollout mb = rollout.select_envs(index);
       core_.update_vl(mb, ql.index_select(0, index), row);
+      vl_s += vl_clock.seconds();
 
+      const core::Stopwatch vh_clock;
       const Rollout det_mb = det.select_envs(index);
       const auto states = det_mb.rnn_states.to(core_.device()).flatten(0, 1);
       const auto pred = vh_->forward_with_carry(on_device(det_mb.graphs, core_.device()),
@@ -109,11 +116,19 @@ core::MetricsRow Dgppo::update(const Rollout& rollout, int64_t iteration, envs::
       row.set("Vh/loss_Vh", loss.item<double>())
           .set("Vh/grad_Vh_norm", info.grad_norm)
           .set("Vh/grad_Vh_has_nan", info.skipped ? 1.0 : 0.0);
+      vh_s += vh_clock.seconds();
 
+      const core::Stopwatch policy_clock;
       core_.update_policy(mb, advantage.index_select(0, index), row);
+      policy_s += policy_clock.seconds();
     }
     row.set("eval/safe_data", safe_data);
   }
+  // Parts of the trainer's time/update.
+  row.set("time/advantages", advantage_s)
+      .set("time/update_Vl", vl_s)
+      .set("time/update_Vh", vh_s)
+      .set("time/update_policy", policy_s);
   row.set("cbf_weight", weight);
   core_.check_non_finite_streak();
   vh_optimizer_->check_non_finite_streak("Vh");

@@ -387,6 +387,18 @@ TEST_F(DataParallel, BenchTrainReportsEachCasesLoopThroughputAndLeavesNoRunBehin
     EXPECT_DOUBLE_EQ(row.at("iteration_s").get<double>(), iteration_s);
     EXPECT_DOUBLE_EQ(row.at("env_steps_per_s").get<double>(), steps[i] / iteration_s);
     EXPECT_GT(row.at("mean_det_rollout_s").get<double>(), 0.0);  // DGPPO's, inside the update
+    // DGPPO's parts of the update, each timed on its own, add up to at most the whole.
+    const auto& phase = row.at("mean_phase_s");
+    EXPECT_DOUBLE_EQ(phase.at("time/update").get<double>(), row.at("mean_update_s").get<double>());
+    double parts = 0.0;
+    for (const char* key : {"time/det_rollout", "time/advantages", "time/update_Vl",
+                            "time/update_Vh", "time/update_policy"}) {
+      ASSERT_TRUE(phase.contains(key)) << key;
+      EXPECT_GT(phase.at(key).get<double>(), 0.0) << key;
+      parts += phase.at(key).get<double>();
+    }
+    EXPECT_LE(parts, row.at("mean_update_s").get<double>());
+    EXPECT_FALSE(phase.contains("time/eval"));
     EXPECT_DOUBLE_EQ(row.at("env_steps_per_s_ratio").get<double>(),
                      row.at("env_steps_per_s").get<double>() /
                          rows[0].at("env_steps_per_s").get<double>());

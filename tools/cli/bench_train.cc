@@ -8,6 +8,7 @@
 // loop (the steps of one iteration, over every rank, divided by the mean collect + update
 // seconds), iterations per second, the phases, the BLAS threads the run had, and the ratio of both
 // rates to the first case's.
+#include <algorithm>
 #include <unistd.h>
 
 #include <cstdlib>
@@ -65,8 +66,13 @@ std::map<std::string, double> mean_phases(const fs::path& run) {
   if (rows.empty()) throw core::Error(run.string() + ": no training rows in metrics.jsonl");
   const size_t first = rows.size() > 1 ? 1 : 0;
   std::map<std::string, double> means;
-  for (const char* key : {"time/collect", "time/update", "time/det_rollout"}) {
-    if (!rows[first].has(key)) continue;
+  // Every phase the trainer and the algorithm time in every iteration (time/collect, time/update
+  // and its parts); not the evaluations or anything else that runs only now and then.
+  for (const auto& item : rows[first].items()) {
+    const std::string& key = item.first;
+    const bool every_row = std::all_of(rows.begin() + first, rows.end(),
+                                       [&](const core::MetricsRow& r) { return r.has(key); });
+    if (key.rfind("time/", 0) != 0 || key == "time/eval" || !every_row) continue;
     double sum = 0.0;
     for (size_t i = first; i < rows.size(); ++i) sum += rows[i].get(key);
     means[key] = sum / static_cast<double>(rows.size() - first);
@@ -162,6 +168,9 @@ Command add_bench_train(CLI::App& bench, const std::vector<std::string>* plugins
                 if (phases.count("time/det_rollout")) {
                   row["mean_det_rollout_s"] = phases.at("time/det_rollout");
                 }
+                nlohmann::json mean_phase_s = nlohmann::json::object();
+                for (const auto& [key, seconds] : phases) mean_phase_s[key] = seconds;
+                row["mean_phase_s"] = mean_phase_s;
                 row["env_steps_per_s"] = row["env_steps_per_iteration"].get<double>() / iteration_s;
                 rows.push_back(row);
               }
