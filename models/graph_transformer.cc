@@ -43,11 +43,12 @@ GraphTransformerLayerImpl::Attention GraphTransformerLayerImpl::attend(
   const int64_t H = heads_, d = out_dim_, F = input_dim_;
   SMARL_CHECK(x.dim() == 3 && x.size(2) == input_dim_,
               "GraphTransformer expects x [B,V," << input_dim_ << "], got " << x.sizes());
-  const auto senders = gather_senders(x, graph.senders);                 // [B,N,K,F]
-  const auto queries = query(x.narrow(1, 0, N)).view({B * N, H, 1, d});  // [B·N,H,1,d]
-  const auto key_kernel = key_value->weight.narrow(0, 0, H * d).view({1, H, d, F});
-  // q'_h = K_hᵀ q_h: [B·N,H,1,d] x [1,H,d,F] -> [B·N,H,1,F] -> [B·N,H,F].
-  const auto query_inputs = torch::matmul(queries, key_kernel).view({B * N, H, F});
+  const auto senders = gather_senders(x, graph.senders);  // [B,N,K,F]
+  const auto key_kernel = key_value->weight.narrow(0, 0, H * d).view({H, d, F});
+  // q'_h = K_hᵀ q_h, per head one [B·N,d] x [d,F] product: [H,B·N,F], then [B·N,H,F].
+  const auto query_inputs =
+      torch::bmm(query(x.narrow(1, 0, N)).view({B * N, H, d}).transpose(0, 1), key_kernel)
+          .transpose(0, 1);
   // logits [B·N,H,K] = q' x_sᵀ, softmax over the slots (the last axis).
   const auto logits =
       torch::bmm(query_inputs, senders.reshape({B * N, K, F}).transpose(1, 2)).view({B, N, H, K}) *
@@ -57,7 +58,7 @@ GraphTransformerLayerImpl::Attention GraphTransformerLayerImpl::attend(
 
 torch::Tensor GraphTransformerLayerImpl::attention(const torch::Tensor& x,
                                                    const core::GraphBatch& graph) {
-  return attend(x, graph).alpha.permute({0, 1, 3, 2});  // [B,N,K,H]
+  return attend(x, graph).alpha.permute({0, 1, 3, 2}).contiguous();  // [B,N,K,H]
 }
 
 torch::Tensor GraphTransformerLayerImpl::forward(const torch::Tensor& x,

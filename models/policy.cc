@@ -59,7 +59,15 @@ std::pair<torch::Tensor, torch::Tensor> TanhGaussianPolicyImpl::equivariant_head
 }
 
 torch::Tensor TanhGaussianPolicyImpl::embed_both(const core::GraphBatch& graph) {
-  return torch::stack({embed(graph), embed(dims_.reflection->apply(graph))});
+  // g and R·g as one batch [2B,...] (the reflection changes only nodes and edges), so that both
+  // streams take one GNN call: half the per-op overhead on rollout-sized batches.
+  const core::GraphBatch reflected = dims_.reflection->apply(graph);
+  const core::GraphBatch both{
+      torch::cat({graph.nodes, reflected.nodes}), torch::cat({graph.node_type, graph.node_type}),
+      torch::cat({graph.senders, graph.senders}), torch::cat({graph.edges, reflected.edges}),
+      torch::cat({graph.mask, graph.mask})};
+  const auto x = embed(both);                                  // [2B,N,W]
+  return x.view({2, graph.num_envs(), x.size(1), x.size(2)});  // [2,B,N,W]
 }
 
 torch::Tensor TanhGaussianPolicyImpl::split_streams(const torch::Tensor& state) {
@@ -167,7 +175,7 @@ PolicyOutput TanhGaussianPolicyImpl::evaluate_sequence(const core::GraphBatch& g
               graphs.num_envs() << " graphs do not split into " << steps << " steps");
   const int64_t B = graphs.num_envs() / steps, N = graphs.num_agents();
   if (config_.equivariant) {
-    auto x = embed_both(graphs);  // [2,T·B,N,W]
+    auto x = embed_both(graphs);                               // [2,T·B,N,W]
     x = x.view({2, steps, B, N, x.size(-1)}).transpose(0, 1);  // [T,2,B,N,W]
     auto state = rnn_state;
     if (rnn_) {

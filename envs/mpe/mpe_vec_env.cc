@@ -204,6 +204,7 @@ void MpeVecEnv::write_graph(const Instance& env, const GraphRows& rows) const {
     bool* mask = rows.mask + static_cast<size_t>(i) * K;
     float* edges = rows.edges + static_cast<size_t>(i) * K * kEdgeDim;
     // The agent state is the edge feature of every MPE task.
+    static_assert(kStateDim == kEdgeDim, "the slot writer reads 4 features per agent");
     int slot = layout_.write_agent_and_goal_slots(env.near, i, agents.data(), env.scene.goals, n,
                                                   senders, mask, edges);
     for (int t = 0; t < obstacle_slots_; ++t, ++slot) {

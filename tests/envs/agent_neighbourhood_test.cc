@@ -45,7 +45,7 @@ TEST(AgentNeighbourhood, NeighboursNearestFirstWithinTheRadiusAndCappedNearestDi
   EXPECT_EQ(layout.goal_in_slot(near, 0, 0), 0);
   EXPECT_EQ(layout.goal_in_slot(near, 0, 1), 4);
   EXPECT_EQ(layout.goal_in_slot(near, 0, 2), 2);
-  // a3 at (2, 2): g3 (0.2), then g1 (1.41), then g2 (2.29).
+  // a3 at (2, 2): g3 (0.2), then g1 (1.41), then g2 (2.48; g0 and g4 2.76).
   EXPECT_EQ(layout.goal_in_slot(near, 3, 0), 3);
   EXPECT_EQ(layout.goal_in_slot(near, 3, 1), 1);
   EXPECT_EQ(layout.goal_in_slot(near, 3, 2), 2);

@@ -8,9 +8,9 @@
 // loop (the steps of one iteration, over every rank, divided by the mean collect + update
 // seconds), iterations per second, the phases, the BLAS threads the run had, and the ratio of both
 // rates to the first case's.
-#include <algorithm>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
