@@ -49,7 +49,10 @@ core::MetricsRow average_over_ranks(const core::MetricsRow& row, core::Communica
   ranks.average({values});
   core::MetricsRow out;
   for (size_t i = 0; i < row.items().size(); ++i) {
-    out.set(row.items()[i].first, values[i].item<double>());
+    const auto& [key, own] = row.items()[i];
+    // Timings stay this process's own, like the trainer's time/collect and time/update, so that
+    // the parts of an update add up to at most the whole.
+    out.set(key, key.rfind("time/", 0) == 0 ? own : values[i].item<double>());
   }
   return out;
 }

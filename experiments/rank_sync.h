@@ -23,7 +23,8 @@ void stop_unless_ranks_agree(core::Communicator& ranks, uint64_t value, const st
 // equal; a difference means the ranks ran different configurations or code).
 void check_ranks_in_sync(core::Communicator& ranks, const std::vector<torch::Tensor>& parameters);
 
-// `row` with every value replaced by its mean over the ranks, keys and their order unchanged: the
+// `row` with every value but the timings (time/*, which keep this rank's own seconds) replaced by
+// its mean over the ranks, keys and their order unchanged: the
 // losses, clip fractions, entropies and safe-data fractions of each rank's own minibatches become
 // those of the whole iteration (ranks hold equal amounts of data), and figures the ranks share
 // (the broadcast gradient norms) stay as they are (bit for bit when the world size is a power of

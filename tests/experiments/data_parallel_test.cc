@@ -416,10 +416,12 @@ TEST(AverageOverRanks, EveryRankLogsTheMeanOfItsFiguresAndTheSameKeysAreRequired
     const int r = ranks->rank();
     core::MetricsRow row;
     row.set("Vl/loss", 1.0 + 2.0 * r).set("policy/entropy", 10.0 * r).set("Vl/grad_norm", 0.3);
+    row.set("time/update_Vl", 1.0 + r);  // a timing: each rank keeps its own
     out[r] = average_over_ranks(row, *ranks);
   });
+  for (int r = 0; r < 2; ++r) EXPECT_EQ(out[r].get("time/update_Vl"), 1.0 + r);
   for (const auto& row : out) {
-    ASSERT_EQ(row.items().size(), 3u);
+    ASSERT_EQ(row.items().size(), 4u);
     EXPECT_EQ(row.items()[0].first, "Vl/loss");
     EXPECT_EQ(row.get("Vl/loss"), 2.0);
     EXPECT_EQ(row.get("policy/entropy"), 5.0);
