@@ -14,6 +14,32 @@ option(BUILD_SHARED_LIBS "Build the smarl libraries as shared libraries (plugins
 option(SMARL_BUILD_TESTS "Build the GoogleTest binaries" ON)
 option(SMARL_BUILD_BENCHMARKS "Build the Google Benchmark based figures" ON)
 option(SMARL_USE_TCMALLOC "Link tcmalloc_minimal into every executable (see DESIGN §11)" ON)
+option(SMARL_USE_CCACHE "Compile through ccache when it is installed (docs/building.md)" ON)
+
+# ---- ccache: a second clone of the same commit, in any folder, reuses the first one's objects ----
+# base_dir makes the command lines relative to the build folder (so the clone's path drops out of
+# the hash); the precompiled header needs pch_defines and time_macros, and include_file_mtime /
+# include_file_ctime because the .gch is always newer than the compile that starts right after it.
+if(SMARL_USE_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  find_program(SMARL_CCACHE_PROGRAM ccache)
+  if(SMARL_CCACHE_PROGRAM)
+    # The deepest folder above both the sources and the build folder (the sources when that is /).
+    set(smarl_ccache_base "${CMAKE_SOURCE_DIR}")
+    string(FIND "${CMAKE_BINARY_DIR}/" "${smarl_ccache_base}/" smarl_prefix_at)
+    while(NOT smarl_prefix_at EQUAL 0 AND NOT smarl_ccache_base STREQUAL "/")
+      get_filename_component(smarl_ccache_base "${smarl_ccache_base}" DIRECTORY)
+      string(FIND "${CMAKE_BINARY_DIR}/" "${smarl_ccache_base}/" smarl_prefix_at)
+    endwhile()
+    if(smarl_ccache_base STREQUAL "/" OR smarl_ccache_base STREQUAL "")
+      set(smarl_ccache_base "${CMAKE_SOURCE_DIR}")
+    endif()
+    set(CMAKE_CXX_COMPILER_LAUNCHER
+        ${CMAKE_COMMAND} -E env "CCACHE_BASEDIR=${smarl_ccache_base}"
+        "CCACHE_SLOPPINESS=pch_defines,time_macros,include_file_mtime,include_file_ctime"
+        ${SMARL_CCACHE_PROGRAM})
+    message(STATUS "smarl: compiling through ${SMARL_CCACHE_PROGRAM} (base_dir ${smarl_ccache_base})")
+  endif()
+endif()
 
 # ---- dependencies (Debian packages by default; any LibTorch via CMAKE_PREFIX_PATH) ----
 find_package(Torch REQUIRED)

@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
-# The main job: installs what is missing, builds (Release), trains DGPPO on LidarSpread with
+# The main job: installs what is missing, builds (Release) the smarl binary and its libraries only
+# (tools/test.sh builds the tests), trains DGPPO on LidarSpread with
 # experiments/quickstart.json, evaluates the final policy on 32 fixed episodes with a video, draws
 # the learning curve, and prints the run folder. Extra arguments go to `smarl train`
 # (e.g. tools/run.sh --set train.iterations=10).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build_dir="${BUILD_DIR:-$root/build}"
-BUILD_DIR="$build_dir" "$root/tools/setup.sh"
+BUILD_DIR="$build_dir" TARGETS=smarl "$root/tools/setup.sh"
 cd "$root"
 smarl="$build_dir/smarl"
 log="$(mktemp)"

@@ -1,18 +1,21 @@
 #!/usr/bin/env bash
 # Installs every Debian package smarl needs that is missing, makes OpenBLAS the active BLAS, then
-# configures and builds smarl (Release) into build/. Idempotent: quiet and fast when all is there.
+# configures and builds smarl (Release) into build/, through ccache (docs/building.md). Idempotent:
+# quiet and fast when all is there.
 #   BUILD_DIR   build folder (default: build)
 #   BUILD_TYPE  CMake build type (default: Release)
 #   JOBS        parallel compile jobs (default: number of cores)
+#   TARGETS     space-separated build targets (default: all; tools/run.sh builds only smarl)
 set -euo pipefail
 
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build_dir="${BUILD_DIR:-$root/build}"
 build_type="${BUILD_TYPE:-Release}"
 jobs="${JOBS:-$(nproc)}"
+read -r -a targets <<<"${TARGETS:-all}"
 
 packages=(
-  build-essential cmake ninja-build git pkg-config
+  build-essential cmake ninja-build git pkg-config ccache
   libtorch-dev libopenblas0-pthread libopenblas-pthread-dev
   libbullet-dev libeigen3-dev nlohmann-json3-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
@@ -57,17 +60,31 @@ if [[ ! -f "$build_dir/build.ninja" ]]; then
   fi
 fi
 
+# ccache's counters, to report this build's hits (ccache --print-stats: "name<TAB>value" lines).
+ccache_counts() {
+  command -v ccache >/dev/null || return 0
+  ccache --print-stats 2>/dev/null |
+    awk -F'\t' '$1 ~ /^(direct|preprocessed)_cache_hit$/ { h += $2 } $1 == "cache_miss" { m += $2 }
+                 END { print h + 0, m + 0 }'
+}
+
 # Show the build only when there is something to build (ninja's "no work to do" stays quiet).
 # (Count with grep -c: a grep -q that stops reading would fail the pipeline under pipefail.)
-pending="$(ninja -C "$build_dir" -n 2>/dev/null | grep -c '^\[' || true)"
+pending="$(ninja -C "$build_dir" -n "${targets[@]}" 2>/dev/null | grep -c '^\[' || true)"
 if [[ "$pending" != "0" ]]; then
-  echo "smarl setup: building (log: $log)"
+  echo "smarl setup: building ${targets[*]} (log: $log)"
   start=$(date +%s)
-  if ! cmake --build "$build_dir" -j "$jobs" >"$log" 2>&1; then
+  read -r hits_before misses_before <<<"$(ccache_counts)"
+  if ! cmake --build "$build_dir" -j "$jobs" --target "${targets[@]}" >"$log" 2>&1; then
     grep -E "error|FAILED" "$log" | head -40 >&2 || true
     tail -n 30 "$log" >&2
     echo "smarl setup: build failed (full log: $log)" >&2
     exit 1
   fi
-  echo "smarl setup: built in $(( $(date +%s) - start )) s"
+  cache=""
+  if [[ -n "${hits_before:-}" ]]; then
+    read -r hits misses <<<"$(ccache_counts)"
+    cache=" (ccache: $((hits - hits_before)) hits, $((misses - misses_before)) misses)"
+  fi
+  echo "smarl setup: built in $(( $(date +%s) - start )) s$cache"
 fi

@@ -1,7 +1,28 @@
 #!/usr/bin/env bash
-# Installs what is missing, builds, and runs the whole test suite with ctest.
+# Installs what is missing, builds everything (tests included), and runs the whole test suite with
+# ctest. Prints the build time (tools/setup.sh), ctest's wall time and the slowest tests.
+# Arguments go to ctest (e.g. tools/test.sh -R smarl_core_tests).
+#   JOBS          parallel compile jobs and ctest processes (default: number of cores)
+#   SLOWEST       how many of the slowest tests to list (default: 10)
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build_dir="${BUILD_DIR:-$root/build}"
 BUILD_DIR="$build_dir" "$root/tools/setup.sh"
-ctest --test-dir "$build_dir" --output-on-failure -j "${JOBS:-$(nproc)}" "$@"
+
+log="$build_dir/ctest.log"
+start=$(date +%s)
+set +e
+ctest --test-dir "$build_dir" --output-on-failure -j "${JOBS:-$(nproc)}" "$@" 2>&1 | tee "$log"
+status=${PIPESTATUS[0]}
+set -e
+seconds=$(( $(date +%s) - start ))
+
+# ctest's result lines: "  12/329 Test  #40: smarl_core_tests.Suite.Name ....   Passed    1.23 sec"
+echo "smarl test: the ${SLOWEST:-10} slowest tests (per-test limit: the TIMEOUT in tests/CMakeLists.txt)"
+grep -E '^ *[0-9]+/[0-9]+ +Test +#[0-9]+: ' "$log" |
+  sed -E 's/^ *[0-9]+\/[0-9]+ +Test +#[0-9]+: ([^ ]+) .* ([0-9.]+) sec.*$/\2 \1/' |
+  sort -rn | head -n "${SLOWEST:-10}" | awk '{ printf "  %8.2f s  %s\n", $1, $2 }'
+echo "smarl test: ctest took $seconds s"
+# Repeat ctest's verdict last, where CI reads it.
+grep -E '^[0-9]+% tests passed' "$log" | tail -n 1 || true
+exit "$status"
