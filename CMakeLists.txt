@@ -77,7 +77,7 @@ execute_process(COMMAND git rev-parse --short=12 HEAD WORKING_DIRECTORY ${CMAKE_
 if(NOT SMARL_GIT_COMMIT)
   set(SMARL_GIT_COMMIT "unknown")
 endif()
-configure_file(core/build_info.h.in ${CMAKE_BINARY_DIR}/generated/core/build_info.h @ONLY)
+configure_file(core/build_info.cc.in ${CMAKE_BINARY_DIR}/generated/core/build_info.cc @ONLY)
 
 # ---- common settings of our own targets ----
 # Every target shares the same compile flags and definitions so that they can reuse one precompiled

@@ -13,6 +13,7 @@ add_library(smarl_core
   registry.cc
   rng.cc
   thread_pool.cc
+  ${CMAKE_BINARY_DIR}/generated/core/build_info.cc
 )
 target_link_libraries(smarl_core PUBLIC smarl_torch nlohmann_json::nlohmann_json Threads::Threads
                       ${CMAKE_DL_LIBS})

@@ -8,6 +8,7 @@ add_library(smarl_experiments
   rank_sync.cc
   registries.cc
   report.cc
+  report_verdict.cc
   run_folder.cc
   sweep_runner.cc
   trainer.cc

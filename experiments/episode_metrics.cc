@@ -22,13 +22,13 @@ EpisodeMetrics compute_episode_metrics(const torch::Tensor& rewards_in,
   m.reward_max = returns.max().item<double>();
   m.reward_final = rewards.select(1, T - 1).mean().item<double>();
   const auto step_cost = costs.clamp_min(0).amax({2, 3});  // [E,T]
-  m.cost = step_cost.sum(1).mean().item<double>();
+  m.violation = step_cost.sum(1).mean().item<double>();
   const auto agent_max = costs.amax({1, 3});  // [E,N] max over t and c
   m.unsafe_frac = agent_max.ge(1e-6).to(torch::kFloat64).mean().item<double>();
   const auto episode_max = costs.amax({1, 2, 3});  // [E]
-  m.max_cost = episode_max.mean().item<double>();
-  m.max_cost_min = episode_max.min().item<double>();
-  m.max_cost_max = episode_max.max().item<double>();
+  m.max_h = episode_max.mean().item<double>();
+  m.max_h_min = episode_max.min().item<double>();
+  m.max_h_max = episode_max.max().item<double>();
   const auto safe = agent_max.lt(0.0).to(torch::kFloat64);  // [E,N]
   m.safe_rate = safe.mean().item<double>();
   m.safe_rate_std = safe.std(/*unbiased=*/false).item<double>();
@@ -40,9 +40,11 @@ void EpisodeMetrics::add_to(core::MetricsRow& row, const std::string& prefix) co
       .set(prefix + "reward_min", reward_min)
       .set(prefix + "reward_max", reward_max)
       .set(prefix + "reward_final", reward_final)
-      .set(prefix + "cost", cost)
+      .set(prefix + "violation", violation)
       .set(prefix + "unsafe_frac", unsafe_frac)
-      .set(prefix + "max_cost", max_cost)
+      .set(prefix + "max_h", max_h)
+      .set(prefix + "max_h_min", max_h_min)
+      .set(prefix + "max_h_max", max_h_max)
       .set(prefix + "safe_rate", safe_rate)
       .set(prefix + "safe_rate_std", safe_rate_std);
 }

@@ -14,17 +14,18 @@ struct EpisodeMetrics {
   double reward_min = 0.0;    // min / max over episodes of Σ_t r_t
   double reward_max = 0.0;
   double reward_final = 0.0;  // mean over episodes of r_{T-1}
-  double cost = 0.0;          // mean over episodes of Σ_t max_i max_c max(h, 0)
+  double violation = 0.0;     // mean over episodes of Σ_t max(max_i max_c h, 0)
   double unsafe_frac = 0.0;   // mean over (episode, agent) of [max_t max_c h >= 1e-6]
   // test.py (spec/algos.md §4.5).
-  double max_cost = 0.0;       // mean over episodes of max_{t,i,c} h (the raw cost; may be < 0)
-  double max_cost_min = 0.0;   // min / max over episodes of that
-  double max_cost_max = 0.0;
+  double max_h = 0.0;          // mean over episodes of max_{t,i,c} h (may be < 0: safe by a margin)
+  double max_h_min = 0.0;      // min / max over episodes of that
+  double max_h_max = 0.0;
   double safe_rate = 0.0;      // mean over (episode, agent) of [no t, c with h >= 0]
   double safe_rate_std = 0.0;  // population std of that indicator over (episode, agent)
   int64_t episodes = 0;
 
-  // "eval/reward", "eval/cost", "eval/safe_rate", ... (prefix + name).
+  // "eval/reward", "eval/violation", "eval/max_h", "eval/safe_rate", ... (prefix + name; the
+  // names are defined in docs/glossary.md).
   void add_to(core::MetricsRow& row, const std::string& prefix) const;
 };
 

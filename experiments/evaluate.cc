@@ -32,11 +32,11 @@ EvalResult evaluate_policy(algos::Algorithm& algorithm, envs::VecEnv& env,
   const auto costs = rollout.costs.transpose(0, 1);      // [E,T,N,H]
   result.metrics = compute_episode_metrics(rewards, costs);
   const auto returns = rewards.sum(1).to(torch::kFloat64);
-  const auto max_costs = costs.amax({1, 2, 3}).to(torch::kFloat64);
+  const auto max_h = costs.amax({1, 2, 3}).to(torch::kFloat64);
   const auto safe = costs.amax({1, 3}).lt(0.0).to(torch::kFloat64).mean(1);
   for (int e = 0; e < episodes; ++e) {
     result.episode_rewards.push_back(returns[e].item<double>());
-    result.episode_max_costs.push_back(max_costs[e].item<double>());
+    result.episode_max_h.push_back(max_h[e].item<double>());
     result.episode_safe_rates.push_back(safe[e].item<double>());
   }
   return result;

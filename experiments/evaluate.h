@@ -21,7 +21,7 @@ struct EvalOptions {
 struct EvalResult {
   EpisodeMetrics metrics;
   std::vector<double> episode_rewards;          // Σ_t r_t per episode
-  std::vector<double> episode_max_costs;        // max_{t,i,c} h per episode
+  std::vector<double> episode_max_h;            // max_{t,i,c} h per episode
   std::vector<double> episode_safe_rates;       // fraction of agents never unsafe, per episode
   std::vector<std::vector<envs::Frame>> videos;  // [video_episodes][T+1] frames
 };

@@ -105,7 +105,7 @@ EvalRunResult evaluate_run(const std::string& run_dir, const EvalRunOptions& opt
                     {"seed", options.seed},
                     {"metrics", row.to_json()},
                     {"episode_rewards", result.eval.episode_rewards},
-                    {"episode_max_costs", result.eval.episode_max_costs},
+                    {"episode_max_h", result.eval.episode_max_h},
                     {"episode_safe_rates", result.eval.episode_safe_rates}};
   const std::string name =
       "ckpt" + std::to_string(result.checkpoint) + "_n" + std::to_string(result.num_agents) + "_ep" +
@@ -120,8 +120,8 @@ EvalRunResult evaluate_run(const std::string& run_dir, const EvalRunOptions& opt
     const std::string video =
         run_dir + "/videos/" + std::to_string(result.checkpoint) + "/n" +
         std::to_string(result.num_agents) + "_epi" + (v < 10 ? "0" : "") + std::to_string(v) +
-        "_reward" + format("%.3f", result.eval.episode_rewards[v]) + "_cost" +
-        format("%.3f", result.eval.episode_max_costs[v]) + "_sr" +
+        "_reward" + format("%.3f", result.eval.episode_rewards[v]) + "_maxh" +
+        format("%.3f", result.eval.episode_max_h[v]) + "_sr" +
         format("%.0f", 100 * result.eval.episode_safe_rates[v]) + ".mp4";
     fs::create_directories(fs::path(video).parent_path());
     envs::write_mp4(result.eval.videos[v], video);

@@ -13,8 +13,8 @@ using core::Json;
 
 namespace {
 
-const std::vector<std::string> kTopLevelKeys = {"name", "description", "env", "algo", "train",
-                                                "sweep"};
+const std::vector<std::string> kTopLevelKeys = {"name", "description", "env", "algo", "recipe",
+                                                "train", "sweep"};
 
 // Splits {"id": ..., rest} and looks the id up; returns the registry entry's full config.
 template <class RegistryT>
@@ -67,6 +67,29 @@ void apply_sweep_value(Json& doc, const std::string& path, const Json& value) {
   }
 }
 
+// Moves the "recipe" block's keys into "algo": every algorithm of a sweep gets the same values. An
+// algo object that sets a recipe key itself is an error, so that no algorithm is tuned apart.
+void apply_recipe(Json& run) {
+  auto recipe = run.find("recipe");
+  if (recipe == run.end()) return;
+  if (!recipe->is_object()) {
+    throw ConfigError("recipe", "expected an object of algo keys shared by every algorithm, got " +
+                                    core::describe_json(*recipe));
+  }
+  auto algo = run.find("algo");
+  if (algo == run.end() || !algo->is_object()) return;  // resolve_component names the problem
+  for (const auto& item : recipe->items()) {
+    if (item.key() == "id") throw ConfigError("recipe.id", "the recipe cannot name an algorithm");
+    if (algo->contains(item.key())) {
+      throw ConfigError("algo." + item.key(),
+                        "is a recipe key: set it once under \"recipe\" (e.g. --set recipe." +
+                            item.key() + "=...), the same for every algorithm");
+    }
+    (*algo)[item.key()] = item.value();
+  }
+  run.erase("recipe");
+}
+
 }  // namespace
 
 Json ExperimentSpec::resolved() const {
@@ -106,6 +129,7 @@ std::vector<Json> expand_sweep(const Json& doc) {
     }
     runs = std::move(next);
   }
+  for (auto& run : runs) apply_recipe(run);
   return runs;
 }
 

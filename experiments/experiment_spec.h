@@ -1,6 +1,8 @@
 // An experiment file (DESIGN §7) resolved and validated against the registries:
 //   { "name": ..., "extends": "base/x.json", "env": {"id": ..., ...}, "algo": {"id": ..., ...},
-//     "train": {...}, "sweep": {"dotted.path": [v1, v2, ...], ...} }
+//     "recipe": {...}, "train": {...}, "sweep": {"dotted.path": [v1, v2, ...], ...} }
+// "recipe" holds algo keys shared by every algorithm (the learning recipe of experiments/base/
+// recipe.json): each expansion's algo object gets them, and setting one in "algo" is an error.
 #pragma once
 
 #include <string>
@@ -40,7 +42,7 @@ ExperimentSpec load_experiment(const std::string& file, const std::vector<std::s
 // order, the last key varying fastest), each applied onto `doc` without its "sweep". A value that is
 // an object is merged into the object at its path, unless it names a different "id" than the one
 // there, in which case it replaces it (so {"id": "informarl"} does not inherit DGPPO's keys). A doc
-// without a sweep expands to itself.
+// without a sweep expands to itself. Each expansion then has its "recipe" merged into "algo".
 std::vector<core::Json> expand_sweep(const core::Json& doc);
 
 // Where experiment names are looked up: $SMARL_EXPERIMENTS_DIR, else ./experiments if it exists,

@@ -17,6 +17,7 @@
 #include "core/errors.h"
 #include "core/metrics.h"
 #include "experiments/child_process.h"
+#include "experiments/report_verdict.h"
 #include "experiments/run_folder.h"
 
 namespace smarl::experiments {
@@ -63,12 +64,12 @@ std::optional<RunSummary> summarize_run(const fs::path& dir) {
   const auto rows = core::read_jsonl_metrics((dir / "metrics.jsonl").string());
   const core::MetricsRow* eval = nullptr;
   for (const auto& row : rows) {
-    if (row.has("eval/reward") || row.has("eval/cost") || row.has("eval/safe_rate")) eval = &row;
+    if (row.has("eval/reward") || row.has("eval/violation") || row.has("eval/safe_rate")) eval = &row;
   }
   if (!eval) return std::nullopt;
   run.eval_iteration = number_or_nan(*eval, "iteration");
   run.reward = number_or_nan(*eval, "eval/reward");
-  run.cost = number_or_nan(*eval, "eval/cost");
+  run.violation = number_or_nan(*eval, "eval/violation");
   run.safe_rate = number_or_nan(*eval, "eval/safe_rate");
   run.env_steps = number_or_nan(rows.back(), "env_steps");
   run.wall_time = number_or_nan(rows.back(), "wall_time");
@@ -207,7 +208,7 @@ Report build_report(const std::string& dir) {
     std::stable_sort(group.runs.begin(), group.runs.end(),
                      [](const RunSummary& a, const RunSummary& b) { return a.seed < b.seed; });
     group.reward = seed_stat(values_of(group, [](const RunSummary& r) { return r.reward; }));
-    group.cost = seed_stat(values_of(group, [](const RunSummary& r) { return r.cost; }));
+    group.violation = seed_stat(values_of(group, [](const RunSummary& r) { return r.violation; }));
     group.safe_rate = seed_stat(values_of(group, [](const RunSummary& r) { return r.safe_rate; }));
     group.env_steps = seed_stat(values_of(group, [](const RunSummary& r) { return r.env_steps; }));
     const auto walls = values_of(group, [](const RunSummary& r) { return r.wall_time; });
@@ -225,12 +226,12 @@ Report build_report(const std::string& dir) {
 void write_report_files(const Report& report, const std::string& dir) {
   const char* kFull = "%.10g";
   std::ostringstream csv;
-  csv << "config,algo,seeds,unfinished,reward_mean,reward_std,cost_mean,cost_std,safe_rate_mean,"
+  csv << "config,algo,seeds,unfinished,reward_mean,reward_std,violation_mean,violation_std,safe_rate_mean,"
          "safe_rate_std,env_steps_mean,wall_time_mean_s,wall_time_total_s\n";
   for (const auto& g : report.groups) {
     csv << csv_field(g.label) << "," << csv_field(g.algo_id) << "," << g.runs.size() << ","
         << g.unfinished;
-    for (const SeedStat* stat : {&g.reward, &g.cost, &g.safe_rate}) {
+    for (const SeedStat* stat : {&g.reward, &g.violation, &g.safe_rate}) {
       csv << "," << format_number(stat->mean, kFull) << "," << format_number(stat->std, kFull);
     }
     csv << "," << format_number(g.env_steps.mean, kFull) << "," << format_number(g.wall_time.mean, kFull)
@@ -242,21 +243,22 @@ void write_report_files(const Report& report, const std::string& dir) {
   md << "# Report: " << dir << "\n\n"
      << "Final evaluation of each run (the last metrics row with eval/* figures), mean ± sample std "
         "(n − 1) over seeds; env steps and wall time are per run (mean).\n\n"
-     << "| configuration | seeds | eval reward | eval cost | eval safe rate | env steps | wall time (s) |\n"
+     << "| configuration | seeds | eval reward | eval violation | eval safe rate | env steps | wall time (s) |\n"
      << "|---|---|---|---|---|---|---|\n";
   for (const auto& g : report.groups) {
     md << "| " << g.label << " | " << g.runs.size();
     if (g.unfinished > 0) md << " (" << g.unfinished << " unfinished)";
-    md << " | " << mean_std(g.reward, "%.3f") << " | " << mean_std(g.cost, "%.3f") << " | "
+    md << " | " << mean_std(g.reward, "%.3f") << " | " << mean_std(g.violation, "%.3f") << " | "
        << mean_std(g.safe_rate, "%.3f") << " | " << format_number(g.env_steps.mean, "%.0f") << " | "
        << format_number(g.wall_time.mean, "%.1f") << " |\n";
   }
+  md << verdict_markdown(judge_paper_claims(report));
   md << "\n## Runs\n";
   for (const auto& g : report.groups) {
     md << "\n**" << g.label << "**\n\n";
     for (const auto& run : g.runs) {
       md << "- seed " << run.seed << ": `" << fs::relative(run.run_dir, dir).string() << "` — reward "
-         << format_number(run.reward, "%.3f") << ", cost " << format_number(run.cost, "%.3f")
+         << format_number(run.reward, "%.3f") << ", violation " << format_number(run.violation, "%.3f")
          << ", safe rate " << format_number(run.safe_rate, "%.3f") << " at iteration "
          << format_number(run.eval_iteration, "%.0f") << (run.finished ? "" : " (unfinished)") << "\n";
     }
@@ -279,7 +281,7 @@ void write_report_files(const Report& report, const std::string& dir) {
                       {"runs", runs},
                       {"seeds", seeds},
                       {"reward", stat_json(g.reward, values_of(g, [](const RunSummary& r) { return r.reward; }))},
-                      {"cost", stat_json(g.cost, values_of(g, [](const RunSummary& r) { return r.cost; }))},
+                      {"violation", stat_json(g.violation, values_of(g, [](const RunSummary& r) { return r.violation; }))},
                       {"safe_rate", stat_json(g.safe_rate,
                                               values_of(g, [](const RunSummary& r) { return r.safe_rate; }))}});
   }
@@ -290,7 +292,7 @@ void link_report_plots(const std::string& dir) {
   const std::string file = dir + "/report.md";
   core::write_file_atomic(file, core::read_file(file) +
                                     "\n## Plots\n\n![learning curves](curves.png)\n\n"
-                                    "![safe rate vs cost](safety_vs_cost.png)\n");
+                                    "![safe rate vs task cost](safety_vs_cost.png)\n");
 }
 
 std::string find_python(const std::string& python) {

@@ -24,7 +24,7 @@ struct RunSummary {
   int64_t seed = 0;
   bool finished = false;  // done.json present
   double eval_iteration = 0;  // the iteration of the final figures
-  double reward = 0, cost = 0, safe_rate = 0;
+  double reward = 0, violation = 0, safe_rate = 0;  // docs/glossary.md
   double env_steps = 0, wall_time = 0;
 };
 
@@ -39,7 +39,7 @@ struct ConfigGroup {
   std::string label;
   std::string algo_id;
   std::vector<RunSummary> runs;  // sorted by seed, then folder
-  SeedStat reward, cost, safe_rate, env_steps, wall_time;
+  SeedStat reward, violation, safe_rate, env_steps, wall_time;
   double wall_time_total = 0;
   int unfinished = 0;
 };
@@ -52,8 +52,9 @@ struct Report {
 // Finds and groups the runs under `dir`; throws core::Error when there is none.
 Report build_report(const std::string& dir);
 
-// Writes <dir>/report.md (the table and the runs of each row), <dir>/report.csv (columns config, algo,
-// seeds, unfinished, reward_mean, reward_std, cost_mean, cost_std, safe_rate_mean, safe_rate_std,
+// Writes <dir>/report.md (the table, the verdict on the paper's claims of report_verdict.h, and the
+// runs of each row), <dir>/report.csv (columns config, algo,
+// seeds, unfinished, reward_mean, reward_std, violation_mean, violation_std, safe_rate_mean, safe_rate_std,
 // env_steps_mean, wall_time_mean_s, wall_time_total_s; an empty std for one seed) and
 // <dir>/report.json (the same per group, with each seed's values and run folders; read by
 // tools/report_plots.py).

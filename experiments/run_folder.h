@@ -25,7 +25,7 @@ std::string checkpoint_dir(const std::string& run_dir, int64_t iteration);
 // one is complete), or nullopt.
 std::optional<int64_t> latest_checkpoint(const std::string& run_dir);
 
-// <run_dir>/done.json: {"iterations", "env_steps", "wall_time", "eval/reward", "eval/cost",
+// <run_dir>/done.json: {"iterations", "env_steps", "wall_time", "eval/reward", "eval/violation",
 // "eval/safe_rate", ...} of the final evaluation. train() writes it (atomically) as its very last
 // step and a resumed run removes it first, so a folder without it is unfinished: killed, failed or
 // still running (`smarl train --resume` completes it).

@@ -76,7 +76,7 @@ std::string final_figures(const std::string& run_dir) {
       const auto it = done.find(key);
       return it != done.end() && it->is_number() ? fixed(it->get<double>(), 4) : std::string("nan");
     };
-    return "reward " + figure("eval/reward") + ", cost " + figure("eval/cost") + ", safe rate " +
+    return "reward " + figure("eval/reward") + ", violation " + figure("eval/violation") + ", safe rate " +
            figure("eval/safe_rate");
   } catch (const core::Error&) {
     return "no final figures";

@@ -58,7 +58,7 @@ void truncate_metrics(const std::string& run_dir, int64_t from) {
 
 core::ProgressBar::Figures progress_figures(const core::MetricsRow& last_eval) {
   core::ProgressBar::Figures figures;
-  for (const char* key : {"eval/reward", "eval/cost", "eval/safe_rate"}) {
+  for (const char* key : {"eval/reward", "eval/violation", "eval/safe_rate"}) {
     if (last_eval.has(key)) figures.emplace_back(std::string(key).substr(5), last_eval.get(key));
   }
   return figures;
@@ -224,11 +224,11 @@ TrainResult train(const ExperimentSpec& spec, const Registries& registries,
       const auto collected =
           compute_episode_metrics(rollout.rewards.transpose(0, 1), rollout.costs.transpose(0, 1));
       // Over every rank's episodes (equal counts, so the mean of the ranks' means).
-      auto figures = torch::tensor({collected.reward, collected.cost, collected.safe_rate},
+      auto figures = torch::tensor({collected.reward, collected.violation, collected.safe_rate},
                                    torch::kFloat64);
       if (ranks) ranks->average({figures});
       row.set("rollout/reward", figures[0].item<double>())
-          .set("rollout/cost", figures[1].item<double>())
+          .set("rollout/violation", figures[1].item<double>())
           .set("rollout/safe_rate", figures[2].item<double>());
       torch::set_num_threads(threads);
       const core::Stopwatch update_clock;

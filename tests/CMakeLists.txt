@@ -3,7 +3,8 @@ include(GoogleTest)
 # One GoogleTest binary per library (DESIGN §2); tests/testing/ holds shared helpers.
 function(smarl_test_binary target)
   add_executable(${target} ${ARGN})
-  target_link_libraries(${target} PRIVATE GTest::gtest GTest::gmock GTest::gtest_main)
+  # smarl_test_paths (tests/experiments/CMakeLists.txt): tests/testing/test_paths.h's values.
+  target_link_libraries(${target} PRIVATE GTest::gtest GTest::gmock GTest::gtest_main smarl_test_paths)
   smarl_executable(${target})
   gtest_discover_tests(${target} TEST_PREFIX "${target}." DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600
                        WORKING_DIRECTORY ${CMAKE_BINARY_DIR})

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Learning curves of smarl runs: eval reward, cost and safe rate over env steps.
+"""Learning curves of smarl runs: eval reward, violation and safe rate over env steps (docs/glossary.md).
 
 Usage: tools/plot.py RUN_DIR [RUN_DIR ...] [-o OUT.png]
 Reads each run's metrics.jsonl (rows with eval/* figures) and writes one PNG with three panels;
@@ -17,7 +17,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 PANELS = [("eval/reward", "eval reward (sum over episode)"),
-          ("eval/cost", "eval cost (sum of max(h, 0))"),
+          ("eval/violation", "eval violation (sum over t of max(h, 0))"),
           ("eval/safe_rate", "eval safe rate")]
 
 

@@ -1,14 +1,15 @@
 #!/usr/bin/env python3
-"""Plots of a `smarl report`: learning curves and safe rate vs cost, one entry per configuration.
+"""Plots of a `smarl report`: learning curves and safe rate vs task cost, one entry per configuration.
 
 Usage: tools/report_plots.py DIR/report.json
 Reads the groups of report.json (written by `smarl report DIR`) and each run's metrics.jsonl, and
 writes into DIR:
-  curves.png          eval reward, cost and safe rate over env steps: per configuration the mean over
+  curves.png          eval reward, violation and safe rate over env steps: per configuration the mean over
                       its seeds, with a band of ± one sample std (n - 1) where two or more seeds have
                       that point
-  safety_vs_cost.png  final eval safe rate vs final eval cost, one marker per configuration at the
-                      mean over seeds, error bars ± one sample std
+  safety_vs_cost.png  final eval safe rate vs final eval task cost (the paper's cost: −reward),
+                      one marker per configuration at the mean over seeds, error bars ± one sample std
+Metric names: docs/glossary.md.
 Exits 4 (printing nothing) when matplotlib cannot be imported, so that `smarl report` can say so.
 """
 import json
@@ -25,7 +26,7 @@ except ImportError:
     sys.exit(4)
 
 PANELS = [("eval/reward", "eval reward (sum over episode)"),
-          ("eval/cost", "eval cost (sum of max(h, 0))"),
+          ("eval/violation", "eval violation (sum over t of max(h, 0))"),
           ("eval/safe_rate", "eval safe rate")]
 
 
@@ -105,11 +106,12 @@ def main():
             mean = value["mean"] if value["mean"] is not None else math.nan
             std = value["std"] if value["std"] is not None else 0.0
             return mean, std
-        cost, cost_std = stat("cost")
+        reward, reward_std = stat("reward")
+        task_cost = -reward  # the paper's x axis: the summed stage cost
         safe, safe_std = stat("safe_rate")
-        ax.errorbar(cost, safe, xerr=cost_std, yerr=safe_std, fmt="o", color=f"C{index % 10}",
+        ax.errorbar(task_cost, safe, xerr=reward_std, yerr=safe_std, fmt="o", color=f"C{index % 10}",
                     capsize=4, label=f'{group["label"]} (n={len(group["runs"])})')
-    ax.set_xlabel("final eval cost")
+    ax.set_xlabel("final eval task cost (-reward)")
     ax.set_ylabel("final eval safe rate")
     ax.set_ylim(-0.05, 1.05)
     ax.grid(alpha=0.3)

@@ -200,7 +200,7 @@ RenderScene ReverseTransportTask::render() const {
   }
   std::ostringstream left;
   left.precision(3);
-  left << "Cost: agent " << max_agent << ", obs " << max_obs << "  dist_goal "
+  left << "max h: agent " << max_agent << ", obs " << max_obs << "  dist_goal "
        << distance(s.goal, s.box);
   scene.text_top_left = left.str();
   scene.text_top_right = unsafe_agents_text(unsafe);

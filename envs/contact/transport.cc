@@ -242,7 +242,7 @@ RenderScene TransportTask::render() const {
   }
   std::ostringstream left;
   left.precision(3);
-  left << "Cost: agent " << max_agent << ", obs " << max_obs << "  dist_goal "
+  left << "max h: agent " << max_agent << ", obs " << max_obs << "  dist_goal "
        << distance(s.goal, s.box.position);
   scene.text_top_left = left.str();
   scene.text_top_right = unsafe_agents_text(unsafe);

@@ -213,7 +213,7 @@ RenderScene WheelTask::render() const {
   }
   std::ostringstream left;
   left.precision(3);
-  left << "Cost: agent " << max_agent << ", sector " << max_sector << "  dist_goal "
+  left << "max h: agent " << max_agent << ", sector " << max_sector << "  dist_goal "
        << angle_diff(s.angle, goal_) << "  omega " << s.angular_velocity;
   scene.text_top_left = left.str();
   scene.text_top_right = unsafe_agents_text(unsafe);

@@ -325,7 +325,7 @@ Frame LidarVecEnv::render_frame(int env_index) const {
   }
   std::ostringstream top_left;
   top_left.precision(3);
-  top_left << "Cost: agent " << max_agent_cost << ", obs " << max_obs_cost << "  step "
+  top_left << "max h: agent " << max_agent_cost << ", obs " << max_obs_cost << "  step "
            << env.steps;
   scene.text_top_left = top_left.str();
   scene.text_top_right = unsafe_agents_text(unsafe);

@@ -369,7 +369,7 @@ Frame MpeVecEnv::render_frame(int env_index) const {
   }
   std::ostringstream top_left;
   top_left.precision(3);
-  top_left << "Cost: agent " << max_cost[0] << ", obs " << max_cost[1];
+  top_left << "max h: agent " << max_cost[0] << ", obs " << max_cost[1];
   if (h == 3) top_left << ", conn " << max_cost[2];
   top_left << "  step " << env.steps;
   scene.text_top_left = top_left.str();

@@ -2,10 +2,14 @@ add_library(smarl_test_plugin MODULE ${CMAKE_SOURCE_DIR}/tests/testing/test_plug
 target_link_libraries(smarl_test_plugin PRIVATE smarl_experiments)
 smarl_target_settings(smarl_test_plugin)
 
-configure_file(${CMAKE_SOURCE_DIR}/tests/testing/test_paths.h.in
-               ${CMAKE_BINARY_DIR}/generated/tests/testing/test_paths.h.pre @ONLY)
-file(GENERATE OUTPUT ${CMAKE_BINARY_DIR}/generated/tests/testing/test_paths.h
-     INPUT ${CMAKE_BINARY_DIR}/generated/tests/testing/test_paths.h.pre)
+configure_file(${CMAKE_SOURCE_DIR}/tests/testing/test_paths.cc.in
+               ${CMAKE_BINARY_DIR}/generated/tests/testing/test_paths.cc.pre @ONLY)
+file(GENERATE OUTPUT ${CMAKE_BINARY_DIR}/generated/tests/testing/test_paths.cc
+     INPUT ${CMAKE_BINARY_DIR}/generated/tests/testing/test_paths.cc.pre)
+# The one object that knows this build's paths (tests/testing/test_paths.h).
+add_library(smarl_test_paths OBJECT ${CMAKE_BINARY_DIR}/generated/tests/testing/test_paths.cc)
+target_link_libraries(smarl_test_paths PRIVATE smarl_torch nlohmann_json::nlohmann_json Eigen3::Eigen)
+smarl_target_settings(smarl_test_paths)
 
 smarl_test_binary(smarl_experiments_tests
   all_algorithms_test.cc
@@ -17,6 +21,7 @@ smarl_test_binary(smarl_experiments_tests
   learning_test.cc
   plugin_test.cc
   report_test.cc
+  report_verdict_test.cc
   sweep_test.cc
   trainer_test.cc
 )

@@ -31,19 +31,23 @@ TEST(EpisodeMetrics, HandComputed) {
   EXPECT_DOUBLE_EQ(m.reward_max, 2.0);
   EXPECT_DOUBLE_EQ(m.reward_final, (-3.0 + 1.0) / 2);
   // Σ_t max_{i,c} max(h,0): episode 0 → 0, episode 1 → 0 + 0.6 + 0.7.
-  EXPECT_NEAR(m.cost, 1.3 / 2, 1e-6);
+  EXPECT_NEAR(m.violation, 1.3 / 2, 1e-6);
   // Trainer: only (e1, agent 1) has max h >= 1e-6.
   EXPECT_DOUBLE_EQ(m.unsafe_frac, 0.25);
   // test.py: (e0, agent 0) with h = 0 counts as unsafe too.
   EXPECT_DOUBLE_EQ(m.safe_rate, 0.5);
   EXPECT_DOUBLE_EQ(m.safe_rate_std, 0.5);
-  EXPECT_NEAR(m.max_cost, (0.0 + 0.7) / 2, 1e-6);
-  EXPECT_NEAR(m.max_cost_max, 0.7, 1e-6);
-  EXPECT_DOUBLE_EQ(m.max_cost_min, 0.0);
+  EXPECT_NEAR(m.max_h, (0.0 + 0.7) / 2, 1e-6);
+  EXPECT_NEAR(m.max_h_max, 0.7, 1e-6);
+  EXPECT_DOUBLE_EQ(m.max_h_min, 0.0);
   core::MetricsRow row;
   m.add_to(row, "eval/");
   EXPECT_DOUBLE_EQ(row.get("eval/safe_rate"), 0.5);
   EXPECT_DOUBLE_EQ(row.get("eval/reward"), -2.0);
+  EXPECT_NEAR(row.get("eval/violation"), 1.3 / 2, 1e-6);
+  EXPECT_NEAR(row.get("eval/max_h"), 0.35, 1e-6);
+  EXPECT_NEAR(row.get("eval/max_h_max"), 0.7, 1e-6);
+  EXPECT_FALSE(row.has("eval/cost"));  // one name per metric (docs/glossary.md)
 }
 
 }  // namespace

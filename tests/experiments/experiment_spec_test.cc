@@ -7,6 +7,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "algos/on_policy_config.h"
 #include "tests/testing/test_paths.h"
 
 namespace smarl::experiments {
@@ -112,6 +113,43 @@ TEST_F(ExperimentSpecTest, SweepObjectMergesSameIdAndReplacesOtherId) {
   EXPECT_THROW(expand_sweep(Json::parse(R"({"sweep": {"train.seed": 3}})")), ConfigError);
 }
 
+TEST_F(ExperimentSpecTest, RecipeKeysReachEveryAlgorithmAndCannotBeSetApart) {
+  const Json doc = Json::parse(R"({
+      "name": "r", "env": {"id": "PluginEnv"}, "algo": {"id": "a", "beta": 1},
+      "recipe": {"lr": 0.25, "layers": 3},
+      "sweep": {"algo": [{"beta": 2}, {"id": "b", "gamma": 4}], "recipe.lr": [0.5, 0.75]}})");
+  const auto runs = expand_sweep(doc);
+  ASSERT_EQ(runs.size(), 4u);
+  // Keys sorted: "algo" varies slowest, "recipe.lr" fastest.
+  EXPECT_EQ(runs[0]["algo"], Json::parse(R"({"id": "a", "beta": 2, "lr": 0.5, "layers": 3})"));
+  EXPECT_EQ(runs[1]["algo"], Json::parse(R"({"id": "a", "beta": 2, "lr": 0.75, "layers": 3})"));
+  EXPECT_EQ(runs[2]["algo"], Json::parse(R"({"id": "b", "gamma": 4, "lr": 0.5, "layers": 3})"));
+  EXPECT_EQ(runs[3]["algo"], Json::parse(R"({"id": "b", "gamma": 4, "lr": 0.75, "layers": 3})"));
+  for (const auto& run : runs) EXPECT_FALSE(run.contains("recipe"));
+  // The recipe reaches the parsed config, and the resolved document (no "recipe") parses back.
+  const auto spec = parse_experiment(Json::parse(R"({
+      "name": "r", "env": {"id": "PluginEnv"}, "algo": {"id": "plugin_algo"},
+      "recipe": {"lr": 0.25}})"),
+                                     registries_);
+  EXPECT_EQ(spec.algo_config["lr"], 0.25);
+  EXPECT_FALSE(spec.resolved().contains("recipe"));
+  EXPECT_EQ(parse_experiment(spec.resolved(), registries_).resolved(), spec.resolved());
+  // An algorithm that sets a recipe key itself is refused, naming the key.
+  const auto apart = error_of(R"({"name": "r", "env": {"id": "PluginEnv"},
+                                  "algo": {"id": "plugin_algo", "lr": 0.5}, "recipe": {"lr": 0.25}})");
+  EXPECT_EQ(apart.path(), "algo.lr");
+  EXPECT_THAT(apart.what(), HasSubstr("recipe key"));
+  EXPECT_EQ(error_of(R"({"name": "r", "env": {"id": "PluginEnv"}, "algo": {"id": "plugin_algo"},
+                         "sweep": {"algo": [{"id": "plugin_algo", "lr": 0.5}]},
+                         "recipe": {"lr": 0.25}})")
+                .path(),
+            "algo.lr");
+  EXPECT_EQ(error_of(R"({"name": "r", "env": {"id": "PluginEnv"}, "algo": {"id": "plugin_algo"},
+                         "recipe": [1]})")
+                .path(),
+            "recipe");
+}
+
 TEST(ExperimentFiles, ShippedExperimentsAreFoundByName) {
   for (const auto& name : list_experiments()) {
     EXPECT_EQ(name.rfind("base/", 0), std::string::npos) << name;
@@ -135,7 +173,7 @@ TEST(ExperimentFiles, ShippedExperimentsValidateAndEveryEnvHasAComparison) {
     ASSERT_NE(std::find(names.begin(), names.end(), name), names.end()) << name;
     const auto doc = core::read_json_with_extends(find_experiment_file(name));
     const auto runs = expand_sweep(doc);
-    ASSERT_EQ(runs.size(), 18u) << name;
+    ASSERT_EQ(runs.size(), 21u) << name;
     std::set<std::string> algos;
     for (const auto& run : runs) {
       EXPECT_EQ(run["env"]["id"], env);
@@ -145,6 +183,43 @@ TEST(ExperimentFiles, ShippedExperimentsValidateAndEveryEnvHasAComparison) {
     EXPECT_EQ(algos, (std::set<std::string>{"crpo", "dgppo", "hcbfcrpo", "informarl",
                                             "informarl_lagr"}));
   }
+}
+
+// The paper's claim is one hyperparameter set for every algorithm and env: every expansion of every
+// comparison, ablation and generalisation file, and quickstart, resolves to the same train.* values
+// (but the seed) and the same shared on-policy algo keys as base/recipe.json gives quickstart.
+TEST(ExperimentFiles, EveryComparisonAblationAndGeneralisationRunSharesOneRecipe) {
+  const Registries registries = make_builtin_registries();
+  const auto shared_keys = core::config_to_json(algos::OnPolicyConfig{});
+  auto shared_of = [&](const ExperimentSpec& spec) {
+    Json train = core::config_to_json(spec.train);
+    train.erase("seed");
+    Json algo = Json::object();
+    for (const auto& item : shared_keys.items()) algo[item.key()] = spec.algo_config.at(item.key());
+    return Json{{"train", train}, {"algo", algo}};
+  };
+  const Json want = shared_of(load_experiment(find_experiment_file("quickstart"), {}, registries));
+  // The recipe as base/recipe.json states it (a change of the file must show up here).
+  EXPECT_EQ(want["algo"]["use_rnn"], false);
+  EXPECT_EQ(want["algo"]["epoch_ppo"], 4);
+  EXPECT_EQ(want["algo"]["batch_size"], 1024);
+  EXPECT_EQ(want["train"]["iterations"], 500);
+  EXPECT_EQ(want["train"]["num_envs"], 32);
+  size_t checked = 0;
+  std::set<std::string> algos;
+  for (const auto& name : list_experiments()) {
+    const bool shares = name.rfind("compare/", 0) == 0 || name.rfind("ablations/", 0) == 0 ||
+                        name.rfind("generalise/", 0) == 0;
+    if (!shares) continue;
+    for (const auto& run : expand_sweep(core::read_json_with_extends(find_experiment_file(name)))) {
+      const auto spec = parse_experiment(run, registries);
+      EXPECT_EQ(shared_of(spec), want) << name << " " << run["algo"].dump();
+      algos.insert(spec.algo_id);
+      ++checked;
+    }
+  }
+  EXPECT_EQ(algos, (std::set<std::string>{"crpo", "dgppo", "hcbfcrpo", "informarl", "informarl_lagr"}));
+  EXPECT_GE(checked, 13u * 21u);
 }
 
 }  // namespace

@@ -26,7 +26,7 @@ struct FixtureRun {
   std::string folder;
   Json algo;
   int seed;
-  double reward, cost, safe_rate;  // the final evaluation
+  double reward, violation, safe_rate;  // the final evaluation
   bool done = true;
 };
 
@@ -66,10 +66,10 @@ class ReportTest : public ::testing::Test {
     core::write_file_atomic((folder / "resolved_config.json").string(), config(run.algo, run.seed).dump(2));
     std::ostringstream rows;
     rows << Json{{"iteration", 0}, {"env_steps", 0}, {"wall_time", 0.5}, {"eval/reward", -99},
-                 {"eval/cost", 99}, {"eval/safe_rate", 0}}.dump() << "\n";
+                 {"eval/violation", 99}, {"eval/safe_rate", 0}}.dump() << "\n";
     rows << Json{{"iteration", 1}, {"env_steps", 100}, {"wall_time", 1.0}, {"policy/loss", 0.1}}.dump() << "\n";
     rows << Json{{"iteration", 2}, {"env_steps", 200}, {"wall_time", 2.0 + offset},
-                 {"eval/reward", run.reward}, {"eval/cost", run.cost}, {"eval/safe_rate", run.safe_rate}}.dump()
+                 {"eval/reward", run.reward}, {"eval/violation", run.violation}, {"eval/safe_rate", run.safe_rate}}.dump()
          << "\n";
     if (!run.done) {
       rows << Json{{"iteration", 3}, {"env_steps", 300}, {"wall_time", 10.0}, {"policy/loss", 0.2}}.dump() << "\n";
@@ -113,7 +113,7 @@ TEST_F(ReportTest, TableHasOneRowPerConfigurationWithMeanAndStdOverSeeds) {
   const auto csv = read_csv((dir_ / "report.csv").string());
   ASSERT_EQ(csv.size(), 4u);
   EXPECT_EQ(csv[0], (std::vector<std::string>{"config", "algo", "seeds", "unfinished", "reward_mean",
-                                              "reward_std", "cost_mean", "cost_std", "safe_rate_mean",
+                                              "reward_std", "violation_mean", "violation_std", "safe_rate_mean",
                                               "safe_rate_std", "env_steps_mean", "wall_time_mean_s",
                                               "wall_time_total_s"}));
   // Rows sorted by label; lr is equal everywhere and train.seed/runs_dir/num_threads are ignored.
@@ -157,9 +157,13 @@ TEST_F(ReportTest, TableHasOneRowPerConfigurationWithMeanAndStdOverSeeds) {
                             "0.750 ± 0.250 | 233 | 5.0 |"));
   EXPECT_THAT(md, HasSubstr("| dgppo | 1 | -5.000 | 0.250 | 0.875 | 200 | 7.0 |"));
   EXPECT_THAT(md, HasSubstr("dgppo/seed9_fresh"));
+  // The verdict (experiments/report_verdict.h): the safest baseline is informarl 1.0 (1.0 ± 0).
+  EXPECT_THAT(md, HasSubstr("### LidarSpread\n\n- safety: **fails** — DGPPO 0.875 (one seed) against the "
+                            "safest baseline, informarl cost_weight=1.0, 1.000 ± 0.000: less safe by 0.125 > σ 0.000"));
+  EXPECT_THAT(md, HasSubstr("- performance: **not judged** — no unconstrained InforMARL"));
   const auto json = core::read_json_file((dir_ / "report.json").string());
   EXPECT_EQ(json["groups"][1]["runs"], Json::parse(R"(["informarl/seed0_a", "informarl/seed1_a", "informarl/seed2_a"])"));
-  EXPECT_EQ(json["groups"][1]["cost"]["values"], Json::parse("[1.0, 2.0, 6.0]"));
+  EXPECT_EQ(json["groups"][1]["violation"]["values"], Json::parse("[1.0, 2.0, 6.0]"));
 }
 
 TEST_F(ReportTest, LabelsNameOtherDifferingKeysByTheirPath) {

@@ -32,7 +32,8 @@ void print_result(const std::string& env_id, const experiments::EvalRunResult& r
               static_cast<long long>(r.checkpoint), r.num_agents, episodes,
               stochastic ? ", stochastic" : "");
   std::printf("reward: %.4f, min/max reward: %.4f/%.4f\n", m.reward, m.reward_min, m.reward_max);
-  std::printf("cost: %.4f, min/max cost: %.4f/%.4f\n", m.max_cost, m.max_cost_min, m.max_cost_max);
+  std::printf("max_h: %.4f, min/max max_h: %.4f/%.4f\n", m.max_h, m.max_h_min, m.max_h_max);
+  std::printf("violation: %.4f\n", m.violation);
   std::printf("safe rate: %.2f%% +- %.2f%%\n", 100 * m.safe_rate, 100 * m.safe_rate_std);
   std::printf("wrote %s\n", r.json_path.c_str());
   for (const auto& video : r.video_paths) std::printf("wrote %s\n", video.c_str());
@@ -93,12 +94,12 @@ Command add_eval_command(CLI::App& root) {
             }
             if (results.size() > 1) {
               std::printf("\n%8s %10s %10s %10s %10s %10s\n", "agents", "area_size", "obstacles",
-                          "reward", "cost", "safe_rate");
+                          "reward", "max_h", "safe_rate");
               for (const auto& r : results) {
                 const auto& m = r.eval.metrics;
                 std::printf("%8d %10s %10s %10.4f %10.4f %10.4f\n", r.num_agents,
                             env_value(r.env_config, "area_size").c_str(),
-                            env_value(r.env_config, "num_obstacles").c_str(), m.reward, m.max_cost,
+                            env_value(r.env_config, "num_obstacles").c_str(), m.reward, m.max_h,
                             m.safe_rate);
               }
             }

@@ -44,8 +44,8 @@ std::vector<std::string> rank_command(const TrainCommandOptions& options,
 }
 
 void print_eval(const char* label, const experiments::EpisodeMetrics& m) {
-  std::printf("%s: reward %.4f (min %.4f, max %.4f), cost %.4f, safe rate %.4f\n", label, m.reward,
-              m.reward_min, m.reward_max, m.cost, m.safe_rate);
+  std::printf("%s: reward %.4f (min %.4f, max %.4f), violation %.4f, safe rate %.4f\n", label, m.reward,
+              m.reward_min, m.reward_max, m.violation, m.safe_rate);
 }
 }  // namespace
 
