@@ -20,6 +20,8 @@ option(SMARL_USE_CCACHE "Compile through ccache when it is installed (docs/build
 # base_dir makes the command lines relative to the build folder (so the clone's path drops out of
 # the hash); the precompiled header needs pch_defines and time_macros, and include_file_mtime /
 # include_file_ctime because the .gch is always newer than the compile that starts right after it.
+# inode_cache: a hit re-hashes every header it lists (LibTorch's thousands and the 650 MB .gch),
+# 3.7 s per compile; with the inode cache each file is hashed once per build, and a hit takes 0.02 s.
 if(SMARL_USE_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
   find_program(SMARL_CCACHE_PROGRAM ccache)
   if(SMARL_CCACHE_PROGRAM)
@@ -36,7 +38,7 @@ if(SMARL_USE_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
     set(CMAKE_CXX_COMPILER_LAUNCHER
         ${CMAKE_COMMAND} -E env "CCACHE_BASEDIR=${smarl_ccache_base}"
         "CCACHE_SLOPPINESS=pch_defines,time_macros,include_file_mtime,include_file_ctime"
-        ${SMARL_CCACHE_PROGRAM})
+        CCACHE_INODECACHE=true ${SMARL_CCACHE_PROGRAM})
     message(STATUS "smarl: compiling through ${SMARL_CCACHE_PROGRAM} (base_dir ${smarl_ccache_base})")
   endif()
 endif()
