@@ -1,12 +1,14 @@
 include(GoogleTest)
 
 # One GoogleTest binary per library (DESIGN §2); tests/testing/ holds shared helpers.
+# A test is stopped after 120 s: the slowest one takes about 30 s here (tools/test.sh lists the
+# slowest), so a hung test fails in minutes instead of holding CI.
 function(smarl_test_binary target)
   add_executable(${target} ${ARGN})
   # smarl_test_paths (tests/experiments/CMakeLists.txt): tests/testing/test_paths.h's values.
   target_link_libraries(${target} PRIVATE GTest::gtest GTest::gmock GTest::gtest_main smarl_test_paths)
   smarl_executable(${target})
-  gtest_discover_tests(${target} TEST_PREFIX "${target}." DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600
+  gtest_discover_tests(${target} TEST_PREFIX "${target}." DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120
                        WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
 endfunction()
 
