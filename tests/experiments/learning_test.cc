@@ -23,15 +23,16 @@ TEST(Learning, DgppoSteersASingleLidarAgentToItsGoal) {
   fs::remove_all(root);
   const Registries registries = make_builtin_registries();
   // epoch_ppo 4 and gae_lambda 1: the configuration measured to learn on CPU-sized batches
-  // (README, "Status of the main job"); with the reference's 1 epoch and λ = 0.95 the value bootstraps are
-  // too poor after a few dozen updates and the policy drifts instead.
+  // (docs/research-notes.md); with the reference's 1 epoch and λ = 0.95 the value bootstraps are
+  // too poor after a few dozen updates and the policy drifts instead. One thread: alone it takes
+  // 12 s with one thread or two, but two threads beside ctest's other process took 29-34 s.
   core::Json doc = core::Json::parse(R"({
     "name": "learning",
     "env": {"id": "LidarTarget", "num_agents": 1, "num_obstacles": 0},
     "algo": {"id": "dgppo", "batch_size": 2048, "rnn_step": 16, "epoch_ppo": 4,
              "gae_lambda": 1.0},
     "train": {"iterations": 20, "num_envs": 16, "eval_every": 20, "eval_episodes": 16,
-              "save_every": 20, "seed": 0, "num_threads": 2}})");
+              "save_every": 20, "seed": 0, "num_threads": 1}})");
   doc["train"]["runs_dir"] = root.string();
   std::ostringstream log;
   const auto result =
