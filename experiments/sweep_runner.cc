@@ -169,7 +169,15 @@ SweepPlan plan_sweep(const std::string& file, const SweepOptions& options,
         throw core::ConfigError(path, "--set " + assignment + " would override the sweep axis " +
                                           path + " in every run; change the sweep block instead");
       }
-      for (auto& expansion : expansions) core::apply_override(expansion, assignment);
+      // An expansion's recipe is already merged into its algo (experiment_spec.h), so a recipe
+      // key is set there; the whole recipe at once has no single place to go.
+      if (path == "recipe") {
+        throw core::ConfigError("recipe", "--set recipe=... on a sweep: set its keys one at a time "
+                                          "(--set recipe.KEY=VALUE)");
+      }
+      const std::string again =
+          path.rfind("recipe.", 0) == 0 ? "algo" + assignment.substr(6) : assignment;
+      for (auto& expansion : expansions) core::apply_override(expansion, again);
     }
     const int cores = options.cores > 0 ? options.cores : core::usable_cores();
     const int total = static_cast<int>(expansions.size());

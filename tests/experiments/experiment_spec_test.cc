@@ -222,5 +222,27 @@ TEST(ExperimentFiles, EveryComparisonAblationAndGeneralisationRunSharesOneRecipe
   EXPECT_GE(checked, 13u * 21u);
 }
 
+// `--set recipe.KEY=VALUE` on a sweep reaches every run, over a "recipe" axis too (the command line
+// wins over the sweep's values), while `--set algo.KEY` on a recipe key is refused.
+TEST(ExperimentFiles, RecipeOverridesReachEveryRunOfASweep) {
+  const Registries registries = make_builtin_registries();
+  SweepOptions options;
+  options.overrides = {"recipe.lr_actor=0.0001"};
+  const auto compare = plan_sweep(find_experiment_file("compare/LidarSpread"), options, registries);
+  ASSERT_EQ(compare.runs.size(), 21u);
+  for (const auto& run : compare.runs) EXPECT_EQ(run.spec.algo_config["lr_actor"], 1e-4) << run.label;
+  options.overrides = {"recipe.batch_size=2048"};
+  const auto scan = plan_sweep(find_experiment_file("scan/recipe_LidarSpread"), options, registries);
+  ASSERT_EQ(scan.runs.size(), 21u);
+  for (const auto& run : scan.runs) EXPECT_EQ(run.spec.algo_config["batch_size"], 2048) << run.label;
+  options.overrides = {"algo.lr_actor=0.0001"};
+  try {
+    plan_sweep(find_experiment_file("compare/LidarSpread"), options, registries);
+    ADD_FAILURE() << "no error for --set algo.lr_actor";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.path(), "algo.lr_actor");
+  }
+}
+
 }  // namespace
 }  // namespace smarl::experiments
