@@ -102,7 +102,7 @@ Json ExperimentSpec::resolved() const {
   return doc;
 }
 
-std::vector<Json> expand_sweep(const Json& doc) {
+std::vector<Json> expand_sweep_axes(const Json& doc) {
   Json base = doc;
   Json sweep = Json::object();
   if (auto it = base.find("sweep"); it != base.end()) {
@@ -129,6 +129,11 @@ std::vector<Json> expand_sweep(const Json& doc) {
     }
     runs = std::move(next);
   }
+  return runs;
+}
+
+std::vector<Json> expand_sweep(const Json& doc) {
+  std::vector<Json> runs = expand_sweep_axes(doc);
   for (auto& run : runs) apply_recipe(run);
   return runs;
 }

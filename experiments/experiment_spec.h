@@ -44,6 +44,9 @@ ExperimentSpec load_experiment(const std::string& file, const std::vector<std::s
 // there, in which case it replaces it (so {"id": "informarl"} does not inherit DGPPO's keys). A doc
 // without a sweep expands to itself. Each expansion then has its "recipe" merged into "algo".
 std::vector<core::Json> expand_sweep(const core::Json& doc);
+// The same runs with their "recipe" block still apart (parse_experiment merges it), so that
+// `smarl sweep` can apply --set recipe.KEY=... to every run after its axes.
+std::vector<core::Json> expand_sweep_axes(const core::Json& doc);
 
 // Where experiment names are looked up: $SMARL_EXPERIMENTS_DIR, else ./experiments if it exists,
 // else the source tree's experiments/ folder.

@@ -158,7 +158,7 @@ SweepPlan plan_sweep(const std::string& file, const SweepOptions& options,
     Json doc = core::read_json_with_extends(file);
     for (const auto& assignment : options.overrides) core::apply_override(doc, assignment);
     const ExperimentSpec first = parse_experiment(doc, registries);  // validates every expansion
-    std::vector<Json> expansions = expand_sweep(doc);
+    std::vector<Json> expansions = expand_sweep_axes(doc);
     // The command line wins over the sweep's values too: an object axis (e.g. "algo": [{...}])
     // replaces the whole object, so the overrides are applied again to every expansion. One on
     // an axis itself would make every run the same: an error.
@@ -169,15 +169,7 @@ SweepPlan plan_sweep(const std::string& file, const SweepOptions& options,
         throw core::ConfigError(path, "--set " + assignment + " would override the sweep axis " +
                                           path + " in every run; change the sweep block instead");
       }
-      // An expansion's recipe is already merged into its algo (experiment_spec.h), so a recipe
-      // key is set there; the whole recipe at once has no single place to go.
-      if (path == "recipe") {
-        throw core::ConfigError("recipe", "--set recipe=... on a sweep: set its keys one at a time "
-                                          "(--set recipe.KEY=VALUE)");
-      }
-      const std::string again =
-          path.rfind("recipe.", 0) == 0 ? "algo" + assignment.substr(6) : assignment;
-      for (auto& expansion : expansions) core::apply_override(expansion, again);
+      for (auto& expansion : expansions) core::apply_override(expansion, assignment);
     }
     const int cores = options.cores > 0 ? options.cores : core::usable_cores();
     const int total = static_cast<int>(expansions.size());
