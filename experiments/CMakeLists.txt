@@ -5,6 +5,7 @@ add_library(smarl_experiments
   evaluate_run.cc
   experiment_spec.cc
   local_ranks.cc
+  op_profile.cc
   rank_sync.cc
   registries.cc
   report.cc

@@ -16,8 +16,10 @@
 #include "core/thread_pool.h"
 #include "core/timer.h"
 #include "experiments/evaluate.h"
+#include "experiments/op_profile.h"
 #include "experiments/rank_sync.h"
 #include "experiments/run_folder.h"
+#include "models/flop_counter.h"
 
 namespace smarl::experiments {
 
@@ -114,9 +116,9 @@ TrainResult train(const ExperimentSpec& spec, const Registries& registries,
                                           envs::EnvBuildOptions{spec.train.eval_episodes, threads})
                          : nullptr;
   const auto env_spec = train_env->spec();
-  algos::AlgoContext context{env_spec, spec.train.iterations,
-                             static_cast<uint64_t>(spec.train.seed), device, spec.train.num_envs,
-                             ranks};
+  algos::AlgoContext context{
+      env_spec, spec.train.iterations, static_cast<uint64_t>(spec.train.seed),
+      device,   spec.train.num_envs,   ranks};
   auto algorithm = algo_entry.make(spec.algo_config, context);
 
   TrainResult result;
@@ -139,8 +141,8 @@ TrainResult train(const ExperimentSpec& spec, const Registries& registries,
   if (ranks) {
     // A fresh run on one rank and a resumed one on another, or ranks that saw different
     // checkpoints, would run different numbers of iterations.
-    const std::string how = (options.resume_dir.empty() ? "fresh|" : "resumed|") +
-                            std::to_string(start);
+    const std::string how =
+        (options.resume_dir.empty() ? "fresh|" : "resumed|") + std::to_string(start);
     stop_unless_ranks_agree(*ranks, core::fnv1a(how), "start (fresh or resumed, and the iteration)",
                             "every rank must get the same --resume RUN and see its checkpoints");
   }
@@ -179,6 +181,7 @@ TrainResult train(const ExperimentSpec& spec, const Registries& registries,
   const int64_t steps_per_iteration = int64_t{spec.train.num_envs} * env_spec.max_steps * world;
   core::MetricsRow last_eval;
   core::MetricsRow final_row;
+  OpProfile op_profile;
 
   for (int64_t it = start; it <= spec.train.iterations; ++it) {
     const bool last = it == spec.train.iterations;
@@ -217,6 +220,9 @@ TrainResult train(const ExperimentSpec& spec, const Registries& registries,
         seeds[b] = core::derive_seed(seed, "train_env",
                                      static_cast<uint64_t>(it) * num_envs * world + global);
       }
+      const bool profiled = !options.profile_ops_file.empty() && it > start;
+      if (profiled) op_profile.start();
+      const double flop_before = models::counted_flop();
       const core::Stopwatch collect_clock;
       const auto rollout = algorithm->collect(*train_env, seeds);
       const double collect_s = collect_clock.seconds();
@@ -233,7 +239,12 @@ TrainResult train(const ExperimentSpec& spec, const Registries& registries,
       torch::set_num_threads(threads);
       const core::Stopwatch update_clock;
       const auto update = algorithm->update(rollout, it, *train_env);
-      row.set("time/collect", collect_s).set("time/update", update_clock.seconds());
+      const double update_s = update_clock.seconds();
+      row.set("time/collect", collect_s).set("time/update", update_s);
+      if (profiled) op_profile.stop();
+      // The networks' work this iteration (models/flop_counter.h) and its rate over the loop.
+      const double gflop = (models::counted_flop() - flop_before) * 1e-9;
+      row.set("compute/gflop", gflop).set("compute/gflops", gflop / (collect_s + update_s));
       // Each rank's losses are of its own minibatches: the row logs their mean over the ranks.
       const auto logged = ranks ? average_over_ranks(update, *ranks) : update;
       for (const auto& [key, value] : logged.items()) row.set(key, value);
@@ -253,6 +264,9 @@ TrainResult train(const ExperimentSpec& spec, const Registries& registries,
         << std::flush;
   }
   if (!writer) return result;
+  if (!options.profile_ops_file.empty()) {
+    core::write_file_atomic(options.profile_ops_file, op_profile.table().dump(2) + "\n");
+  }
   core::Json done = {{"iterations", spec.train.iterations}};
   for (const auto& [key, value] : final_row.items()) {
     if (key == "env_steps" || key == "wall_time" || key.rfind("eval/", 0) == 0) done[key] = value;
@@ -269,7 +283,8 @@ TrainResult train(const ExperimentSpec& spec, const Registries& registries,
       }
     }
   }
-  for (const auto& [key, sum] : timed) done["mean_" + key.substr(5) + "_s"] = sum.first / sum.second;
+  for (const auto& [key, sum] : timed)
+    done["mean_" + key.substr(5) + "_s"] = sum.first / sum.second;
   if (final_row.get("wall_time") > 0) {
     done["env_steps_per_s"] = final_row.get("env_steps") / final_row.get("wall_time");
   }

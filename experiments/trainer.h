@@ -28,6 +28,10 @@ struct TrainOptions {
   std::string resume_dir;  // continue this run folder instead of creating one
   bool show_progress = true;
   std::shared_ptr<core::Communicator> communicator = nullptr;  // data-parallel ranks, or null
+  // When set, LibTorch's profiler records every training iteration but the first (collect and
+  // update; not evaluations or checkpoints) and rank 0 writes the op table (OpProfile::table)
+  // to this JSON file at the end.
+  std::string profile_ops_file;
 };
 
 struct TrainResult {

@@ -1,16 +1,20 @@
 add_library(smarl_models
   agent_value_net.cc
   attention_aggregation.cc
+  flop_counter.cc
+  gather_rows.cc
   global_value_net.cc
   gnn.cc
   graph_transformer.cc
   gru_cell.cc
   init.cc
+  layer_norm.cc
   lstm_cell.cc
   masked_softmax.cc
   mlp.cc
   policy.cc
   rnn.cc
+  slot_attention.cc
   tanh_normal.cc
 )
 target_link_libraries(smarl_models PUBLIC smarl_core)

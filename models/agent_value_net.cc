@@ -1,6 +1,7 @@
 #include "models/agent_value_net.h"
 
 #include "core/errors.h"
+#include "models/flop_counter.h"
 #include "models/init.h"
 
 namespace smarl::models {
@@ -19,6 +20,7 @@ AgentValueNetImpl::AgentValueNetImpl(const AgentValueConfig& config, const Graph
 }
 
 torch::Tensor AgentValueNetImpl::embed(const core::GraphBatch& graph) {
+  count_network_pass(graph.num_envs(), macs(graph.shape()));
   auto x = gnn_(graph);  // [G,N,64]
   if (config_.use_global_info) {
     x = torch::cat({x, x.mean(1, /*keepdim=*/true).expand_as(x)}, -1);

@@ -1,6 +1,7 @@
 #include "models/global_value_net.h"
 
 #include "core/errors.h"
+#include "models/flop_counter.h"
 #include "models/init.h"
 
 namespace smarl::models {
@@ -16,6 +17,7 @@ GlobalValueNetImpl::GlobalValueNetImpl(const GlobalValueConfig& config, const Gr
 }
 
 torch::Tensor GlobalValueNetImpl::embed(const core::GraphBatch& graph) {
+  count_network_pass(graph.num_envs(), macs(graph.shape()));
   return head_(gnn_(graph).mean(1, /*keepdim=*/true));
 }
 

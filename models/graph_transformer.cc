@@ -3,8 +3,9 @@
 #include <cmath>
 
 #include "core/errors.h"
+#include "models/gather_rows.h"
 #include "models/init.h"
-#include "models/masked_softmax.h"
+#include "models/slot_attention.h"
 
 namespace smarl::models {
 
@@ -13,7 +14,7 @@ torch::Tensor gather_senders(const torch::Tensor& x, const torch::Tensor& sender
   const int64_t N = senders.size(1), K = senders.size(2);
   const auto offsets = torch::arange(B, senders.options()).mul_(V).view({B, 1, 1});
   const auto rows = (senders + offsets).view({-1});
-  return x.reshape({B * V, F}).index_select(0, rows).view({B, N, K, F});
+  return gather_rows(x.reshape({B * V, F}), rows).view({B, N, K, F});
 }
 
 GraphTransformerLayerImpl::GraphTransformerLayerImpl(int64_t input_dim, int64_t edge_dim,
@@ -40,53 +41,49 @@ GraphTransformerLayerImpl::GraphTransformerLayerImpl(int64_t input_dim, int64_t 
 GraphTransformerLayerImpl::Attention GraphTransformerLayerImpl::attend(
     const torch::Tensor& x, const core::GraphBatch& graph) {
   const int64_t B = x.size(0), N = graph.num_agents(), K = graph.num_slots();
-  const int64_t H = heads_, d = out_dim_, F = input_dim_;
+  const int64_t H = heads_, d = out_dim_, F = input_dim_, E = edge_dim_;
   SMARL_CHECK(x.dim() == 3 && x.size(2) == input_dim_,
               "GraphTransformer expects x [B,V," << input_dim_ << "], got " << x.sizes());
-  const auto senders = gather_senders(x, graph.senders);  // [B,N,K,F]
-  const auto key_kernel = key_value->weight.narrow(0, 0, H * d).view({H, d, F});
-  // q'_h = K_hᵀ q_h, per head one [B·N,d] x [d,F] product: [H,B·N,F], then [B·N,H,F].
-  const auto query_inputs =
+  const auto senders = gather_senders(x, graph.senders).view({B * N, K, F});
+  // q'_h = K_hᵀ q_h / sqrt(d), per head one [B·N,d] x [d,F] product: [H,B·N,F], then [B·N,H,F].
+  const auto key_kernel = key_value->weight.narrow(0, 0, H * d).view({H, d, F}) *
+                          (1.0 / std::sqrt(static_cast<double>(d)));
+  const auto queries =
       torch::bmm(query(x.narrow(1, 0, N)).view({B * N, H, d}).transpose(0, 1), key_kernel)
           .transpose(0, 1);
-  // logits [B·N,H,K] = q' x_sᵀ, softmax over the slots (the last axis).
-  const auto logits =
-      torch::bmm(query_inputs, senders.reshape({B * N, K, F}).transpose(1, 2)).view({B, N, H, K}) *
-      (1.0 / std::sqrt(static_cast<double>(d)));
-  return {masked_softmax(logits, graph.mask.unsqueeze(2), 3), senders};
+  // pooled [B·N,H,F+E+1] = [Σ_k α x_s | Σ_k α e | Σ_k α], α the masked softmax of q'·x_s.
+  const auto attended = slot_attention(queries, senders, graph.edges.reshape({B * N, K, E}),
+                                       graph.mask.reshape({B * N, K}));
+  return {attended.alpha, attended.pooled};
 }
 
 torch::Tensor GraphTransformerLayerImpl::attention(const torch::Tensor& x,
                                                    const core::GraphBatch& graph) {
-  return attend(x, graph).alpha.permute({0, 1, 3, 2}).contiguous();  // [B,N,K,H]
+  const int64_t B = x.size(0), N = graph.num_agents(), K = graph.num_slots();
+  return attend(x, graph).alpha.view({B, N, heads_, K}).permute({0, 1, 3, 2}).contiguous();
 }
 
 torch::Tensor GraphTransformerLayerImpl::forward(const torch::Tensor& x,
                                                  const core::GraphBatch& graph, bool agents_only) {
-  const int64_t B = x.size(0), V = x.size(1), N = graph.num_agents(), K = graph.num_slots();
+  const int64_t B = x.size(0), N = graph.num_agents();
   const int64_t H = heads_, d = out_dim_, F = input_dim_, E = edge_dim_;
-  const auto [alpha, senders] = attend(x, graph);
-  const auto alpha_t = alpha.view({B * N, H, K});
-  // Σ_k α x_s [B·N,H,F], Σ_k α e [B·N,H,E], Σ_k α [B·N,H].
-  const auto pooled_inputs = torch::bmm(alpha_t, senders.reshape({B * N, K, F}));
-  const auto pooled_edges = torch::bmm(alpha_t, graph.edges.reshape({B * N, K, E}));
-  const auto alpha_sum = alpha_t.sum(-1);
-  // Per-head kernels as [H·F, d] (value) and [H·E, d] (edge), so that one product sums the heads.
-  const auto value_kernel = key_value->weight.narrow(0, H * d, H * d)
-                                .view({H, d, F})
-                                .permute({0, 2, 1})
-                                .reshape({H * F, d});
-  const auto edge_kernel = edge->weight.view({H, d, E}).permute({0, 2, 1}).reshape({H * E, d});
-  const auto value_bias = key_value->bias.narrow(0, H * d, H * d).view({H, d});
-  const auto message = (torch::mm(pooled_inputs.reshape({B * N, H * F}), value_kernel) +
-                        torch::mm(pooled_edges.reshape({B * N, H * E}), edge_kernel) +
-                        torch::mm(alpha_sum, value_bias))
-                           .view({B, N, d}) *
-                       (1.0 / static_cast<double>(H));
+  const auto pooled = attend(x, graph).pooled;  // [B·N,H,F+E+1]
+  // Per head the rows [V_hᵀ; W_e,hᵀ; b_v,h] of [F+E+1, d], stacked over the heads and divided by
+  // H, so that one product projects and averages the heads.
+  const auto value_kernel = key_value->weight.narrow(0, H * d, H * d).view({H, d, F});
+  const auto edge_kernel = edge->weight.view({H, d, E});
+  const auto value_bias = key_value->bias.narrow(0, H * d, H * d).view({H, d, 1});
+  const auto kernel = torch::cat({value_kernel, edge_kernel, value_bias}, 2)
+                          .permute({0, 2, 1})
+                          .reshape({H * (F + E + 1), d}) *
+                      (1.0 / static_cast<double>(H));
+  const auto message = torch::mm(pooled.view({B * N, H * (F + E + 1)}), kernel).view({B, N, d});
   if (agents_only) return torch::relu(update(x.narrow(1, 0, N)) + message);
-  // Only the first N rows receive a message: pad it with zero rows for the other V-N nodes.
-  const auto padded = torch::constant_pad_nd(message, {0, 0, 0, V - N});
-  return torch::relu(update(x) + padded);
+  // Only the first N rows receive a message: added in place to the update's agent rows (its
+  // product's backward needs x and W, not the output), then ReLU in place, without a padded copy.
+  auto out = update(x);
+  out.narrow(1, 0, N).add_(message);
+  return torch::relu_(out);
 }
 
 int64_t GraphTransformerLayerImpl::macs(const core::GraphShape& s, bool agents_only) const {

@@ -15,7 +15,8 @@
 // <q_h, b_k,h> to every slot of a head, which the softmax removes), and the message is projected
 // after the sum over slots: m_i = mean_h (V_h Σ_k α x_{s_k} + b_v,h Σ_k α + W_e,h Σ_k α e_k).
 // The same function as the per-slot form up to float rounding, with F (7 or 32) instead of
-// 2·heads·d (192 or 384) values per slot; q is computed for the N agents only.
+// 2·heads·d (192 or 384) values per slot; q is computed for the N agents only. The logits, the
+// masked softmax and the three sums over slots are one fused op (models/slot_attention.h).
 #pragma once
 
 #include <cstdint>
@@ -55,8 +56,8 @@ class GraphTransformerLayerImpl : public torch::nn::Module {
 
  private:
   struct Attention {
-    torch::Tensor alpha;    // [B,N,H,K]
-    torch::Tensor senders;  // [B,N,K,F] the senders' input rows x_s
+    torch::Tensor alpha;   // [B·N,H,K]
+    torch::Tensor pooled;  // [B·N,H,F+E+1]: Σ_k α x_s, Σ_k α e, Σ_k α per head
   };
   Attention attend(const torch::Tensor& x, const core::GraphBatch& graph);
 

@@ -19,9 +19,7 @@ MlpImpl::MlpImpl(int64_t input_dim, const MlpConfig& config)
     init_orthogonal(dense, last ? config.scale_final : 1.0);
     dense_.push_back(dense);
     if (!last || config.act_final) {
-      norm_.push_back(
-          register_module("norm" + std::to_string(i),
-                          torch::nn::LayerNorm(torch::nn::LayerNormOptions({out}).eps(1e-6))));
+      norm_.push_back(register_module("norm" + std::to_string(i), LayerNorm(out, 1e-6)));
     }
     in = out;
   }

@@ -9,6 +9,7 @@
 #include <torch/torch.h>
 
 #include "core/config.h"
+#include "models/layer_norm.h"
 
 namespace smarl::models {
 
@@ -38,7 +39,7 @@ class MlpImpl : public torch::nn::Module {
 
  private:
   std::vector<torch::nn::Linear> dense_;
-  std::vector<torch::nn::LayerNorm> norm_;  // one per Dense that is followed by an activation
+  std::vector<LayerNorm> norm_;  // one per Dense that is followed by an activation
   int64_t input_dim_;
   int64_t output_dim_;
 };

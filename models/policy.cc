@@ -4,6 +4,7 @@
 
 #include "core/errors.h"
 #include "core/rng.h"
+#include "models/flop_counter.h"
 #include "models/init.h"
 #include "models/tanh_normal.h"
 
@@ -38,6 +39,8 @@ TanhGaussianPolicyImpl::TanhGaussianPolicyImpl(const PolicyConfig& config, const
 }
 
 torch::Tensor TanhGaussianPolicyImpl::embed(const core::GraphBatch& graph) {
+  // One stream's pass per graph (embed_both sends both streams as 2B graphs).
+  count_network_pass(graph.num_envs(), macs(graph.shape()) / (config_.equivariant ? 2 : 1));
   return head_(gnn_(graph));
 }
 

@@ -4,6 +4,7 @@
 #include <signal.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -116,8 +117,10 @@ class DataParallel : public ::testing::Test {
   std::pair<testing::Outcome, testing::Outcome> two_ranks(const std::string& args,
                                                           const std::string& extra1 = "",
                                                           const std::string& env = "") {
-    const std::string common = env + (env.empty() ? "" : " ") + "WORLD_SIZE=2 MASTER_ADDR=127.0.0.1 MASTER_PORT=" +
-                               std::to_string(free_port()) + " GLOO_SOCKET_IFNAME=lo SMARL_DIST_TIMEOUT_S=60";
+    const std::string common =
+        env + (env.empty() ? "" : " ") +
+        "WORLD_SIZE=2 MASTER_ADDR=127.0.0.1 MASTER_PORT=" + std::to_string(free_port()) +
+        " GLOO_SOCKET_IFNAME=lo SMARL_DIST_TIMEOUT_S=60";
     testing::Outcome rank0, rank1;
     std::thread other([&] { rank1 = testing::run_smarl(args + extra1, "RANK=1 " + common); });
     rank0 = testing::run_smarl(args, "RANK=0 " + common);
@@ -153,7 +156,7 @@ TEST_F(DataParallel, TwoRanksTrainOneRunWithEqualNetworksAndEveryRanksSteps) {
   EXPECT_THAT(rank0.output, HasSubstr("rank 0 of 2: 2 envs; run folder: "));
   EXPECT_THAT(rank1.output, HasSubstr("rank 1 of 2: 2 envs; rank 0 writes the run folder"));
   EXPECT_THAT(rank1.output, HasSubstr("rank 1 of 2: networks equal rank 0's after 3 iterations"));
-  EXPECT_THAT(rank0.output, HasSubstr("train 3/3 it"));  // plain progress lines (no terminal)
+  EXPECT_THAT(rank0.output, HasSubstr("train 3/3 it"));    // plain progress lines (no terminal)
   EXPECT_THAT(rank1.output, Not(HasSubstr("train 3/3")));  // only rank 0 shows progress
   const auto folders = run_folders();
   ASSERT_EQ(folders.size(), 1u);  // rank 1 wrote nothing
@@ -199,8 +202,8 @@ TEST_F(DataParallel, BothRanksResumeAKilledRunFromItsLastCheckpoint) {
 }
 
 TEST_F(DataParallel, ARankWithAnotherConfigurationStopsEveryRankBeforeTraining) {
-  const auto [rank0, rank1] = two_ranks("train " + file_ + " --no-progress",
-                                        " --set algo.lr_actor=0.003");
+  const auto [rank0, rank1] =
+      two_ranks("train " + file_ + " --no-progress", " --set algo.lr_actor=0.003");
   EXPECT_EQ(rank0.exit_code, 2) << rank0.output;
   EXPECT_EQ(rank1.exit_code, 2) << rank1.output;
   EXPECT_THAT(rank1.output, HasSubstr("rank 1 of 2 (torchrun): joining the group at 127.0.0.1:"));
@@ -216,8 +219,9 @@ TEST_F(DataParallel, ARankResumingWhileAnotherStartsAfreshStopsEveryRank) {
   auto [first0, first1] = two_ranks("train " + file_ + " --no-progress");
   ASSERT_EQ(first0.exit_code, 0) << first0.output;
   const std::string run = run_folders().at(0);
-  const std::string common = "WORLD_SIZE=2 MASTER_ADDR=127.0.0.1 MASTER_PORT=" +
-                             std::to_string(free_port()) + " GLOO_SOCKET_IFNAME=lo SMARL_DIST_TIMEOUT_S=60";
+  const std::string common =
+      "WORLD_SIZE=2 MASTER_ADDR=127.0.0.1 MASTER_PORT=" + std::to_string(free_port()) +
+      " GLOO_SOCKET_IFNAME=lo SMARL_DIST_TIMEOUT_S=60";
   testing::Outcome rank0, rank1;
   std::thread other([&] {
     rank1 = testing::run_smarl("train --no-progress --resume " + run, "RANK=1 " + common);
@@ -228,25 +232,28 @@ TEST_F(DataParallel, ARankResumingWhileAnotherStartsAfreshStopsEveryRank) {
   EXPECT_EQ(rank1.exit_code, 2) << rank1.output;
   EXPECT_THAT(rank1.output, HasSubstr("rank 1: its start (fresh or resumed, and the iteration) "
                                       "differs from rank 0's"));
-  EXPECT_THAT(rank0.output, HasSubstr("rank 0: 1 rank(s) started with another start (fresh or "
-                                      "resumed, and the iteration) than rank 0's; every rank stops"));
+  EXPECT_THAT(rank0.output,
+              HasSubstr("rank 0: 1 rank(s) started with another start (fresh or "
+                        "resumed, and the iteration) than rank 0's; every rank stops"));
   EXPECT_EQ(run_folders().size(), 1u);  // rank 0 created no second run folder
 }
 
 TEST_F(DataParallel, InconsistentLaunchVariablesFailWithOneLine) {
   const auto out = testing::run_smarl("train " + file_, "RANK=0 WORLD_SIZE=2");
   EXPECT_EQ(out.exit_code, 2);
-  EXPECT_EQ(out.output, "smarl: error: MASTER_ADDR: not set: 2 ranks need the address of rank "
-                        "0's host\n");
+  EXPECT_EQ(out.output,
+            "smarl: error: MASTER_ADDR: not set: 2 ranks need the address of rank "
+            "0's host\n");
 }
 
 TEST_F(DataParallel, NprocStartsTheRanksItselfAndTrainsAsAManualLaunchDoes) {
-  const auto launched = testing::run_smarl("train " + file_ + " --no-progress --nproc 2",
-                                           "SMARL_DIST_TIMEOUT_S=60");
+  const auto launched =
+      testing::run_smarl("train " + file_ + " --no-progress --nproc 2", "SMARL_DIST_TIMEOUT_S=60");
   ASSERT_EQ(launched.exit_code, 0) << launched.output;
   EXPECT_THAT(launched.output, HasSubstr("smarl: starting 2 ranks of one run on 127.0.0.1:"));
   EXPECT_THAT(launched.output, HasSubstr("smarl: rank 1: pid "));
-  EXPECT_THAT(launched.output, HasSubstr("rank 1 of 2: networks equal rank 0's after 3 iterations"));
+  EXPECT_THAT(launched.output,
+              HasSubstr("rank 1 of 2: networks equal rank 0's after 3 iterations"));
   const auto folders = run_folders();
   ASSERT_EQ(folders.size(), 1u);
   const auto rows = core::read_jsonl_metrics(folders[0] + "/metrics.jsonl");
@@ -269,7 +276,8 @@ TEST_F(DataParallel, NprocStopsTheOtherRanksWhenOneDies) {
   // Rank 0 would wait 300 s for a dead rank 1; the launcher stops it at once.
   const auto started = std::chrono::steady_clock::now();
   RunningCommand launcher("env SMARL_DIST_TIMEOUT_S=300 " + std::string(testing::kSmarlBinary) +
-                          " train " + file_ + " --no-progress --nproc 2 --set train.iterations=400");
+                          " train " + file_ +
+                          " --no-progress --nproc 2 --set train.iterations=400");
   const pid_t rank1 = pid_in(launcher.read_until("smarl: rank 1: pid "));
   ASSERT_GT(rank1, 0) << launcher.output();
   ::kill(rank1, SIGKILL);
@@ -285,7 +293,8 @@ TEST_F(DataParallel, NprocPassesATerminateSignalOnToEveryRank) {
   // that missed it would wait 300 s for the others.
   const auto started = std::chrono::steady_clock::now();
   RunningCommand launcher("env SMARL_DIST_TIMEOUT_S=300 " + std::string(testing::kSmarlBinary) +
-                          " train " + file_ + " --no-progress --nproc 2 --set train.iterations=400");
+                          " train " + file_ +
+                          " --no-progress --nproc 2 --set train.iterations=400");
   const pid_t rank0 = pid_in(launcher.read_until("smarl: rank 0: pid "));
   const pid_t rank1 = pid_in(launcher.read_until("smarl: rank 1: pid "));
   ASSERT_GT(rank1, 0) << launcher.output();
@@ -301,7 +310,8 @@ TEST_F(DataParallel, NprocPassesATerminateSignalOnToEveryRank) {
 
 TEST_F(DataParallel, NprocPinsEachRankToItsShareOfTheCpus) {
   RunningCommand launcher("env SMARL_DIST_TIMEOUT_S=300 " + std::string(testing::kSmarlBinary) +
-                          " train " + file_ + " --no-progress --nproc 2 --set train.iterations=400");
+                          " train " + file_ +
+                          " --no-progress --nproc 2 --set train.iterations=400");
   const pid_t rank0 = pid_in(launcher.read_until("smarl: rank 0: pid "));
   const pid_t rank1 = pid_in(launcher.read_until("smarl: rank 1: pid "));
   ASSERT_GT(rank1, 0) << launcher.output();
@@ -321,7 +331,8 @@ TEST(StartChild, TheChildStartsWithNoSignalBlockedAndKeepsTheIgnoredOnes) {
   sigemptyset(&term);
   sigaddset(&term, SIGTERM);
   ::pthread_sigmask(SIG_BLOCK, &term, &before);
-  struct sigaction ignore {}, previous {};
+  struct sigaction ignore {
+  }, previous{};
   ignore.sa_handler = SIG_IGN;
   ::sigaction(SIGHUP, &ignore, &previous);
   ChildSpec child;
@@ -338,7 +349,7 @@ TEST(StartChild, TheChildStartsWithNoSignalBlockedAndKeepsTheIgnoredOnes) {
     if (line.rfind("SigIgn:", 0) == 0) ignored = line.substr(7);
   }
   fs::remove_all(dir);
-  EXPECT_EQ(std::stoull(blocked, nullptr, 16), 0u);                  // SIGTERM unblocked
+  EXPECT_EQ(std::stoull(blocked, nullptr, 16), 0u);                           // SIGTERM unblocked
   EXPECT_NE(std::stoull(ignored, nullptr, 16) & (1ull << (SIGHUP - 1)), 0u);  // still ignored
 }
 
@@ -351,21 +362,24 @@ TEST(SmarlCommand, PassesEveryPluginInOrderBeforeTheSubcommand) {
 TEST_F(DataParallel, NprocRefusesTooFewRanksAndAProcessThatIsAlreadyARank) {
   const auto zero = testing::run_smarl("train " + file_ + " --nproc 0");
   EXPECT_EQ(zero.exit_code, 2);
-  EXPECT_EQ(zero.output, "smarl: error: --nproc: 0: needs at least 2 ranks (1 is a plain `smarl "
-                         "train`)\n");
+  EXPECT_EQ(zero.output,
+            "smarl: error: --nproc: 0: needs at least 2 ranks (1 is a plain `smarl "
+            "train`)\n");
   const auto nested = testing::run_smarl("train " + file_ + " --nproc 2",
                                          "RANK=1 WORLD_SIZE=2 MASTER_ADDR=127.0.0.1 MASTER_PORT=1");
   EXPECT_EQ(nested.exit_code, 2);
-  EXPECT_EQ(nested.output, "smarl: error: --nproc: this process is already rank 1 of 2 (torchrun "
-                           "variables); start one process per rank, or --nproc without them\n");
+  EXPECT_EQ(nested.output,
+            "smarl: error: --nproc: this process is already rank 1 of 2 (torchrun "
+            "variables); start one process per rank, or --nproc without them\n");
   EXPECT_TRUE(run_folders().empty());
 }
 
 TEST_F(DataParallel, BenchTrainReportsEachCasesLoopThroughputAndLeavesNoRunBehind) {
   const fs::path scratch = dir_ / "tmp";
   fs::create_directories(scratch);
-  const auto out = testing::run_smarl("bench train " + file_ + " --iterations 2 --nproc 1 --nproc 2",
-                                      "SMARL_DIST_TIMEOUT_S=60 TMPDIR=" + scratch.string());
+  const auto out =
+      testing::run_smarl("bench train " + file_ + " --iterations 2 --nproc 1 --nproc 2",
+                         "SMARL_DIST_TIMEOUT_S=60 TMPDIR=" + scratch.string());
   ASSERT_EQ(out.exit_code, 0) << out.output;
   EXPECT_THAT(out.output, HasSubstr("bench train: case 2/2: 2 rank(s), BLAS threads as set, 2 "
                                     "iterations\n"));
@@ -399,15 +413,51 @@ TEST_F(DataParallel, BenchTrainReportsEachCasesLoopThroughputAndLeavesNoRunBehin
     }
     EXPECT_LE(parts, row.at("mean_update_s").get<double>());
     EXPECT_FALSE(phase.contains("time/eval"));
-    EXPECT_DOUBLE_EQ(row.at("env_steps_per_s_ratio").get<double>(),
-                     row.at("env_steps_per_s").get<double>() /
-                         rows[0].at("env_steps_per_s").get<double>());
+    EXPECT_DOUBLE_EQ(
+        row.at("env_steps_per_s_ratio").get<double>(),
+        row.at("env_steps_per_s").get<double>() / rows[0].at("env_steps_per_s").get<double>());
+  }
+  // Each rank runs the same networks on as many graphs: twice the FLOP per iteration with two.
+  const double gflop = rows[0].at("gflop_per_iteration").get<double>();
+  EXPECT_GT(gflop, 0.0);
+  EXPECT_DOUBLE_EQ(rows[1].at("gflop_per_iteration").get<double>(), 2.0 * gflop);
+  const auto json = core::Json::parse(out.output.substr(json_at + 1));
+  const double roofline = std::max(json.at("matmul_gflops_1_thread").at("n=256").get<double>(),
+                                   json.at("matmul_gflops_1_thread").at("n=1024").get<double>());
+  for (int i = 0; i < 2; ++i) {
+    const double gflops =
+        rows[i].at("gflop_per_iteration").get<double>() / rows[i].at("iteration_s").get<double>();
+    EXPECT_DOUBLE_EQ(rows[i].at("gflops").get<double>(), gflops);
+    EXPECT_DOUBLE_EQ(rows[i].at("gflops_per_rank_over_matmul").get<double>(),
+                     gflops / (i + 1) / roofline);
   }
   EXPECT_TRUE(run_folders().empty());  // the cases trained in a temporary folder
   EXPECT_TRUE(fs::is_empty(scratch));  // its temporary folder is gone
   const auto missing = testing::run_smarl("bench train no_such_experiment --iterations 1");
   EXPECT_EQ(missing.exit_code, 2);
   EXPECT_THAT(missing.output, HasSubstr("no_such_experiment"));
+}
+
+TEST_F(DataParallel, BenchTrainProfileListsTheCostliestOpsBySelfTime) {
+  const auto out = testing::run_smarl("bench train " + file_ + " --iterations 3 --profile 4");
+  ASSERT_EQ(out.exit_code, 0) << out.output;
+  const auto json_at = out.output.find("\n{");
+  ASSERT_NE(json_at, std::string::npos) << out.output;
+  const auto profile =
+      core::Json::parse(out.output.substr(json_at + 1)).at("results").at(0).at("op_profile");
+  const auto& ops = profile.at("ops");
+  ASSERT_EQ(ops.size(), 4u);
+  double shares = 0.0;
+  for (size_t i = 0; i < ops.size(); ++i) {
+    EXPECT_GT(ops[i].at("calls").get<int64_t>(), 0);
+    EXPECT_GE(ops[i].at("total_s").get<double>(), ops[i].at("self_s").get<double>());
+    EXPECT_DOUBLE_EQ(ops[i].at("self_share").get<double>(),
+                     ops[i].at("self_s").get<double>() / profile.at("profiled_s").get<double>());
+    if (i > 0) EXPECT_LE(ops[i].at("self_s").get<double>(), ops[i - 1].at("self_s").get<double>());
+    shares += ops[i].at("self_share").get<double>();
+  }
+  EXPECT_LE(shares, 1.0 + 1e-12);
+  EXPECT_TRUE(run_folders().empty());
 }
 
 TEST(AverageOverRanks, EveryRankLogsTheMeanOfItsFiguresAndTheSameKeysAreRequired) {
@@ -438,8 +488,9 @@ TEST(AverageOverRanks, EveryRankLogsTheMeanOfItsFiguresAndTheSameKeysAreRequired
       errors[ranks->rank()] = e.what();
     }
   });
-  EXPECT_EQ(errors[1], "rank 1: its set of logged update keys differs from rank 0's (every rank "
-                       "must run the same algorithm and binary)");
+  EXPECT_EQ(errors[1],
+            "rank 1: its set of logged update keys differs from rank 0's (every rank "
+            "must run the same algorithm and binary)");
   EXPECT_THAT(errors[0], HasSubstr("rank 0: 1 rank(s) started with another set of logged update "
                                    "keys than rank 0's; every rank stops"));
 }

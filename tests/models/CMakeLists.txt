@@ -1,7 +1,10 @@
 smarl_test_binary(smarl_models_tests
+  gather_rows_test.cc
   graph_layers_test.cc
+  layer_norm_test.cc
   networks_test.cc
   policy_test.cc
   rnn_test.cc
+  slot_attention_test.cc
 )
 target_link_libraries(smarl_models_tests PRIVATE smarl_models)

@@ -4,6 +4,7 @@
 
 #include "core/rng.h"
 #include "models/agent_value_net.h"
+#include "models/flop_counter.h"
 #include "models/global_value_net.h"
 #include "models/policy.h"
 #include "tests/models/test_graphs.h"
@@ -68,8 +69,33 @@ TEST(Networks, MacCountsByHand) {
   EXPECT_EQ(GlobalValueNet(GlobalValueConfig{}, kLidar)->macs(shape),
             16826 + 73014 + 8192 + 24576 + 64);
   // GT 7->64 (last, W 192): 3·7·192 + 3·192·7 + 42·3·7 + 42·3·12 + 3·3·12·64 + 3·7·64 = 18,714.
-  EXPECT_EQ(AgentValueNet(AgentValueConfig{}, kLidar, 2)->macs(shape),
-            18714 + 24576 + 73728 + 384);
+  EXPECT_EQ(AgentValueNet(AgentValueConfig{}, kLidar, 2)->macs(shape), 18714 + 24576 + 73728 + 384);
+}
+
+// Each network pass adds its graphs x MACs per graph (the counts above) x 2 FLOP, x 3 when
+// autograd records it (forward and backward).
+TEST(Networks, FlopCounterCountsEveryPassFromTheNetworksMacs) {
+  const int64_t B = 5;
+  const auto graph = random_graph(lidar_spread_shape(B), torch::kFloat32);
+  PolicyConfig actor;
+  actor.rnn = no_rnn();
+  TanhGaussianPolicy policy(actor, PolicyDims{kLidar, 2});
+  GlobalValueConfig critic;
+  critic.rnn = no_rnn();
+  GlobalValueNet vl(critic, kLidar);
+  const double actor_macs = 16826 + 73014 + 24576 + 13056;
+  const double vl_macs = 16826 + 73014 + 8192 + 64;
+  auto generator = core::make_torch_generator(1);
+  const auto state = policy->initial_state(B, 3, torch::kFloat32);
+  double before = counted_flop();
+  {
+    torch::NoGradGuard no_grad;
+    policy->sample(graph, state, generator);
+  }
+  EXPECT_EQ(counted_flop() - before, 2.0 * B * actor_macs);
+  before = counted_flop();
+  vl->forward(graph, vl->initial_state(B, torch::kFloat32)).value.sum().backward();
+  EXPECT_EQ(counted_flop() - before, 3.0 * 2.0 * B * vl_macs);
 }
 
 core::GraphBatch sequence_graphs(int64_t steps, int64_t envs, torch::Dtype dtype) {

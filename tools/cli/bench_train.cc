@@ -7,7 +7,10 @@
 // (iteration 0 left out as warm-up when there are more) and done.json: env steps per second of the
 // loop (the steps of one iteration, over every rank, divided by the mean collect + update
 // seconds), iterations per second, the phases, the BLAS threads the run had, and the ratio of both
-// rates to the first case's.
+// rates to the first case's; the networks' GFLOP per iteration (models/flop_counter.h) and the
+// loop's GFLOP/s, per rank as a share of the 1-thread matmul GFLOP/s measured after the cases.
+// --profile N adds each case's N costliest ops (experiments/op_profile.h; profiled runs are slower,
+// so their timings are not the unprofiled loop's).
 #include <unistd.h>
 
 #include <algorithm>
@@ -25,6 +28,7 @@
 #include "core/thread_pool.h"
 #include "experiments/child_process.h"
 #include "experiments/experiment_spec.h"
+#include "tools/bench/bench_runner.h"
 #include "tools/cli/command.h"
 
 namespace smarl::cli {
@@ -39,6 +43,7 @@ struct TrainBenchOptions {
   int iterations = 8;
   std::vector<int> nproc = {1};
   std::vector<int> blas_threads = {0};
+  int profile_top = 0;
 };
 
 // Removes the folder when the benchmark ends, also by an error.
@@ -57,7 +62,8 @@ fs::path find_run(const fs::path& runs_dir) {
   throw core::Error(runs_dir.string() + ": the run wrote no done.json");
 }
 
-// The mean of each time/* key over the training rows, without the first when there are more.
+// The mean of each time/* key (and of compute/gflop) over the training rows, without the first when
+// there are more.
 std::map<std::string, double> mean_phases(const fs::path& run) {
   std::vector<core::MetricsRow> rows;
   for (auto& row : core::read_jsonl_metrics((run / "metrics.jsonl").string())) {
@@ -72,7 +78,8 @@ std::map<std::string, double> mean_phases(const fs::path& run) {
     const std::string& key = item.first;
     const bool every_row = std::all_of(rows.begin() + first, rows.end(),
                                        [&](const core::MetricsRow& r) { return r.has(key); });
-    if (key.rfind("time/", 0) != 0 || key == "time/eval" || !every_row) continue;
+    const bool timed = key.rfind("time/", 0) == 0 && key != "time/eval";
+    if (!(timed || key == "compute/gflop") || !every_row) continue;
     double sum = 0.0;
     for (size_t i = first; i < rows.size(); ++i) sum += rows[i].get(key);
     means[key] = sum / static_cast<double>(rows.size() - first);
@@ -85,8 +92,9 @@ std::map<std::string, double> mean_phases(const fs::path& run) {
 Command add_bench_train(CLI::App& bench, const std::vector<std::string>* plugins) {
   auto options = std::make_shared<TrainBenchOptions>();
   CLI::App* app = bench.add_subcommand(
-      "train", "Training-loop env steps/s and iterations/s of an experiment, per --nproc and "
-               "--blas-threads");
+      "train",
+      "Training-loop env steps/s and iterations/s of an experiment, per --nproc and "
+      "--blas-threads");
   app->add_option("experiment", options->experiment, "Experiment name or file")->required();
   app->add_option("--set", options->overrides, "Override a value: key.path=value (repeatable)");
   app->add_option("--iterations", options->iterations, "Training iterations per case")
@@ -96,6 +104,9 @@ Command add_bench_train(CLI::App& bench, const std::vector<std::string>* plugins
   app->add_option("--blas-threads", options->blas_threads,
                   "OPENBLAS_NUM_THREADS per run, 0: as set (smarl's default 1) (repeatable)")
       ->check(CLI::Range(0, 1024));
+  app->add_option("--profile", options->profile_top,
+                  "Add each case's N costliest ops by self time (LibTorch's profiler; 0: none)")
+      ->check(CLI::Range(0, 100000));
   return {app, [options, plugins](Registries& registries) {
             // A bad file or --set fails here, once, before any case runs.
             const std::string file = experiments::find_experiment_file(options->experiment);
@@ -110,12 +121,14 @@ Command add_bench_train(CLI::App& bench, const std::vector<std::string>* plugins
             const size_t cases = options->nproc.size() * options->blas_threads.size();
             for (const int nproc : options->nproc) {
               for (const int blas : options->blas_threads) {
-                const std::string name = "nproc" + std::to_string(nproc) + "_blas" + std::to_string(blas);
+                const std::string name =
+                    "nproc" + std::to_string(nproc) + "_blas" + std::to_string(blas);
                 const fs::path runs_dir = scratch.path / name;
                 experiments::ChildSpec child;
                 child.argv =
                     experiments::smarl_command(experiments::current_executable("smarl"), *plugins);
-                for (const std::string& arg : {std::string("train"), file, std::string("--no-progress")}) {
+                for (const std::string& arg :
+                     {std::string("train"), file, std::string("--no-progress")}) {
                   child.argv.push_back(arg);
                 }
                 std::vector<std::string> sets = options->overrides;
@@ -130,6 +143,11 @@ Command add_bench_train(CLI::App& bench, const std::vector<std::string>* plugins
                 if (nproc > 1) {
                   child.argv.push_back("--nproc");
                   child.argv.push_back(std::to_string(nproc));
+                }
+                const fs::path profile_file = scratch.path / (name + ".ops.json");
+                if (options->profile_top > 0) {
+                  child.argv.push_back("--profile-ops");
+                  child.argv.push_back(profile_file.string());
                 }
                 if (blas > 0) child.env.emplace_back("OPENBLAS_NUM_THREADS", std::to_string(blas));
                 // A case is its own run (or its own --nproc group), never a rank of the caller's.
@@ -169,9 +187,25 @@ Command add_bench_train(CLI::App& bench, const std::vector<std::string>* plugins
                   row["mean_det_rollout_s"] = phases.at("time/det_rollout");
                 }
                 nlohmann::json mean_phase_s = nlohmann::json::object();
-                for (const auto& [key, seconds] : phases) mean_phase_s[key] = seconds;
+                for (const auto& [key, seconds] : phases) {
+                  if (key.rfind("time/", 0) == 0) mean_phase_s[key] = seconds;
+                }
                 row["mean_phase_s"] = mean_phase_s;
+                if (options->profile_top > 0) {
+                  auto ops = core::Json::parse(core::read_file(profile_file.string()));
+                  auto& list = ops.at("ops");
+                  if (list.size() > static_cast<size_t>(options->profile_top)) {
+                    list.erase(list.begin() + options->profile_top, list.end());
+                  }
+                  row["op_profile"] = ops;
+                }
                 row["env_steps_per_s"] = row["env_steps_per_iteration"].get<double>() / iteration_s;
+                if (phases.count("compute/gflop")) {
+                  // Rank 0's networks' FLOP (models/flop_counter.h); every rank does as much.
+                  const double gflop = phases.at("compute/gflop") * nproc;
+                  row["gflop_per_iteration"] = gflop;
+                  row["gflops"] = gflop / iteration_s;
+                }
                 rows.push_back(row);
               }
             }
@@ -181,8 +215,25 @@ Command add_bench_train(CLI::App& bench, const std::vector<std::string>* plugins
               row["iterations_per_s_ratio"] =
                   row["iterations_per_s"].get<double>() / rows[0]["iterations_per_s"].get<double>();
             }
+            // The machine's roofline, measured on one thread after the cases (which ran alone).
+            torch::set_num_threads(1);
+            nlohmann::json matmul = nlohmann::json::object();
+            double roofline = 0.0;
+            for (int n : {256, 1024}) {
+              const double gflops = bench::measure_matmul_gflops(n, 0.5);
+              matmul["n=" + std::to_string(n)] = gflops;
+              roofline = std::max(roofline, gflops);
+            }
+            for (auto& row : rows) {
+              if (row.contains("gflops")) {
+                // Per rank: the ranks share the iteration's work and each has a core.
+                row["gflops_per_rank_over_matmul"] =
+                    row["gflops"].get<double>() / row["nproc"].get<int>() / roofline;
+              }
+            }
             std::cout << nlohmann::json{{"benchmark", "train"},
                                         {"experiment", file},
+                                        {"matmul_gflops_1_thread", matmul},
                                         {"overrides", options->overrides},
                                         {"usable_cpus", core::usable_cores()},
                                         {"results", rows}}

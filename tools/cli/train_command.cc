@@ -23,6 +23,7 @@ struct TrainCommandOptions {
   std::string resume;
   bool no_progress = false;
   int nproc = 1;
+  std::string profile_ops;
 };
 
 // What every rank of `--nproc` runs: this binary with the same plugins and train arguments.
@@ -40,6 +41,10 @@ std::vector<std::string> rank_command(const TrainCommandOptions& options,
     argv.push_back(options.resume);
   }
   if (options.no_progress) argv.push_back("--no-progress");
+  if (!options.profile_ops.empty()) {
+    argv.push_back("--profile-ops");
+    argv.push_back(options.profile_ops);
+  }
   return argv;
 }
 
@@ -58,6 +63,8 @@ Command add_train_command(CLI::App& root, const std::vector<std::string>* plugin
   app->add_flag("--no-progress", options->no_progress, "Plain periodic lines even on a terminal");
   app->add_option("--nproc", options->nproc,
                   "Train data-parallel as N processes on this machine, each on its share of the CPUs");
+  app->add_option("--profile-ops", options->profile_ops,
+                  "Write LibTorch's op profile of every iteration but the first to this JSON file");
   return {app, [options, plugins](Registries& registries) {
             experiments::ExperimentSpec spec;
             if (!options->resume.empty()) {
@@ -83,6 +90,7 @@ Command add_train_command(CLI::App& root, const std::vector<std::string>* plugin
             experiments::TrainOptions train_options;
             train_options.resume_dir = options->resume;
             train_options.show_progress = !options->no_progress;
+            train_options.profile_ops_file = options->profile_ops;
             const auto launch = core::read_launch_info([](const char* name) { return std::getenv(name); });
             if (launch.world_size > 1) {
               std::cout << "rank " << launch.rank << " of " << launch.world_size << " ("

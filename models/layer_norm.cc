@@ -1,0 +1,148 @@
+#include "models/layer_norm.h"
+
+#include <cmath>
+#include <vector>
+
+#include <ATen/Parallel.h>
+
+#include "core/errors.h"
+
+namespace smarl::models {
+
+namespace {
+
+using torch::autograd::AutogradContext;
+using torch::autograd::variable_list;
+
+// Rows per block of the parameter gradients' partial sums (and per parallel task).
+constexpr int64_t kBlockRows = 256;
+
+template <typename T>
+void normalize_rows(const T* x, const T* gamma, const T* beta, T* y, T* mean, T* rstd, int64_t W,
+                    double eps, int64_t begin, int64_t end) {
+  for (int64_t r = begin; r < end; ++r) {
+    const T* xr = x + r * W;
+    T* yr = y + r * W;
+    T sum = T(0);
+    for (int64_t i = 0; i < W; ++i) sum += xr[i];
+    const T mu = sum / static_cast<T>(W);
+    T squares = T(0);
+    for (int64_t i = 0; i < W; ++i) squares += (xr[i] - mu) * (xr[i] - mu);
+    const T inv = T(1) / std::sqrt(squares / static_cast<T>(W) + static_cast<T>(eps));
+    for (int64_t i = 0; i < W; ++i) yr[i] = (xr[i] - mu) * inv * gamma[i] + beta[i];
+    mean[r] = mu;
+    rstd[r] = inv;
+  }
+}
+
+// One block of rows: ∂x of its rows, and its partial sums of ∂γ and ∂β.
+template <typename T>
+void normalize_rows_backward(const T* g, const T* x, const T* gamma, const T* mean, const T* rstd,
+                             T* gx, T* partial_gamma, T* partial_beta, int64_t W, int64_t begin,
+                             int64_t end) {
+  std::fill(partial_gamma, partial_gamma + W, T(0));
+  std::fill(partial_beta, partial_beta + W, T(0));
+  for (int64_t r = begin; r < end; ++r) {
+    const T* gr = g + r * W;
+    const T* xr = x + r * W;
+    T* gxr = gx + r * W;
+    const T mu = mean[r], inv = rstd[r];
+    T sum_a = T(0), sum_ax = T(0);
+    for (int64_t i = 0; i < W; ++i) {
+      const T xhat = (xr[i] - mu) * inv;
+      const T a = gr[i] * gamma[i];
+      sum_a += a;
+      sum_ax += a * xhat;
+      partial_gamma[i] += gr[i] * xhat;
+      partial_beta[i] += gr[i];
+    }
+    const T mean_a = sum_a / static_cast<T>(W), mean_ax = sum_ax / static_cast<T>(W);
+    for (int64_t i = 0; i < W; ++i) {
+      const T xhat = (xr[i] - mu) * inv;
+      gxr[i] = inv * (gr[i] * gamma[i] - mean_a - xhat * mean_ax);
+    }
+  }
+}
+
+class LayerNormFunction : public torch::autograd::Function<LayerNormFunction> {
+ public:
+  static variable_list forward(AutogradContext* ctx, const torch::Tensor& input,
+                               const torch::Tensor& weight, const torch::Tensor& bias, double eps) {
+    const int64_t W = input.size(-1);
+    const auto x = input.contiguous().view({-1, W});
+    const auto gamma = weight.contiguous(), beta = bias.contiguous();
+    const int64_t R = x.size(0);
+    auto y = torch::empty_like(x);
+    auto mean = torch::empty({R}, x.options()), rstd = torch::empty({R}, x.options());
+    AT_DISPATCH_FLOATING_TYPES(x.scalar_type(), "layer_norm", [&] {
+      const scalar_t *xp = x.data_ptr<scalar_t>(), *gp = gamma.data_ptr<scalar_t>(),
+                     *bp = beta.data_ptr<scalar_t>();
+      scalar_t *yp = y.data_ptr<scalar_t>(), *mp = mean.data_ptr<scalar_t>(),
+               *rp = rstd.data_ptr<scalar_t>();
+      at::parallel_for(0, R, kBlockRows, [&](int64_t begin, int64_t end) {
+        normalize_rows(xp, gp, bp, yp, mp, rp, W, eps, begin, end);
+      });
+    });
+    ctx->save_for_backward({x, gamma, mean, rstd});
+    return {y.view(input.sizes())};
+  }
+
+  static variable_list backward(AutogradContext* ctx, variable_list grads) {
+    const auto saved = ctx->get_saved_variables();
+    const auto &x = saved[0], &gamma = saved[1], &mean = saved[2], &rstd = saved[3];
+    if (!grads[0].defined()) return {torch::Tensor(), torch::Tensor(), torch::Tensor(), {}};
+    const int64_t R = x.size(0), W = x.size(1);
+    const auto g = grads[0].contiguous().view({R, W});
+    const int64_t blocks = (R + kBlockRows - 1) / kBlockRows;
+    auto gx = torch::empty_like(x);
+    auto partial = torch::empty({2, std::max<int64_t>(blocks, 1), W}, x.options());
+    AT_DISPATCH_FLOATING_TYPES(x.scalar_type(), "layer_norm_backward", [&] {
+      const scalar_t *gp = g.data_ptr<scalar_t>(), *xp = x.data_ptr<scalar_t>(),
+                     *wp = gamma.data_ptr<scalar_t>(), *mp = mean.data_ptr<scalar_t>(),
+                     *rp = rstd.data_ptr<scalar_t>();
+      scalar_t* gxp = gx.data_ptr<scalar_t>();
+      scalar_t* pp = partial.data_ptr<scalar_t>();
+      const int64_t stride = partial.size(1) * W;
+      at::parallel_for(0, blocks, 1, [&](int64_t first, int64_t last) {
+        for (int64_t b = first; b < last; ++b) {
+          normalize_rows_backward(gp, xp, wp, mp, rp, gxp, pp + b * W, pp + stride + b * W, W,
+                                  b * kBlockRows, std::min(R, (b + 1) * kBlockRows));
+        }
+      });
+    });
+    if (blocks == 0) partial.zero_();
+    // The blocks' partial sums, added in block order.
+    auto grad_gamma = partial[0][0].clone(), grad_beta = partial[1][0].clone();
+    for (int64_t b = 1; b < blocks; ++b) {
+      grad_gamma.add_(partial[0][b]);
+      grad_beta.add_(partial[1][b]);
+    }
+    return {gx.view(grads[0].sizes()), grad_gamma, grad_beta, torch::Tensor()};
+  }
+};
+
+}  // namespace
+
+torch::Tensor layer_norm(const torch::Tensor& x, const torch::Tensor& weight,
+                         const torch::Tensor& bias, double eps) {
+  const int64_t W = x.size(-1);
+  SMARL_CHECK(x.dim() >= 1 && weight.dim() == 1 && weight.size(0) == W && bias.dim() == 1 &&
+                  bias.size(0) == W,
+              "layer_norm expects x [...,W], weight [W], bias [W]; got "
+                  << x.sizes() << ", " << weight.sizes() << ", " << bias.sizes());
+  if (!x.device().is_cpu()) return torch::layer_norm(x, {W}, weight, bias, eps);
+  SMARL_CHECK(weight.scalar_type() == x.scalar_type() && bias.scalar_type() == x.scalar_type(),
+              "layer_norm: x, weight and bias of one floating type");
+  return LayerNormFunction::apply(x, weight, bias, eps)[0];
+}
+
+LayerNormImpl::LayerNormImpl(int64_t width, double eps) : eps_(eps) {
+  weight = register_parameter("weight", torch::ones({width}));
+  bias = register_parameter("bias", torch::zeros({width}));
+}
+
+torch::Tensor LayerNormImpl::forward(const torch::Tensor& x) {
+  return layer_norm(x, weight, bias, eps_);
+}
+
+}  // namespace smarl::models

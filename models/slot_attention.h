@@ -1,0 +1,31 @@
+// The attention step of a GraphTransformer layer (models/graph_transformer.h) over each receiver's
+// K neighbour slots, as one fused op, forward and backward, that works on one receiver at a time
+// while its rows are in cache. For receiver r, head h and slot k:
+//   logit_{h,k} = <q_{r,h}, x_{r,k}>          q [R,H,F] (queries, already scaled), x [R,K,F]
+//   α_{h,k}     = softmax of the logits over the real slots of r (mask [R,K]); 0 on masked slots,
+//                 and 0 everywhere when r has no real slot
+//   pooled_{r,h} = [Σ_k α_{h,k} x_{r,k} | Σ_k α_{h,k} e_{r,k} | Σ_k α_{h,k}]   e [R,K,E]
+// The unfused form (bmm, masked softmax, two bmm) is three products of tiny matrices per receiver,
+// which LibTorch's CPU bmm runs as one select and one gemm call per matrix above 400
+// multiply-adds: at R = 3,072 that per-call overhead was most of a training iteration.
+#pragma once
+
+#include <torch/torch.h>
+
+namespace smarl::models {
+
+struct SlotAttention {
+  torch::Tensor pooled;  // [R,H,F+E+1], differentiable in queries, slots and edges
+  torch::Tensor alpha;   // [R,H,K], the attention weights (not differentiable)
+};
+
+// queries [R,H,F], slots [R,K,F], edges [R,K,E] of one floating type, mask [R,K] bool.
+// On CPU the fused op; on other devices slot_attention_unfused.
+SlotAttention slot_attention(const torch::Tensor& queries, const torch::Tensor& slots,
+                             const torch::Tensor& edges, const torch::Tensor& mask);
+
+// The same function from LibTorch ops (bmm, masked softmax, bmm), differentiated by autograd.
+SlotAttention slot_attention_unfused(const torch::Tensor& queries, const torch::Tensor& slots,
+                                     const torch::Tensor& edges, const torch::Tensor& mask);
+
+}  // namespace smarl::models

@@ -1,0 +1,91 @@
+// The fused LayerNorm against a hand-computed row, LibTorch's layer_norm (values and gradients)
+// and finite differences.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "models/layer_norm.h"
+#include "tests/models/test_graphs.h"
+
+namespace smarl::models {
+namespace {
+
+double max_abs_diff(const torch::Tensor& a, const torch::Tensor& b) {
+  return (a - b).abs().max().item<double>();
+}
+
+// Relative to the reference's largest magnitude: ∂γ and ∂β are sums over every row.
+double max_relative_diff(const torch::Tensor& a, const torch::Tensor& reference) {
+  return max_abs_diff(a, reference) / std::max(1.0, reference.abs().max().item<double>());
+}
+
+TEST(LayerNorm, HandComputedRow) {
+  // x = (1, 2, 3, 6): mean 3, biased variance (4 + 1 + 0 + 9) / 4 = 3.5.
+  const auto x = torch::tensor({1.0, 2.0, 3.0, 6.0}, torch::kFloat64).view({1, 4});
+  const auto gamma = torch::tensor({1.0, 2.0, 1.0, 0.5}, torch::kFloat64);
+  const auto beta = torch::tensor({0.0, 0.0, 1.0, 0.0}, torch::kFloat64);
+  const auto y = layer_norm(x, gamma, beta, 0.5);  // r = 1 / sqrt(3.5 + 0.5) = 0.5
+  const double expected[] = {-2 * 0.5 * 1.0, -1 * 0.5 * 2.0, 0.0 + 1.0, 3 * 0.5 * 0.5};
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(y[0][i].item<double>(), expected[i], 1e-15) << i;
+}
+
+TEST(LayerNorm, EqualsLibTorchsWithGradients) {
+  for (const auto dtype : {torch::kFloat64, torch::kFloat32}) {
+    torch::manual_seed(21);
+    const auto options = torch::TensorOptions().dtype(dtype);
+    // 700 rows: several blocks of the parameter gradients' partial sums, the last one partial.
+    const auto x0 = torch::randn({7, 100, 64}, options) * 3 + 1;
+    const auto w0 = torch::randn({64}, options), b0 = torch::randn({64}, options);
+    const auto g = torch::randn({7, 100, 64}, options);
+    torch::Tensor outputs[2];
+    std::vector<torch::Tensor> grads[2];
+    for (int fused = 0; fused < 2; ++fused) {
+      auto x = x0.clone().requires_grad_(true), w = w0.clone().requires_grad_(true),
+           b = b0.clone().requires_grad_(true);
+      const auto y = fused ? layer_norm(x, w, b, 1e-6) : torch::layer_norm(x, {64}, w, b, 1e-6);
+      (y * g).sum().backward();
+      outputs[fused] = y.detach();
+      grads[fused] = {x.grad(), w.grad(), b.grad()};
+    }
+    const double tolerance = dtype == torch::kFloat64 ? 1e-11 : 1e-5;
+    EXPECT_LT(max_abs_diff(outputs[1], outputs[0]), tolerance);
+    for (int i = 0; i < 3; ++i) {
+      EXPECT_LT(max_relative_diff(grads[1][i], grads[0][i]), tolerance) << i;
+    }
+  }
+}
+
+TEST(LayerNorm, GradientsMatchFiniteDifferences) {
+  torch::manual_seed(22);
+  const auto x = torch::randn({5, 6}, torch::kFloat64);
+  const auto w = torch::randn({6}, torch::kFloat64), b = torch::randn({6}, torch::kFloat64);
+  const auto weights = torch::randn({5, 6}, torch::kFloat64);
+  using testing::gradcheck_error;
+  EXPECT_LT(
+      gradcheck_error(
+          [&](const torch::Tensor& v) { return (layer_norm(v, w, b, 1e-3) * weights).sum(); }, x),
+      1e-7);
+  EXPECT_LT(
+      gradcheck_error(
+          [&](const torch::Tensor& v) { return (layer_norm(x, v, b, 1e-3) * weights).sum(); }, w),
+      1e-7);
+  EXPECT_LT(
+      gradcheck_error(
+          [&](const torch::Tensor& v) { return (layer_norm(x, w, v, 1e-3) * weights).sum(); }, b),
+      1e-7);
+}
+
+TEST(LayerNorm, ModuleKeepsLibTorchsParameterNames) {
+  LayerNorm norm(8, 1e-6);
+  const auto params = norm->named_parameters();
+  ASSERT_EQ(params.size(), 2u);
+  EXPECT_TRUE(params.contains("weight"));
+  EXPECT_TRUE(params.contains("bias"));
+  EXPECT_EQ(params["weight"].sum().item<double>(), 8.0);
+  EXPECT_EQ(params["bias"].abs().sum().item<double>(), 0.0);
+  EXPECT_THROW(layer_norm(torch::randn({3, 8}), torch::ones({7}), torch::zeros({8}), 1e-6),
+               std::exception);
+}
+
+}  // namespace
+}  // namespace smarl::models
