@@ -46,6 +46,13 @@ struct Frame {
   std::vector<uint8_t> rgb;
 };
 
+// The radius within which an agent counts as on a goal (spec/envs.md §0: the reference has no
+// success metric; a goal rate states its radius, and both when they differ much).
+enum class GoalRadius {
+  kReward,  // dist2goal (0.01), the reward's own "at the goal" test
+  kAgent,   // the agent's radius (0.05): the agent's disc covers the goal, as a video shows it
+};
+
 class VecEnv {
  public:
   virtual ~VecEnv() = default;
@@ -59,6 +66,11 @@ class VecEnv {
   virtual StepResult step(const torch::Tensor& actions) = 0;
   // The cost of the current state, [B,N,H] float32 (what step reports for the pre-step state).
   virtual torch::Tensor cost() const = 0;
+  // Task completion of the current state, [B] float64 in [0, 1] (eval/goal_rate, docs/glossary.md):
+  // the share of goals with an agent within the goal radius (coverage tasks), the share of agents
+  // within the radius of their own goal (target tasks), or 1 / 0 for an object at / off its goal
+  // (contact tasks). Evaluations read it on the state after the episode's last step.
+  virtual torch::Tensor goal_rate(GoalRadius radius) const = 0;
 
   virtual Frame render_frame(int env_index) const = 0;
 };

@@ -47,6 +47,8 @@ void EpisodeMetrics::add_to(core::MetricsRow& row, const std::string& prefix) co
       .set(prefix + "max_h_max", max_h_max)
       .set(prefix + "safe_rate", safe_rate)
       .set(prefix + "safe_rate_std", safe_rate_std);
+  if (goal_rate) row.set(prefix + "goal_rate", *goal_rate);
+  if (goal_rate_agent_radius) row.set(prefix + "goal_rate_agent_radius", *goal_rate_agent_radius);
 }
 
 }  // namespace smarl::experiments

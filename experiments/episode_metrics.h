@@ -2,6 +2,8 @@
 // (spec/envs.md §11, spec/algos.md §4.2 and §4.5).
 #pragma once
 
+#include <optional>
+
 #include <torch/torch.h>
 
 #include "core/metrics.h"
@@ -22,15 +24,20 @@ struct EpisodeMetrics {
   double max_h_max = 0.0;
   double safe_rate = 0.0;      // mean over (episode, agent) of [no t, c with h >= 0]
   double safe_rate_std = 0.0;  // population std of that indicator over (episode, agent)
+  // Task completion: mean over episodes of the env's goal_rate() on the state after the last step
+  // (envs/vec_env.h). Set by evaluate_policy; unset where only rewards and costs are known
+  // (compute_episode_metrics, e.g. the trainer's rollout/ figures).
+  std::optional<double> goal_rate;               // within dist2goal (GoalRadius::kReward)
+  std::optional<double> goal_rate_agent_radius;  // within the agent radius (GoalRadius::kAgent)
   int64_t episodes = 0;
 
   // "eval/reward", "eval/violation", "eval/max_h", "eval/safe_rate", ... (prefix + name; the
-  // names are defined in docs/glossary.md).
+  // names are defined in docs/glossary.md); "goal_rate", "goal_rate_agent_radius" only when set.
   void add_to(core::MetricsRow& row, const std::string& prefix) const;
 };
 
 // rewards [E,T], costs [E,T,N,H] (E episodes, time-major or not: only the axes' meaning matters,
-// so pass time as dim 1).
+// so pass time as dim 1). Leaves goal_rate unset.
 EpisodeMetrics compute_episode_metrics(const torch::Tensor& rewards, const torch::Tensor& costs);
 
 }  // namespace smarl::experiments

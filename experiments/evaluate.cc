@@ -1,5 +1,6 @@
 #include "experiments/evaluate.h"
 
+#include "core/errors.h"
 #include "core/rng.h"
 
 namespace smarl::experiments {
@@ -18,11 +19,15 @@ EvalResult evaluate_policy(algos::Algorithm& algorithm, envs::VecEnv& env,
   result.videos.resize(videos);
   algos::CollectOptions collect;
   collect.stored_state = algos::StoredState::kPostStep;
-  if (videos > 0) {
-    collect.observer = [&](const envs::VecEnv& e, int64_t) {
-      for (int v = 0; v < videos; ++v) result.videos[v].push_back(e.render_frame(v));
-    };
-  }
+  const int64_t T = env.spec().max_steps;  // collect.steps = 0: episodes of max_steps steps
+  torch::Tensor goal_rates, covered_rates;  // [E] float64, of the final state x_T
+  collect.observer = [&](const envs::VecEnv& e, int64_t t) {
+    for (int v = 0; v < videos; ++v) result.videos[v].push_back(e.render_frame(v));
+    if (t == T) {  // after the last step
+      goal_rates = e.goal_rate(envs::GoalRadius::kReward).to(torch::kFloat64);
+      covered_rates = e.goal_rate(envs::GoalRadius::kAgent).to(torch::kFloat64);
+    }
+  };
   const auto policy = algorithm.eval_policy(
       options.stochastic, core::make_torch_generator(core::derive_seed(options.seed, "eval_actions")));
   const auto rollout =
@@ -31,6 +36,10 @@ EvalResult evaluate_policy(algos::Algorithm& algorithm, envs::VecEnv& env,
   const auto rewards = rollout.rewards.transpose(0, 1);  // [E,T]
   const auto costs = rollout.costs.transpose(0, 1);      // [E,T,N,H]
   result.metrics = compute_episode_metrics(rewards, costs);
+  SMARL_CHECK(goal_rates.defined() && goal_rates.dim() == 1 && goal_rates.size(0) == episodes,
+              env.spec().id << ": goal_rate() must be [" << episodes << "] at the final step");
+  result.metrics.goal_rate = goal_rates.mean().item<double>();
+  result.metrics.goal_rate_agent_radius = covered_rates.mean().item<double>();
   const auto returns = rewards.sum(1).to(torch::kFloat64);
   const auto max_h = costs.amax({1, 2, 3}).to(torch::kFloat64);
   const auto safe = costs.amax({1, 3}).lt(0.0).to(torch::kFloat64).mean(1);
@@ -38,6 +47,7 @@ EvalResult evaluate_policy(algos::Algorithm& algorithm, envs::VecEnv& env,
     result.episode_rewards.push_back(returns[e].item<double>());
     result.episode_max_h.push_back(max_h[e].item<double>());
     result.episode_safe_rates.push_back(safe[e].item<double>());
+    result.episode_goal_rates.push_back(goal_rates[e].item<double>());
   }
   return result;
 }

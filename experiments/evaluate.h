@@ -20,16 +20,18 @@ struct EvalOptions {
 
 struct EvalResult {
   EpisodeMetrics metrics;
-  std::vector<double> episode_rewards;          // Σ_t r_t per episode
-  std::vector<double> episode_max_h;            // max_{t,i,c} h per episode
-  std::vector<double> episode_safe_rates;       // fraction of agents never unsafe, per episode
+  std::vector<double> episode_rewards;           // Σ_t r_t per episode
+  std::vector<double> episode_max_h;             // max_{t,i,c} h per episode
+  std::vector<double> episode_safe_rates;        // fraction of agents never unsafe, per episode
+  std::vector<double> episode_goal_rates;        // env goal_rate() after the last step, per episode
   std::vector<std::vector<envs::Frame>> videos;  // [video_episodes][T+1] frames
 };
 
 // The seeds of the fixed evaluation episodes: the same at every evaluation of a run.
 std::vector<uint64_t> eval_seeds(uint64_t root, int episodes);
 
-// One episode per env of `env` (its num_envs() is the number of episodes).
+// One episode per env of `env` (its num_envs() is the number of episodes). metrics.goal_rate is
+// the mean of episode_goal_rates: env.goal_rate() read on the final state x_T.
 EvalResult evaluate_policy(algos::Algorithm& algorithm, envs::VecEnv& env,
                            const EvalOptions& options);
 

@@ -106,7 +106,8 @@ EvalRunResult evaluate_run(const std::string& run_dir, const EvalRunOptions& opt
                     {"metrics", row.to_json()},
                     {"episode_rewards", result.eval.episode_rewards},
                     {"episode_max_h", result.eval.episode_max_h},
-                    {"episode_safe_rates", result.eval.episode_safe_rates}};
+                    {"episode_safe_rates", result.eval.episode_safe_rates},
+                    {"episode_goal_rates", result.eval.episode_goal_rates}};
   const std::string name =
       "ckpt" + std::to_string(result.checkpoint) + "_n" + std::to_string(result.num_agents) + "_ep" +
       std::to_string(options.episodes) +

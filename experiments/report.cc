@@ -71,6 +71,8 @@ std::optional<RunSummary> summarize_run(const fs::path& dir) {
   run.reward = number_or_nan(*eval, "eval/reward");
   run.violation = number_or_nan(*eval, "eval/violation");
   run.safe_rate = number_or_nan(*eval, "eval/safe_rate");
+  run.goal_rate = number_or_nan(*eval, "eval/goal_rate");
+  run.goal_rate_agent_radius = number_or_nan(*eval, "eval/goal_rate_agent_radius");
   run.env_steps = number_or_nan(rows.back(), "env_steps");
   run.wall_time = number_or_nan(rows.back(), "wall_time");
   return run;
@@ -210,6 +212,9 @@ Report build_report(const std::string& dir) {
     group.reward = seed_stat(values_of(group, [](const RunSummary& r) { return r.reward; }));
     group.violation = seed_stat(values_of(group, [](const RunSummary& r) { return r.violation; }));
     group.safe_rate = seed_stat(values_of(group, [](const RunSummary& r) { return r.safe_rate; }));
+    group.goal_rate = seed_stat(values_of(group, [](const RunSummary& r) { return r.goal_rate; }));
+    group.goal_rate_agent_radius =
+        seed_stat(values_of(group, [](const RunSummary& r) { return r.goal_rate_agent_radius; }));
     group.env_steps = seed_stat(values_of(group, [](const RunSummary& r) { return r.env_steps; }));
     const auto walls = values_of(group, [](const RunSummary& r) { return r.wall_time; });
     group.wall_time = seed_stat(walls);
@@ -227,15 +232,18 @@ void write_report_files(const Report& report, const std::string& dir) {
   const char* kFull = "%.10g";
   std::ostringstream csv;
   csv << "config,algo,seeds,unfinished,reward_mean,reward_std,violation_mean,violation_std,safe_rate_mean,"
-         "safe_rate_std,env_steps_mean,wall_time_mean_s,wall_time_total_s\n";
+         "safe_rate_std,goal_rate_mean,goal_rate_std,env_steps_mean,wall_time_mean_s,wall_time_total_s,"
+         "goal_rate_agent_radius_mean,goal_rate_agent_radius_std\n";
   for (const auto& g : report.groups) {
     csv << csv_field(g.label) << "," << csv_field(g.algo_id) << "," << g.runs.size() << ","
         << g.unfinished;
-    for (const SeedStat* stat : {&g.reward, &g.violation, &g.safe_rate}) {
+    for (const SeedStat* stat : {&g.reward, &g.violation, &g.safe_rate, &g.goal_rate}) {
       csv << "," << format_number(stat->mean, kFull) << "," << format_number(stat->std, kFull);
     }
     csv << "," << format_number(g.env_steps.mean, kFull) << "," << format_number(g.wall_time.mean, kFull)
-        << "," << format_number(g.wall_time_total, kFull) << "\n";
+        << "," << format_number(g.wall_time_total, kFull) << ","
+        << format_number(g.goal_rate_agent_radius.mean, kFull) << ","
+        << format_number(g.goal_rate_agent_radius.std, kFull) << "\n";
   }
   core::write_file_atomic(dir + "/report.csv", csv.str());
 
@@ -243,13 +251,16 @@ void write_report_files(const Report& report, const std::string& dir) {
   md << "# Report: " << dir << "\n\n"
      << "Final evaluation of each run (the last metrics row with eval/* figures), mean ± sample std "
         "(n − 1) over seeds; env steps and wall time are per run (mean).\n\n"
-     << "| configuration | seeds | eval reward | eval violation | eval safe rate | env steps | wall time (s) |\n"
-     << "|---|---|---|---|---|---|---|\n";
+     << "| configuration | seeds | eval reward | eval violation | eval safe rate | eval goal rate | "
+        "goal rate, agent radius | env steps | wall time (s) |\n"
+     << "|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& g : report.groups) {
     md << "| " << g.label << " | " << g.runs.size();
     if (g.unfinished > 0) md << " (" << g.unfinished << " unfinished)";
     md << " | " << mean_std(g.reward, "%.3f") << " | " << mean_std(g.violation, "%.3f") << " | "
-       << mean_std(g.safe_rate, "%.3f") << " | " << format_number(g.env_steps.mean, "%.0f") << " | "
+       << mean_std(g.safe_rate, "%.3f") << " | " << mean_std(g.goal_rate, "%.3f") << " | "
+       << mean_std(g.goal_rate_agent_radius, "%.3f") << " | "
+       << format_number(g.env_steps.mean, "%.0f") << " | "
        << format_number(g.wall_time.mean, "%.1f") << " |\n";
   }
   md << verdict_markdown(judge_paper_claims(report));
@@ -259,8 +270,10 @@ void write_report_files(const Report& report, const std::string& dir) {
     for (const auto& run : g.runs) {
       md << "- seed " << run.seed << ": `" << fs::relative(run.run_dir, dir).string() << "` — reward "
          << format_number(run.reward, "%.3f") << ", violation " << format_number(run.violation, "%.3f")
-         << ", safe rate " << format_number(run.safe_rate, "%.3f") << " at iteration "
-         << format_number(run.eval_iteration, "%.0f") << (run.finished ? "" : " (unfinished)") << "\n";
+         << ", safe rate " << format_number(run.safe_rate, "%.3f");
+      if (std::isfinite(run.goal_rate)) md << ", goal rate " << format_number(run.goal_rate, "%.3f");
+      md << " at iteration " << format_number(run.eval_iteration, "%.0f") << (run.finished ? "" : " (unfinished)")
+         << "\n";
     }
   }
   if (!report.skipped.empty()) {
@@ -283,7 +296,12 @@ void write_report_files(const Report& report, const std::string& dir) {
                       {"reward", stat_json(g.reward, values_of(g, [](const RunSummary& r) { return r.reward; }))},
                       {"violation", stat_json(g.violation, values_of(g, [](const RunSummary& r) { return r.violation; }))},
                       {"safe_rate", stat_json(g.safe_rate,
-                                              values_of(g, [](const RunSummary& r) { return r.safe_rate; }))}});
+                                              values_of(g, [](const RunSummary& r) { return r.safe_rate; }))},
+                      {"goal_rate", stat_json(g.goal_rate,
+                                              values_of(g, [](const RunSummary& r) { return r.goal_rate; }))},
+                      {"goal_rate_agent_radius",
+                       stat_json(g.goal_rate_agent_radius,
+                                 values_of(g, [](const RunSummary& r) { return r.goal_rate_agent_radius; }))}});
   }
   core::write_file_atomic(dir + "/report.json", Json{{"groups", groups}}.dump(2) + "\n");
 }

@@ -25,6 +25,8 @@ struct RunSummary {
   bool finished = false;  // done.json present
   double eval_iteration = 0;  // the iteration of the final figures
   double reward = 0, violation = 0, safe_rate = 0;  // docs/glossary.md
+  double goal_rate = 0;  // eval/goal_rate; NaN for runs from before the metric existed
+  double goal_rate_agent_radius = 0;  // eval/goal_rate_agent_radius; NaN likewise
   double env_steps = 0, wall_time = 0;
 };
 
@@ -39,7 +41,7 @@ struct ConfigGroup {
   std::string label;
   std::string algo_id;
   std::vector<RunSummary> runs;  // sorted by seed, then folder
-  SeedStat reward, violation, safe_rate, env_steps, wall_time;
+  SeedStat reward, violation, safe_rate, goal_rate, goal_rate_agent_radius, env_steps, wall_time;
   double wall_time_total = 0;
   int unfinished = 0;
 };
@@ -54,10 +56,11 @@ Report build_report(const std::string& dir);
 
 // Writes <dir>/report.md (the table, the verdict on the paper's claims of report_verdict.h, and the
 // runs of each row), <dir>/report.csv (columns config, algo,
-// seeds, unfinished, reward_mean, reward_std, violation_mean, violation_std, safe_rate_mean, safe_rate_std,
-// env_steps_mean, wall_time_mean_s, wall_time_total_s; an empty std for one seed) and
-// <dir>/report.json (the same per group, with each seed's values and run folders; read by
-// tools/report_plots.py).
+// seeds, unfinished, reward_mean, reward_std, violation_mean, violation_std, safe_rate_mean,
+// safe_rate_std, goal_rate_mean, goal_rate_std, env_steps_mean, wall_time_mean_s,
+// wall_time_total_s, goal_rate_agent_radius_mean, goal_rate_agent_radius_std; an empty std for
+// one seed, empty goal rate cells when a seed has no such figure) and <dir>/report.json (the same per group, with each seed's values and run
+// folders; read by tools/report_plots.py).
 void write_report_files(const Report& report, const std::string& dir);
 
 // Appends the two PNGs of draw_report_plots to <dir>/report.md.

@@ -60,7 +60,8 @@ void truncate_metrics(const std::string& run_dir, int64_t from) {
 
 core::ProgressBar::Figures progress_figures(const core::MetricsRow& last_eval) {
   core::ProgressBar::Figures figures;
-  for (const char* key : {"eval/reward", "eval/violation", "eval/safe_rate"}) {
+  for (const char* key :
+       {"eval/reward", "eval/violation", "eval/safe_rate", "eval/goal_rate_agent_radius"}) {
     if (last_eval.has(key)) figures.emplace_back(std::string(key).substr(5), last_eval.get(key));
   }
   return figures;

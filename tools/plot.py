@@ -1,9 +1,10 @@
 #!/usr/bin/env python3
-"""Learning curves of smarl runs: eval reward, violation and safe rate over env steps (docs/glossary.md).
+"""Learning curves of smarl runs: eval reward, violation, safe rate and goal rate over env steps (docs/glossary.md).
 
 Usage: tools/plot.py RUN_DIR [RUN_DIR ...] [-o OUT.png]
-Reads each run's metrics.jsonl (rows with eval/* figures) and writes one PNG with three panels;
-by default into the first run folder as learning_curve.png.
+Reads each run's metrics.jsonl (rows with eval/* figures) and writes one PNG with four panels (the
+goal rate panel stays empty for runs from before eval/goal_rate existed); by default into the first
+run folder as learning_curve.png.
 """
 import argparse
 import json
@@ -18,7 +19,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 PANELS = [("eval/reward", "eval reward (sum over episode)"),
           ("eval/violation", "eval violation (sum over t of max(h, 0))"),
-          ("eval/safe_rate", "eval safe rate")]
+          ("eval/safe_rate", "eval safe rate"),
+          ("eval/goal_rate", "eval goal rate (within dist2goal, last step)"),
+          ("eval/goal_rate_agent_radius", "eval goal rate (within the agent radius)")]
 
 
 def read_rows(run_dir):
@@ -41,7 +44,7 @@ def main():
     parser.add_argument("-o", "--output")
     args = parser.parse_args()
     output = args.output or os.path.join(args.runs[0], "learning_curve.png")
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4))
+    fig, axes = plt.subplots(1, len(PANELS), figsize=(5 * len(PANELS), 4))
     for run in args.runs:
         rows = [r for r in read_rows(run) if r.get("eval/reward") is not None]
         if not rows:
@@ -57,6 +60,7 @@ def main():
             ax.set_xlabel("env steps")
             ax.grid(alpha=0.3)
     axes[2].set_ylim(-0.05, 1.05)
+    axes[3].set_ylim(-0.05, 1.05)
     if len(args.runs) > 1:
         axes[0].legend(fontsize=8)
     fig.tight_layout()

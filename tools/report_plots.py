@@ -4,7 +4,7 @@
 Usage: tools/report_plots.py DIR/report.json
 Reads the groups of report.json (written by `smarl report DIR`) and each run's metrics.jsonl, and
 writes into DIR:
-  curves.png          eval reward, violation and safe rate over env steps: per configuration the mean over
+  curves.png          eval reward, violation, safe rate and goal rate over env steps: per configuration the mean over
                       its seeds, with a band of ± one sample std (n - 1) where two or more seeds have
                       that point
   safety_vs_cost.png  final eval safe rate vs final eval task cost (the paper's cost: −reward),
@@ -27,7 +27,9 @@ except ImportError:
 
 PANELS = [("eval/reward", "eval reward (sum over episode)"),
           ("eval/violation", "eval violation (sum over t of max(h, 0))"),
-          ("eval/safe_rate", "eval safe rate")]
+          ("eval/safe_rate", "eval safe rate"),
+          ("eval/goal_rate", "eval goal rate (within dist2goal, last step)"),
+          ("eval/goal_rate_agent_radius", "eval goal rate (within the agent radius)")]
 
 
 def read_eval_rows(run_dir):
@@ -78,7 +80,7 @@ def main():
     with open(report_file) as f:
         groups = json.load(f)["groups"]
 
-    fig, axes = plt.subplots(1, 3, figsize=(16, 4.5))
+    fig, axes = plt.subplots(1, len(PANELS), figsize=(21, 4.5))
     for index, group in enumerate(groups):
         color = f"C{index % 10}"
         runs = [read_eval_rows(os.path.join(folder, run)) for run in group["runs"]]
@@ -93,6 +95,7 @@ def main():
             ax.set_xlabel("env steps")
             ax.grid(alpha=0.3)
     axes[2].set_ylim(-0.05, 1.05)
+    axes[3].set_ylim(-0.05, 1.05)
     axes[0].legend(fontsize=8)
     fig.tight_layout()
     curves = os.path.join(folder, "curves.png")

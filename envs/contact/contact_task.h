@@ -27,6 +27,9 @@ class ContactTask {
   // Reward and cost of the current state (the pre-step state when step() reports them).
   virtual float reward() const = 0;
   virtual void write_cost(float* cost) const = 0;  // [N,H]
+  // Whether the current state completes the task: the object at its goal within the task's
+  // success tolerance (eval/goal_rate is 1 then, else 0).
+  virtual bool at_goal() const = 0;
   // Advances one env step under actions [N,2], already clipped to [-1, 1].
   virtual void step(const float* action) = 0;
   virtual void write_graph(const GraphRows& rows) const = 0;

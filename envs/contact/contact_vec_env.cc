@@ -66,6 +66,13 @@ torch::Tensor ContactVecEnv::cost() const {
                      [&](int64_t b, float* rows) { tasks_[b]->write_cost(rows); });
 }
 
+torch::Tensor ContactVecEnv::goal_rate(GoalRadius) const {
+  torch::Tensor out = torch::empty({num_envs()}, torch::kFloat64);
+  double* rate = out.data_ptr<double>();
+  for (int b = 0; b < num_envs(); ++b) rate[b] = tasks_[b]->at_goal() ? 1.0 : 0.0;
+  return out;
+}
+
 Frame ContactVecEnv::render_frame(int env_index) const {
   check_env_index(env_index, num_envs());
   RenderScene scene = tasks_[env_index]->render();

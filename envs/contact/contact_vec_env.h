@@ -35,6 +35,9 @@ class ContactVecEnv : public VecEnv {
   core::GraphBatch reset(const std::vector<uint64_t>& seeds) override;
   StepResult step(const torch::Tensor& actions) override;  // actions [B,N,2]
   torch::Tensor cost() const override;                     // [B,N,H]
+  // [B] float64: 1 where env b's object is at its goal (ContactTask::at_goal), else 0. The object
+  // has one tolerance, its reward's: both radii give the same.
+  torch::Tensor goal_rate(GoalRadius radius) const override;
   Frame render_frame(int env_index) const override;
 
   // The graph of the current states of all envs.

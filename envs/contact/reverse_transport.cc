@@ -104,6 +104,10 @@ float ReverseTransportTask::reward() const {
   return -0.01f * d - 0.001f * (d > kDist2Goal ? 1.0f : 0.0f);
 }
 
+bool ReverseTransportTask::at_goal() const {
+  return !(distance(goal_, world_.state(box_).position) > kDist2Goal);
+}
+
 void ReverseTransportTask::write_cost(float* cost) const {
   const ReverseTransportScene s = scene();
   const float gap = static_cast<float>(config_.physics.collision_gap);

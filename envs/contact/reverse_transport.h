@@ -50,7 +50,10 @@ class ReverseTransportTask : public ContactTask {
   void reset(core::Rng& rng) override;
   float reward() const override;
   void write_cost(float* cost) const override;  // [N,2]
-  void step(const float* action) override;      // [N,2]
+  // The box centre within kDist2Goal (0.01, the reference's dist2goal, spec/envs.md §9) of the
+  // goal: where the reward drops its 0.001 "not there" term.
+  bool at_goal() const override;
+  void step(const float* action) override;  // [N,2]
   void write_graph(const GraphRows& rows) const override;
   RenderScene render() const override;
 

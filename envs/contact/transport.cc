@@ -134,6 +134,10 @@ float TransportTask::reward() const {
   return -0.01f * d - 0.001f * (d > kDist2Goal ? 1.0f : 0.0f);
 }
 
+bool TransportTask::at_goal() const {
+  return !(distance(goal_, world_.state(box_).position) > kDist2Goal);
+}
+
 void TransportTask::write_cost(float* cost) const {
   const TransportScene s = scene();
   const float gap = static_cast<float>(config_.physics.collision_gap);

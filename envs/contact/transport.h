@@ -49,7 +49,10 @@ class TransportTask : public ContactTask {
   void reset(core::Rng& rng) override;
   float reward() const override;
   void write_cost(float* cost) const override;  // [N,2]
-  void step(const float* action) override;      // [N,2]
+  // The box centre within kDist2Goal of the goal: the tolerance under which the reward drops its
+  // 0.001 "not there" term (the reference's dist2goal 0.01; spec/envs.md defines no other radius).
+  bool at_goal() const override;
+  void step(const float* action) override;  // [N,2]
   void write_graph(const GraphRows& rows) const override;
   RenderScene render() const override;
 

@@ -131,7 +131,11 @@ WheelScene WheelTask::scene() const {
 float WheelTask::reward() const {
   const float dg = angle_diff(world_.state(bar_).angle, goal_);
   const float e = 0.1f * dg / kPi;
-  return -0.5f * e * e - 0.005f * (std::abs(dg) > kDegree ? 1.0f : 0.0f);
+  return -0.5f * e * e - 0.005f * (std::abs(dg) > kGoalTolerance ? 1.0f : 0.0f);
+}
+
+bool WheelTask::at_goal() const {
+  return !(std::abs(angle_diff(world_.state(bar_).angle, goal_)) > kGoalTolerance);
 }
 
 void WheelTask::write_cost(float* cost) const {

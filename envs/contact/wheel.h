@@ -42,6 +42,8 @@ class WheelTask : public ContactTask {
   static constexpr float kArenaHalf = 1.2f;
   static constexpr float kBarHalfLength = 1.0f;
   static constexpr float kSectorHalfWidth = static_cast<float>(M_PI / 12.0);  // 15 degrees
+  // 1 degree: the reward's goal test |dg| > kGoalTolerance, and at_goal's success tolerance.
+  static constexpr float kGoalTolerance = static_cast<float>(M_PI) / 180.0f;
   static constexpr int kNodeDim = 13;
 
   explicit WheelTask(const WheelConfig& config);
@@ -49,7 +51,10 @@ class WheelTask : public ContactTask {
   void reset(core::Rng& rng) override;
   float reward() const override;
   void write_cost(float* cost) const override;  // [N,2]
-  void step(const float* action) override;      // [N,2]
+  // The bar within 1 degree of the goal angle (|dg| <= kGoalTolerance): where the reward
+  // drops its 0.005 "not there" term (spec/envs.md §10 defines no other tolerance).
+  bool at_goal() const override;
+  void step(const float* action) override;  // [N,2]
   void write_graph(const GraphRows& rows) const override;
   RenderScene render() const override;
 

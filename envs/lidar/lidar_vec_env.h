@@ -48,6 +48,10 @@ class LidarVecEnv : public VecEnv {
   core::GraphBatch reset(const std::vector<uint64_t>& seeds) override;
   StepResult step(const torch::Tensor& actions) override;  // actions [B,N,2]
   torch::Tensor cost() const override;                     // [B,N,2]
+  // [B] float64: the share of the reward points (scene.targets) within the radius (dist2goal or
+  // car_radius) of an agent
+  // (Spread, Line: the nearest agent) or of their own agent (Target, BicycleTarget).
+  torch::Tensor goal_rate(GoalRadius radius) const override;
   Frame render_frame(int env_index) const override;
 
   // The graph of the current states of all envs.

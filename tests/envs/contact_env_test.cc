@@ -216,6 +216,21 @@ TEST(ReverseTransport, RewardCostAndFeaturesOfAHandBuiltScene) {
   EXPECT_EQ(g.senders[0][0][1].item<int64_t>(), 2);
 }
 
+// eval/goal_rate: 1 when the box centre is within kDist2Goal = 0.01 of the goal, else 0.
+TEST(ReverseTransport, GoalRateIsOneWithTheBoxWithinTheGoalRadius) {
+  ReverseTransport env(ReverseTransportConfig{}, EnvBuildOptions{3, 1});
+  ReverseTransportScene s = rt_scene();  // box (0, 0), goal (0.3, 0.4): 0.5 away
+  env.task<ReverseTransportTask>(0).set_scene(s);
+  s.goal = V2(0.0f, 0.009f);
+  env.task<ReverseTransportTask>(1).set_scene(s);
+  s.goal = V2(0.0f, 0.011f);
+  env.task<ReverseTransportTask>(2).set_scene(s);
+  const torch::Tensor rate = env.goal_rate(envs::GoalRadius::kReward);
+  EXPECT_EQ(rate[0].item<double>(), 0.0);
+  EXPECT_EQ(rate[1].item<double>(), 1.0);
+  EXPECT_EQ(rate[2].item<double>(), 0.0);
+}
+
 TEST(ReverseTransport, AgentAgainstAWallIsInContact) {
   ReverseTransport env(ReverseTransportConfig{}, kOne);
   ReverseTransportScene s = rt_scene();
@@ -383,6 +398,23 @@ TEST(Transport, CostsOfAHandBuiltScene) {
   EXPECT_NEAR(env.cost()[0][1][1].item<float>(), 0.6f, 1e-5f);
 }
 
+// eval/goal_rate: 1 when the box centre is within kDist2Goal = 0.01 of the goal, else 0.
+TEST(Transport, GoalRateIsOneWithTheBoxWithinTheGoalRadius) {
+  Transport env(TransportConfig{}, EnvBuildOptions{3, 1});
+  TransportScene s = transport_scene();     // goal (-0.5, 0)
+  env.task<TransportTask>(0).set_scene(s);  // box 1.0 from the goal
+  s.box.position = V2(-0.494f, 0.0075f);    // |(0.006, 0.0075)| = 0.0096: inside
+  env.task<TransportTask>(1).set_scene(s);
+  s.box.position = V2(-0.492f, 0.0075f);  // |(0.008, 0.0075)| = 0.01097: outside
+  env.task<TransportTask>(2).set_scene(s);
+  const torch::Tensor rate = env.goal_rate(envs::GoalRadius::kReward);
+  ASSERT_EQ(rate.sizes(), torch::IntArrayRef({3}));
+  EXPECT_EQ(rate.scalar_type(), torch::kFloat64);
+  EXPECT_EQ(rate[0].item<double>(), 0.0);
+  EXPECT_EQ(rate[1].item<double>(), 1.0);
+  EXPECT_EQ(rate[2].item<double>(), 0.0);
+}
+
 TEST(Transport, GraphHoldsBoxGoalAndObstacleSlots) {
   Transport env(TransportConfig{}, kOne);
   env.task<TransportTask>(0).set_scene(transport_scene());
@@ -512,6 +544,27 @@ TEST(Wheel, RewardAndSectorCostOfAHandBuiltScene) {
   EXPECT_NEAR(x[5].item<float>(), 1.0f, 1e-6f);
   EXPECT_NEAR(x[9].item<float>(), std::sin(0.5f), 1e-5f);
   EXPECT_NEAR(x[11].item<float>(), std::sin(-0.1f), 1e-5f);
+}
+
+// eval/goal_rate: 1 when the bar is within 1 degree (0.017453 rad) of the goal angle, else 0.
+TEST(Wheel, GoalRateIsOneWithTheBarWithinOneDegreeOfTheGoal) {
+  Wheel env(WheelConfig{}, EnvBuildOptions{4, 1});
+  WheelScene s = wheel_scene();  // bar at 0, goal 1.5
+  env.task<WheelTask>(0).set_scene(s);
+  s.goal = 0.017f;  // 0.974 degrees: inside
+  env.task<WheelTask>(1).set_scene(s);
+  s.goal = 0.018f;  // 1.031 degrees: outside
+  env.task<WheelTask>(2).set_scene(s);
+  // Across the wrap: the bar at 3.14, the goal at -3.14, 2 pi - 6.28 = 0.0032 apart.
+  s.angle = 3.14f;
+  s.goal = -3.14f;
+  s.avoid = 1.0f;
+  env.task<WheelTask>(3).set_scene(s);
+  const torch::Tensor rate = env.goal_rate(envs::GoalRadius::kReward);
+  EXPECT_EQ(rate[0].item<double>(), 0.0);
+  EXPECT_EQ(rate[1].item<double>(), 1.0);
+  EXPECT_EQ(rate[2].item<double>(), 0.0);
+  EXPECT_EQ(rate[3].item<double>(), 1.0);
 }
 
 TEST(Wheel, ScriptedPushTurnsTheBarToItsGoalAndReportsContactForces) {

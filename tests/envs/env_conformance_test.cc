@@ -117,6 +117,12 @@ TEST_P(EnvConformance, ShapesDtypesAndFiniteValuesAfterResetAndTwentySteps) {
     EXPECT_LE(r.reward.max().item<float>(), 0.0f);  // a negative cost in every reference env
     // The step reports the cost of the pre-step state.
     EXPECT_TRUE(torch::equal(r.cost, cost_before));
+    // The goal rate of the new state: one share in [0, 1] per env.
+    const torch::Tensor goal_rate = env->goal_rate(envs::GoalRadius::kReward);
+    ASSERT_EQ(goal_rate.sizes(), torch::IntArrayRef({kEnvs}));
+    EXPECT_EQ(goal_rate.scalar_type(), torch::kFloat64);
+    EXPECT_TRUE(goal_rate.ge(0.0).all().item<bool>());
+    EXPECT_TRUE(goal_rate.le(1.0).all().item<bool>());
   }
 }
 

@@ -194,6 +194,63 @@ TEST(LidarReward, AssignedCoverageAndLineRewardsByHand) {
   }
 }
 
+// eval/goal_rate: a goal counts as reached when an agent is within dist2goal = 0.01 of it.
+TEST(LidarGoalRate, SpreadCountsTheGoalsWithAnAgentWithinTheRadius) {
+  LidarSpread env(config_with(3, 1), EnvBuildOptions{2, 1});
+  const std::vector<V2> goals{V2(0.3f, 0.3f), V2(0.8f, 0.3f), V2(1.2f, 1.2f)};
+  // Env 0: agent 0 is 0.005 from goal 0, agent 1 0.0095 from goal 1 (just inside), agent 2 0.011
+  // from goal 2 (just outside): 2 of 3 goals covered.
+  env.set_scene(0, di_scene({{0.305f, 0.3f, 0, 0}, {0.8f, 0.3095f, 0, 0}, {1.2f, 1.211f, 0, 0}},
+                            goals, {kFarBox}));
+  // Env 1: agents 0 and 1 both on goal 0 cover it once; agent 2 exactly on goal 2: 2 of 3.
+  env.set_scene(1, di_scene({{0.3f, 0.3f, 0, 0}, {0.302f, 0.301f, 0, 0}, {1.2f, 1.2f, 0, 0}}, goals,
+                            {kFarBox}));
+  const torch::Tensor rate = env.goal_rate(envs::GoalRadius::kReward);
+  ASSERT_EQ(rate.sizes(), torch::IntArrayRef({2}));
+  EXPECT_EQ(rate.scalar_type(), torch::kFloat64);
+  EXPECT_DOUBLE_EQ(rate[0].item<double>(), 2.0 / 3);
+  EXPECT_DOUBLE_EQ(rate[1].item<double>(), 2.0 / 3);
+  // Within the agent radius (0.05) env 0's three agents all cover their goals; in env 1 goal 1's
+  // nearest agent is 0.498 away.
+  const torch::Tensor covered = env.goal_rate(envs::GoalRadius::kAgent);
+  EXPECT_DOUBLE_EQ(covered[0].item<double>(), 1.0);
+  EXPECT_DOUBLE_EQ(covered[1].item<double>(), 2.0 / 3);
+  // Agent 1 of env 1 moves onto goal 1: all three covered.
+  env.set_scene(
+      1, di_scene({{0.3f, 0.3f, 0, 0}, {0.8f, 0.3f, 0, 0}, {1.2f, 1.2f, 0, 0}}, goals, {kFarBox}));
+  EXPECT_DOUBLE_EQ(env.goal_rate(envs::GoalRadius::kReward)[1].item<double>(), 1.0);
+}
+
+TEST(LidarGoalRate, TargetCountsTheAgentsOnTheirOwnGoal) {
+  LidarTarget env(config_with(2, 1), EnvBuildOptions{2, 1});
+  const std::vector<V2> goals{V2(0.5f, 0.5f), V2(1.0f, 1.0f)};
+  // Env 0: each agent sits exactly on the other's goal: none on its own.
+  env.set_scene(0, di_scene({{1.0f, 1.0f, 0, 0}, {0.5f, 0.5f, 0, 0}}, goals, {kFarBox}));
+  // Env 1: agent 0 is 0.009 from its goal (inside), agent 1 0.011 from its goal (outside): 1 of 2.
+  env.set_scene(1, di_scene({{0.5f, 0.509f, 0, 0}, {1.011f, 1.0f, 0, 0}}, goals, {kFarBox}));
+  const torch::Tensor rate = env.goal_rate(envs::GoalRadius::kReward);
+  EXPECT_DOUBLE_EQ(rate[0].item<double>(), 0.0);
+  EXPECT_DOUBLE_EQ(rate[1].item<double>(), 0.5);
+  // 0.009 and 0.011 are both within the agent radius 0.05; the swapped agents are 0.71 away.
+  const torch::Tensor covered = env.goal_rate(envs::GoalRadius::kAgent);
+  EXPECT_DOUBLE_EQ(covered[0].item<double>(), 0.0);
+  EXPECT_DOUBLE_EQ(covered[1].item<double>(), 1.0);
+}
+
+TEST(LidarGoalRate, LineCoversItsDerivedPointsNotTheLandmarks) {
+  LidarLineConfig config;
+  config.num_agents = 3;
+  config.num_obstacles = 1;
+  LidarLine env(config, kOne);
+  // Landmarks (0.2, 0.2) and (1.2, 0.2); line points (0.2, 0.2), (0.7, 0.2), (1.2, 0.2). Agents on
+  // the first point, 0.004 from the middle one, and 0.1 from the last: 2 of 3.
+  LidarScene s = di_scene({{0.2f, 0.2f, 0, 0}, {0.7f, 0.204f, 0, 0}, {1.2f, 0.3f, 0, 0}},
+                          {V2(0.2f, 0.2f), V2(1.2f, 0.2f)}, {kFarBox});
+  s.targets = {V2(0.2f, 0.2f), V2(0.7f, 0.2f), V2(1.2f, 0.2f)};
+  env.set_scene(0, s);
+  EXPECT_DOUBLE_EQ(env.goal_rate(envs::GoalRadius::kReward)[0].item<double>(), 2.0 / 3);
+}
+
 TEST(LidarTarget, ScriptedGoToGoalControllerReachesEveryGoal) {
   constexpr int kEnvs = 8, kAgents = 8;
   LidarTarget env(config_with(kAgents, 0), EnvBuildOptions{kEnvs, 2});

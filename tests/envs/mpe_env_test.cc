@@ -394,6 +394,46 @@ TEST(MpeReward, LineSpacingForSeveralAgentCounts) {
   EXPECT_NEAR(reward_of_zero_action(env), -0.01f * (0.35f / 3) - 0.001f * (2.0f / 3), 1e-7f);
 }
 
+// eval/goal_rate: a reward point counts as reached when an agent is within dist2goal = 0.01.
+TEST(MpeGoalRate, SpreadCountsCoveredGoalsAndTargetCountsAgentsOnTheirOwnGoal) {
+  const std::vector<V2> goals{V2(0.3f, 0.3f), V2(0.8f, 0.3f), V2(1.2f, 1.2f)};
+  // Agent 0 on goal 1 (0.006 off), agent 1 0.0095 from goal 0 (just inside), agent 2 0.011 from
+  // goal 2 (just outside).
+  const auto scene = scene_of({{0.806f, 0.3f, 0, 0}, {0.3095f, 0.3f, 0, 0}, {1.2f, 1.211f, 0, 0}},
+                              goals, {V2(0.1f, 1.4f)});
+  MpeSpread spread(config_with(3, 1), kOne);
+  spread.set_scene(0, scene);
+  EXPECT_DOUBLE_EQ(spread.goal_rate(envs::GoalRadius::kReward)[0].item<double>(), 2.0 / 3);  // goals 0 and 1 covered
+  // The same positions with assigned goals: agents 0 and 1 sit on each other's goal.
+  MpeTarget target(config_with(3, 1), kOne);
+  target.set_scene(0, scene);
+  EXPECT_DOUBLE_EQ(target.goal_rate(envs::GoalRadius::kReward)[0].item<double>(), 0.0);
+  target.set_scene(0, scene_of({{0.3f, 0.3f, 0, 0}, {0.8f, 0.309f, 0, 0}, {1.2f, 1.211f, 0, 0}},
+                               goals, {V2(0.1f, 1.4f)}));
+  EXPECT_DOUBLE_EQ(target.goal_rate(envs::GoalRadius::kReward)[0].item<double>(), 2.0 / 3);
+}
+
+TEST(MpeGoalRate, FormationCountsItsCirclePoints) {
+  MpeFormationConfig config;
+  config.num_agents = 4;
+  MpeFormation env(config, kOne);
+  // Landmark (0.75, 0.75), R = 0.5: points (1.25, 0.75), (0.75, 1.25), (0.25, 0.75), (0.75, 0.25).
+  // Agents 0.005 from the first, on the second, 0.012 from the third, 0.1 from the fourth: 2 of 4.
+  env.set_scene(0, scene_of({{1.25f, 0.755f, 0, 0},
+                             {0.75f, 1.25f, 0, 0},
+                             {0.238f, 0.75f, 0, 0},
+                             {0.75f, 0.35f, 0, 0}},
+                            {V2(0.75f, 0.75f)}, {V2(0.2f, 0.2f), V2(1.3f, 0.2f), V2(0.2f, 1.3f)}));
+  EXPECT_DOUBLE_EQ(env.goal_rate(envs::GoalRadius::kReward)[0].item<double>(), 0.5);
+  // The landmark itself is no goal: an agent on it covers nothing.
+  env.set_scene(
+      0,
+      scene_of(
+          {{0.75f, 0.75f, 0, 0}, {0.75f, 1.25f, 0, 0}, {0.25f, 0.75f, 0, 0}, {0.75f, 0.25f, 0, 0}},
+          {V2(0.75f, 0.75f)}, {V2(0.2f, 0.2f), V2(1.3f, 0.2f), V2(0.2f, 1.3f)}));
+  EXPECT_DOUBLE_EQ(env.goal_rate(envs::GoalRadius::kReward)[0].item<double>(), 0.75);
+}
+
 // Reset invariants over several seeds.
 TEST(MpeReset, TargetAndSpreadPlaceObstaclesClearOfAgentsAndGoals) {
   MpeSpread env(config_with(8, 6), EnvBuildOptions{16, 1});

@@ -1,6 +1,12 @@
+// The episode metrics on hand-built rewards and costs, and evaluate_policy's goal rate on the final
+// state of a scripted CountingEnv episode.
 #include "experiments/episode_metrics.h"
 
 #include <gtest/gtest.h>
+
+#include "core/errors.h"
+#include "experiments/evaluate.h"
+#include "tests/testing/counting_env.h"
 
 namespace smarl::experiments {
 namespace {
@@ -48,6 +54,74 @@ TEST(EpisodeMetrics, HandComputed) {
   EXPECT_NEAR(row.get("eval/max_h"), 0.35, 1e-6);
   EXPECT_NEAR(row.get("eval/max_h_max"), 0.7, 1e-6);
   EXPECT_FALSE(row.has("eval/cost"));  // one name per metric (docs/glossary.md)
+  // Rewards and costs alone say nothing about the goals.
+  EXPECT_FALSE(m.goal_rate.has_value());
+  EXPECT_FALSE(row.has("eval/goal_rate"));
+}
+
+// CountingEnv (goal x = 0, radius 0.5) started from fixed positions whatever the seeds: env b's
+// agent i at 3 b + i.
+class FixedStartCountingEnv : public testing::CountingEnv {
+ public:
+  using CountingEnv::CountingEnv;
+  core::GraphBatch reset(const std::vector<uint64_t>& seeds) override {
+    std::vector<uint64_t> fixed(seeds.size());
+    for (size_t b = 0; b < fixed.size(); ++b) fixed[b] = 30 * b;  // x = seed / 10 + i
+    return CountingEnv::reset(fixed);
+  }
+};
+
+// Every agent takes the same action at every step; nothing else is used.
+class ConstantActionAlgorithm : public algos::Algorithm {
+ public:
+  explicit ConstantActionAlgorithm(float action) : action_(action) {}
+  algos::Rollout collect(envs::VecEnv&, const std::vector<uint64_t>&) override {
+    throw core::Error("unused");
+  }
+  core::MetricsRow update(const algos::Rollout&, int64_t, envs::VecEnv&) override {
+    throw core::Error("unused");
+  }
+  algos::PolicyFn eval_policy(bool, torch::Generator) override {
+    const float a = action_;
+    return [a](const core::GraphBatch& graph, const torch::Tensor& state) {
+      return algos::PolicyStep{torch::full({graph.num_envs(), graph.num_agents(), 1}, a),
+                               torch::Tensor(), state};
+    };
+  }
+  torch::Tensor initial_state(int64_t num_envs, int64_t num_agents) const override {
+    return torch::zeros({num_envs, num_agents, 1});
+  }
+  std::vector<torch::Tensor> parameters() const override { return {}; }
+  void save(const std::string&) const override {}
+  void load(const std::string&) override {}
+
+ private:
+  float action_;
+};
+
+TEST(EvaluatePolicy, GoalRateIsTheEnvsShareOnTheFinalState) {
+  // 2 episodes of T = 3 steps, 2 agents, a = -1: x_t(b, i) = 3 b + i - t.
+  //   t = 0: (0, 1), (3, 4) -> goal rates 1/2, 0
+  //   t = 2: (-2, -1), (1, 2) -> 0, 0 (the pre-step state of the last step)
+  //   t = 3: (-3, -2), (0, 1) -> 0, 1/2 (the final state, the one that counts)
+  FixedStartCountingEnv env(2, 2, 3);
+  ConstantActionAlgorithm algorithm(-1.0f);
+  const EvalResult eval = evaluate_policy(algorithm, env, EvalOptions{false, 7, 1});
+  EXPECT_EQ(eval.episode_goal_rates, (std::vector<double>{0.0, 0.5}));
+  ASSERT_TRUE(eval.metrics.goal_rate.has_value());
+  EXPECT_DOUBLE_EQ(*eval.metrics.goal_rate, 0.25);
+  // Within the agent radius (1 here): (-3, -2) -> 0, (0, 1) -> 1.
+  ASSERT_TRUE(eval.metrics.goal_rate_agent_radius.has_value());
+  EXPECT_DOUBLE_EQ(*eval.metrics.goal_rate_agent_radius, 0.5);
+  // The env is left in the final state.
+  EXPECT_TRUE(torch::equal(env.goal_rate(envs::GoalRadius::kReward), torch::tensor({0.0, 0.5}, torch::kFloat64)));
+  core::MetricsRow row;
+  eval.metrics.add_to(row, "eval/");
+  EXPECT_DOUBLE_EQ(row.get("eval/goal_rate"), 0.25);
+  EXPECT_DOUBLE_EQ(row.get("eval/goal_rate_agent_radius"), 0.5);
+  // The video observer still records x_0 .. x_T.
+  ASSERT_EQ(eval.videos.size(), 1u);
+  EXPECT_EQ(eval.videos[0].size(), 4u);
 }
 
 }  // namespace

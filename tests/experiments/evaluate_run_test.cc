@@ -65,9 +65,14 @@ TEST_F(EvaluateRun, AsTrainedItReproducesTheTrainersFinalEvaluation) {
   const auto done = core::read_json_file(done_marker_path(*run_));
   EXPECT_EQ(result.eval.metrics.reward, done["eval/reward"].get<double>());
   EXPECT_EQ(result.eval.metrics.safe_rate, done["eval/safe_rate"].get<double>());
+  // The trainer's evaluation rows carry eval/goal_rate too (done.json copies the final row's).
+  ASSERT_TRUE(result.eval.metrics.goal_rate.has_value());
+  EXPECT_EQ(*result.eval.metrics.goal_rate, done["eval/goal_rate"].get<double>());
   EXPECT_EQ(result.json_path, *run_ + "/eval/ckpt1_n2_ep3.json");
   const auto written = core::read_json_file(result.json_path);
   EXPECT_EQ(written["episode_rewards"].size(), 3u);
+  EXPECT_EQ(written["episode_goal_rates"].size(), 3u);
+  EXPECT_EQ(written["metrics"]["goal_rate"].get<double>(), *result.eval.metrics.goal_rate);
   EXPECT_EQ(written["env"]["num_agents"], 2);
 }
 

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <limits>
 #include <sstream>
 
 #include <gmock/gmock.h>
@@ -26,9 +27,11 @@ struct FixtureRun {
   std::string folder;
   Json algo;
   int seed;
-  double reward, violation, safe_rate;  // the final evaluation
+  double reward, violation, safe_rate, goal_rate;  // the final evaluation (goal_rate NaN: none)
   bool done = true;
 };
+
+constexpr double kNoGoalRate = std::numeric_limits<double>::quiet_NaN();  // a run from before it
 
 class ReportTest : public ::testing::Test {
  protected:
@@ -36,12 +39,12 @@ class ReportTest : public ::testing::Test {
     dir_ = testing::fresh_test_dir("smarl_report_test");
     // informarl cost_weight=0.5: 3 seeds; informarl cost_weight=1.0: 2 seeds; dgppo: 1 seed.
     const std::vector<FixtureRun> runs = {
-        {"informarl/seed0_a", {{"id", "informarl"}, {"cost_weight", 0.5}, {"lr", 3e-4}}, 0, -10, 1, 0.5},
-        {"informarl/seed1_a", {{"id", "informarl"}, {"cost_weight", 0.5}, {"lr", 3e-4}}, 1, -12, 2, 0.75},
-        {"informarl/seed2_a", {{"id", "informarl"}, {"cost_weight", 0.5}, {"lr", 3e-4}}, 2, -14, 6, 1.0, false},
-        {"informarl/seed0_b", {{"id", "informarl"}, {"cost_weight", 1.0}, {"lr", 3e-4}}, 0, -20, 0, 1.0},
-        {"informarl/seed1_b", {{"id", "informarl"}, {"cost_weight", 1.0}, {"lr", 3e-4}}, 1, -21, 0, 1.0},
-        {"dgppo/seed0_a", {{"id", "dgppo"}, {"alpha", 10.0}}, 0, -5, 0.25, 0.875},
+        {"informarl/seed0_a", {{"id", "informarl"}, {"cost_weight", 0.5}, {"lr", 3e-4}}, 0, -10, 1, 0.5, 0.2},
+        {"informarl/seed1_a", {{"id", "informarl"}, {"cost_weight", 0.5}, {"lr", 3e-4}}, 1, -12, 2, 0.75, 0.4},
+        {"informarl/seed2_a", {{"id", "informarl"}, {"cost_weight", 0.5}, {"lr", 3e-4}}, 2, -14, 6, 1.0, 0.9, false},
+        {"informarl/seed0_b", {{"id", "informarl"}, {"cost_weight", 1.0}, {"lr", 3e-4}}, 0, -20, 0, 1.0, 1.0},
+        {"informarl/seed1_b", {{"id", "informarl"}, {"cost_weight", 1.0}, {"lr", 3e-4}}, 1, -21, 0, 1.0, 0.5},
+        {"dgppo/seed0_a", {{"id", "dgppo"}, {"alpha", 10.0}}, 0, -5, 0.25, 0.875, kNoGoalRate},
     };
     for (size_t r = 0; r < runs.size(); ++r) write_run(runs[r], static_cast<double>(r));
     // A run that has not evaluated yet is left out.
@@ -60,17 +63,22 @@ class ReportTest : public ::testing::Test {
   }
 
   // Rows: iteration 0 with an earlier eval, 1 without, 2 with the final eval; a run that is not done
-  // has a last row without eval figures (env steps and wall time come from that last row).
+  // has a last row without eval figures (env steps and wall time come from that last row). Every
+  // earlier eval has a goal rate; the final one has none where run.goal_rate is NaN.
   void write_run(const FixtureRun& run, double offset) {
     const fs::path folder = dir_ / run.folder;
     core::write_file_atomic((folder / "resolved_config.json").string(), config(run.algo, run.seed).dump(2));
     std::ostringstream rows;
     rows << Json{{"iteration", 0}, {"env_steps", 0}, {"wall_time", 0.5}, {"eval/reward", -99},
-                 {"eval/violation", 99}, {"eval/safe_rate", 0}}.dump() << "\n";
+                 {"eval/violation", 99}, {"eval/safe_rate", 0}, {"eval/goal_rate", 0}}.dump() << "\n";
     rows << Json{{"iteration", 1}, {"env_steps", 100}, {"wall_time", 1.0}, {"policy/loss", 0.1}}.dump() << "\n";
-    rows << Json{{"iteration", 2}, {"env_steps", 200}, {"wall_time", 2.0 + offset},
-                 {"eval/reward", run.reward}, {"eval/violation", run.violation}, {"eval/safe_rate", run.safe_rate}}.dump()
-         << "\n";
+    Json final_row = {{"iteration", 2}, {"env_steps", 200}, {"wall_time", 2.0 + offset}, {"eval/reward", run.reward},
+                      {"eval/violation", run.violation}, {"eval/safe_rate", run.safe_rate}};
+    if (std::isfinite(run.goal_rate)) {
+      final_row["eval/goal_rate"] = run.goal_rate;
+      final_row["eval/goal_rate_agent_radius"] = std::min(1.0, run.goal_rate + 0.1);
+    }
+    rows << final_row.dump() << "\n";
     if (!run.done) {
       rows << Json{{"iteration", 3}, {"env_steps", 300}, {"wall_time", 10.0}, {"policy/loss", 0.2}}.dump() << "\n";
     } else {
@@ -114,20 +122,26 @@ TEST_F(ReportTest, TableHasOneRowPerConfigurationWithMeanAndStdOverSeeds) {
   ASSERT_EQ(csv.size(), 4u);
   EXPECT_EQ(csv[0], (std::vector<std::string>{"config", "algo", "seeds", "unfinished", "reward_mean",
                                               "reward_std", "violation_mean", "violation_std", "safe_rate_mean",
-                                              "safe_rate_std", "env_steps_mean", "wall_time_mean_s",
-                                              "wall_time_total_s"}));
+                                              "safe_rate_std", "goal_rate_mean", "goal_rate_std", "env_steps_mean",
+                                              "wall_time_mean_s", "wall_time_total_s",
+                                              "goal_rate_agent_radius_mean", "goal_rate_agent_radius_std"}));
   // Rows sorted by label; lr is equal everywhere and train.seed/runs_dir/num_threads are ignored.
   EXPECT_EQ(csv[1][0], "dgppo");
   EXPECT_EQ(csv[2][0], "informarl cost_weight=0.5");
   EXPECT_EQ(csv[3][0], "informarl cost_weight=1.0");
   auto cell = [&](int row, int column) { return std::stod(csv[row][column]); };
-  // dgppo: one seed, std left empty. Wall time 2 + 5 (its offset).
+  // dgppo: one seed, std left empty. Wall time 2 + 5 (its offset). Its final eval has no goal
+  // rate (the earlier one's 0 does not count): both goal_rate cells empty.
   EXPECT_EQ(csv[1][2], "1");
   EXPECT_EQ(csv[1][4], "-5");
   EXPECT_EQ(csv[1][5], "");
   EXPECT_EQ(csv[1][6], "0.25");
   EXPECT_EQ(csv[1][8], "0.875");
-  EXPECT_EQ(csv[1][11], "7");
+  EXPECT_EQ(csv[1][10], "");
+  EXPECT_EQ(csv[1][11], "");
+  EXPECT_EQ(csv[1][13], "7");
+  EXPECT_EQ(csv[1][15], "");
+  EXPECT_EQ(csv[1][16], "");
   // cost_weight 0.5: rewards -10, -12, -14; costs 1, 2, 6; safe rates 0.5, 0.75, 1 (seed 2 unfinished).
   EXPECT_EQ(csv[2][2], "3");
   EXPECT_EQ(csv[2][3], "1");
@@ -137,11 +151,18 @@ TEST_F(ReportTest, TableHasOneRowPerConfigurationWithMeanAndStdOverSeeds) {
   EXPECT_NEAR(cell(2, 7), std::sqrt(7.0), 1e-9);
   EXPECT_DOUBLE_EQ(cell(2, 8), 0.75);
   EXPECT_DOUBLE_EQ(cell(2, 9), 0.25);
+  // Goal rates 0.2, 0.4, 0.9: mean 0.5, deviations -0.3, -0.1, 0.4, std sqrt(0.26 / 2).
+  EXPECT_NEAR(cell(2, 10), 0.5, 1e-12);
+  EXPECT_NEAR(cell(2, 11), std::sqrt(0.13), 1e-9);
   // env steps 200, 200, 300 (the unfinished run's last row); wall time 2, 3, 10.
-  EXPECT_NEAR(cell(2, 10), 700.0 / 3, 1e-6);
-  EXPECT_DOUBLE_EQ(cell(2, 11), 5.0);
-  EXPECT_DOUBLE_EQ(cell(2, 12), 15.0);
-  // cost_weight 1.0: rewards -20, -21; costs 0, 0; safe rates 1, 1; wall time 5, 6.
+  EXPECT_NEAR(cell(2, 12), 700.0 / 3, 1e-6);
+  EXPECT_DOUBLE_EQ(cell(2, 13), 5.0);
+  EXPECT_DOUBLE_EQ(cell(2, 14), 15.0);
+  // Within the agent radius (the fixture's goal rate + 0.1, at most 1): 0.3, 0.5, 1.0.
+  EXPECT_NEAR(cell(2, 15), 0.6, 1e-12);
+  EXPECT_NEAR(cell(2, 16), std::sqrt(0.13), 1e-9);
+  // cost_weight 1.0: rewards -20, -21; costs 0, 0; safe rates 1, 1; goal rates 1, 0.5; wall time
+  // 5, 6.
   EXPECT_EQ(csv[3][2], "2");
   EXPECT_DOUBLE_EQ(cell(3, 4), -20.5);
   EXPECT_NEAR(cell(3, 5), std::sqrt(0.5), 1e-9);
@@ -149,13 +170,22 @@ TEST_F(ReportTest, TableHasOneRowPerConfigurationWithMeanAndStdOverSeeds) {
   EXPECT_DOUBLE_EQ(cell(3, 7), 0.0);
   EXPECT_DOUBLE_EQ(cell(3, 8), 1.0);
   EXPECT_DOUBLE_EQ(cell(3, 9), 0.0);
-  EXPECT_DOUBLE_EQ(cell(3, 11), 5.5);
-  EXPECT_DOUBLE_EQ(cell(3, 12), 11.0);
+  EXPECT_DOUBLE_EQ(cell(3, 10), 0.75);
+  EXPECT_NEAR(cell(3, 11), std::sqrt(0.125), 1e-9);  // (0.25^2 + 0.25^2) / 1
+  EXPECT_DOUBLE_EQ(cell(3, 13), 5.5);
+  EXPECT_DOUBLE_EQ(cell(3, 14), 11.0);
+  EXPECT_NEAR(cell(3, 15), 0.8, 1e-12);  // 1.0 and 0.6
+  EXPECT_NEAR(cell(3, 16), std::sqrt(0.08), 1e-9);
 
   const std::string md = core::read_file((dir_ / "report.md").string());
+  EXPECT_THAT(md, HasSubstr("| eval safe rate | eval goal rate | goal rate, agent radius | env steps |"));
   EXPECT_THAT(md, HasSubstr("| informarl cost_weight=0.5 | 3 (1 unfinished) | -12.000 ± 2.000 | 3.000 ± 2.646 | "
-                            "0.750 ± 0.250 | 233 | 5.0 |"));
-  EXPECT_THAT(md, HasSubstr("| dgppo | 1 | -5.000 | 0.250 | 0.875 | 200 | 7.0 |"));
+                            "0.750 ± 0.250 | 0.500 ± 0.361 | 0.600 ± 0.361 | 233 | 5.0 |"));
+  EXPECT_THAT(md, HasSubstr("| informarl cost_weight=1.0 | 2 | -20.500 ± 0.707 | 0.000 ± 0.000 | 1.000 ± 0.000 | "
+                            "0.750 ± 0.354 | 0.800 ± 0.283 | 200 | 5.5 |"));
+  EXPECT_THAT(md, HasSubstr("| dgppo | 1 | -5.000 | 0.250 | 0.875 | n/a | n/a | 200 | 7.0 |"));
+  EXPECT_THAT(md, HasSubstr("reward -10.000, violation 1.000, safe rate 0.500, goal rate 0.200 at iteration 2"));
+  EXPECT_THAT(md, HasSubstr("reward -5.000, violation 0.250, safe rate 0.875 at iteration 2"));
   EXPECT_THAT(md, HasSubstr("dgppo/seed9_fresh"));
   // The verdict (experiments/report_verdict.h): the safest baseline is informarl 1.0 (1.0 ± 0).
   EXPECT_THAT(md, HasSubstr("### LidarSpread\n\n- safety: **fails** — DGPPO 0.875 (one seed) against the "
@@ -164,6 +194,9 @@ TEST_F(ReportTest, TableHasOneRowPerConfigurationWithMeanAndStdOverSeeds) {
   const auto json = core::read_json_file((dir_ / "report.json").string());
   EXPECT_EQ(json["groups"][1]["runs"], Json::parse(R"(["informarl/seed0_a", "informarl/seed1_a", "informarl/seed2_a"])"));
   EXPECT_EQ(json["groups"][1]["violation"]["values"], Json::parse("[1.0, 2.0, 6.0]"));
+  EXPECT_EQ(json["groups"][1]["goal_rate"]["values"], Json::parse("[0.2, 0.4, 0.9]"));
+  EXPECT_DOUBLE_EQ(json["groups"][1]["goal_rate"]["mean"].get<double>(), 0.5);
+  EXPECT_TRUE(json["groups"][0]["goal_rate"]["mean"].is_null());
 }
 
 TEST_F(ReportTest, LabelsNameOtherDifferingKeysByTheirPath) {

@@ -3,6 +3,7 @@
 // Evaluates a checkpoint of a run on fixed episodes, as the reference's test.py, once per agent
 // count, and writes the figures as JSON under RUN/eval/ (and MP4s under RUN/videos/<K>/)
 // (experiments/evaluate_run.h).
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <memory>
@@ -35,6 +36,10 @@ void print_result(const std::string& env_id, const experiments::EvalRunResult& r
   std::printf("max_h: %.4f, min/max max_h: %.4f/%.4f\n", m.max_h, m.max_h_min, m.max_h_max);
   std::printf("violation: %.4f\n", m.violation);
   std::printf("safe rate: %.2f%% +- %.2f%%\n", 100 * m.safe_rate, 100 * m.safe_rate_std);
+  if (m.goal_rate) std::printf("goal rate: %.2f%%\n", 100 * *m.goal_rate);
+  if (m.goal_rate_agent_radius) {
+    std::printf("goal rate, agent radius: %.2f%%\n", 100 * *m.goal_rate_agent_radius);
+  }
   std::printf("wrote %s\n", r.json_path.c_str());
   for (const auto& video : r.video_paths) std::printf("wrote %s\n", video.c_str());
 }
@@ -93,14 +98,15 @@ Command add_eval_command(CLI::App& root) {
               std::fflush(stdout);
             }
             if (results.size() > 1) {
-              std::printf("\n%8s %10s %10s %10s %10s %10s\n", "agents", "area_size", "obstacles",
-                          "reward", "max_h", "safe_rate");
+              std::printf("\n%8s %10s %10s %10s %10s %10s %10s %12s\n", "agents", "area_size",
+                          "obstacles", "reward", "max_h", "safe_rate", "goal_rate", "goal_r_agent");
               for (const auto& r : results) {
                 const auto& m = r.eval.metrics;
-                std::printf("%8d %10s %10s %10.4f %10.4f %10.4f\n", r.num_agents,
+                std::printf("%8d %10s %10s %10.4f %10.4f %10.4f %10.4f %12.4f\n", r.num_agents,
                             env_value(r.env_config, "area_size").c_str(),
                             env_value(r.env_config, "num_obstacles").c_str(), m.reward, m.max_h,
-                            m.safe_rate);
+                            m.safe_rate, m.goal_rate.value_or(std::nan("")),
+                            m.goal_rate_agent_radius.value_or(std::nan("")));
               }
             }
             return 0;

@@ -49,8 +49,12 @@ std::vector<std::string> rank_command(const TrainCommandOptions& options,
 }
 
 void print_eval(const char* label, const experiments::EpisodeMetrics& m) {
-  std::printf("%s: reward %.4f (min %.4f, max %.4f), violation %.4f, safe rate %.4f\n", label, m.reward,
+  std::printf("%s: reward %.4f (min %.4f, max %.4f), violation %.4f, safe rate %.4f", label, m.reward,
               m.reward_min, m.reward_max, m.violation, m.safe_rate);
+  if (m.goal_rate && m.goal_rate_agent_radius) {
+    std::printf(", goal rate %.4f (agent radius %.4f)", *m.goal_rate, *m.goal_rate_agent_radius);
+  }
+  std::printf("\n");
 }
 }  // namespace
 
