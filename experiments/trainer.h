@@ -31,7 +31,7 @@ struct TrainOptions {
   // When set, LibTorch's profiler records every training iteration but the first (collect and
   // update; not evaluations or checkpoints) and rank 0 writes the op table (OpProfile::table)
   // to this JSON file at the end.
-  std::string profile_ops_file;
+  std::string profile_ops_file = {};
 };
 
 struct TrainResult {

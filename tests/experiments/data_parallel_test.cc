@@ -453,7 +453,9 @@ TEST_F(DataParallel, BenchTrainProfileListsTheCostliestOpsBySelfTime) {
     EXPECT_GE(ops[i].at("total_s").get<double>(), ops[i].at("self_s").get<double>());
     EXPECT_DOUBLE_EQ(ops[i].at("self_share").get<double>(),
                      ops[i].at("self_s").get<double>() / profile.at("profiled_s").get<double>());
-    if (i > 0) EXPECT_LE(ops[i].at("self_s").get<double>(), ops[i - 1].at("self_s").get<double>());
+    if (i > 0) {
+      EXPECT_LE(ops[i].at("self_s").get<double>(), ops[i - 1].at("self_s").get<double>());
+    }
     shares += ops[i].at("self_share").get<double>();
   }
   EXPECT_LE(shares, 1.0 + 1e-12);
