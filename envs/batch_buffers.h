@@ -80,6 +80,18 @@ torch::Tensor batch_costs(core::ThreadPool& pool, const EnvSpec& spec, int64_t n
   return out;
 }
 
+// goal_rate() of a batched env: [B] float64, env b's share given by goal_share(b).
+template <class GoalShare>
+torch::Tensor batch_goal_rates(core::ThreadPool& pool, int64_t num_envs,
+                               const GoalShare& goal_share) {
+  torch::Tensor out = torch::empty({num_envs}, torch::kFloat64);
+  double* rate = out.data_ptr<double>();
+  pool.parallel_for(num_envs, [&](int64_t begin, int64_t end, int) {
+    for (int64_t b = begin; b < end; ++b) rate[b] = goal_share(b);
+  });
+  return out;
+}
+
 // One env's part of a step: its actions as the policy gave them, and where its results go.
 struct EnvStepRows {
   const float* action;  // [N,A], not yet clipped

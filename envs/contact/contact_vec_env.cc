@@ -67,10 +67,8 @@ torch::Tensor ContactVecEnv::cost() const {
 }
 
 torch::Tensor ContactVecEnv::goal_rate(GoalRadius) const {
-  torch::Tensor out = torch::empty({num_envs()}, torch::kFloat64);
-  double* rate = out.data_ptr<double>();
-  for (int b = 0; b < num_envs(); ++b) rate[b] = tasks_[b]->at_goal() ? 1.0 : 0.0;
-  return out;
+  return batch_goal_rates(pool_, num_envs(),
+                          [&](int64_t b) { return tasks_[b]->at_goal() ? 1.0 : 0.0; });
 }
 
 Frame ContactVecEnv::render_frame(int env_index) const {

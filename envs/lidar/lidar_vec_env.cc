@@ -269,17 +269,12 @@ torch::Tensor LidarVecEnv::cost() const {
 
 torch::Tensor LidarVecEnv::goal_rate(GoalRadius radius) const {
   const float r = radius == GoalRadius::kReward ? params_.dist2goal : params_.car_radius;
-  torch::Tensor out = torch::empty({num_envs()}, torch::kFloat64);
-  double* rate = out.data_ptr<double>();
-  pool_.parallel_for(num_envs(), [&](int64_t begin, int64_t end, int) {
+  return batch_goal_rates(pool_, num_envs(), [&](int64_t b) {
+    const Instance& env = *envs_[b];
     std::vector<Neighbor> scratch;
-    for (int64_t b = begin; b < end; ++b) {
-      const Instance& env = *envs_[b];
-      rate[b] = goal_share(task_->goal_reward(), env.scene.targets, env.positions,
-                           env.near.agent_grid, r, scratch);
-    }
+    return goal_share(task_->goal_reward(), env.scene.targets, env.positions, env.near.agent_grid,
+                      r, scratch);
   });
-  return out;
 }
 
 void LidarVecEnv::recast_lidar() {
