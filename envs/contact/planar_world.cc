@@ -5,6 +5,7 @@
 #include <limits>
 #include <mutex>
 
+#include <BulletCollision/CollisionDispatch/btSphereBoxCollisionAlgorithm.h>
 #include <LinearMath/btQuickprof.h>
 #include <btBulletDynamicsCommon.h>
 
@@ -62,6 +63,7 @@ struct PlanarWorld::Impl {
   };
 
   btDefaultCollisionConfiguration configuration{small_pools()};
+  btSphereBoxCollisionAlgorithm::CreateFunc sphere_box, box_sphere;
   btCollisionDispatcher dispatcher{&configuration};
   btDbvtBroadphase broadphase;
   btSequentialImpulseConstraintSolver solver;
@@ -70,7 +72,20 @@ struct PlanarWorld::Impl {
   bool detached = false;  // bodies removed by restart(), re-added by the next step()
   float last_dt = 0.0f;
 
-  Impl() { world.setGravity(btVector3(0, 0, 0)); }
+  Impl() {
+    world.setGravity(btVector3(0, 0, 0));
+    // Disc-box pairs (agents against boxes, walls and the hollow box's sides, also as compound
+    // children) through Bullet's analytic sphere-box test, the exact closest point on the box,
+    // instead of the default GJK iteration: GJK and its simplex solver were ~28% of a Transport
+    // step (perf). Bullet leaves it off by default behind USE_BUGGY_SPHERE_BOX_ALGORITHM, a name
+    // kept from an old version; today's code clamps the centre to the box (and resolves a centre
+    // inside by the nearest face). The gold trajectory moved by at most 1.9e-4 (docs/envs.md).
+    box_sphere.m_swapped = true;
+    dispatcher.registerCollisionCreateFunc(SPHERE_SHAPE_PROXYTYPE, BOX_SHAPE_PROXYTYPE,
+                                           &sphere_box);
+    dispatcher.registerCollisionCreateFunc(BOX_SHAPE_PROXYTYPE, SPHERE_SHAPE_PROXYTYPE,
+                                           &box_sphere);
+  }
   ~Impl() {
     if (!detached) {
       for (auto it = bodies.rbegin(); it != bodies.rend(); ++it)
@@ -98,6 +113,9 @@ struct PlanarWorld::Impl {
     body.motion = motion;
     btRigidBody& b = *body.body;
     if (motion != Motion::kStatic) b.setActivationState(DISABLE_DEACTIVATION);
+    // Bodies turn about z only, a principal axis of every shape here, so the gyroscopic torque
+    // w x Iw is zero: skip Bullet's implicit gyroscopic solve (on by default since 2.83).
+    b.setFlags(b.getFlags() & ~BT_ENABLE_GYROSCOPIC_FORCE_IMPLICIT_BODY);
     b.setUserIndex(static_cast<int>(bodies.size()));
     switch (motion) {
       case Motion::kStatic:

@@ -110,6 +110,47 @@ TEST(PlanarWorld, ContactForceBalancesThePushAgainstAWall) {
   EXPECT_EQ(world.contact_force(disc, 2).norm(), 0.0f);
 }
 
+// Disc-box contacts go through the analytic sphere-box test: the normal is from the nearest point
+// on the box to the disc's centre. At a corner that is the diagonal: a disc pushed along it comes to
+// rest with its centre r from the corner on the diagonal, and the box pushes back along it.
+TEST(PlanarWorld, DiscPushedIntoABoxCornerRestsOnTheDiagonal) {
+  PlanarWorld world;
+  BodyMaterial m;
+  m.linear_damping = 0.944f;
+  const int disc = world.add_disc(0.03f, Motion::kTranslating, m);
+  const int box = world.add_box(V2(0.1f, 0.1f), Motion::kStatic, BodyMaterial{});
+  world.set_state(box, BodyState{});
+  world.set_state(disc, BodyState{V2(0.16f, 0.16f), 0.0f, V2::Zero(), 0.0f});
+  const V2 push = -0.5f * V2(1.0f, 1.0f).normalized();
+  for (int s = 0; s < 300; ++s) {
+    world.apply_force(disc, push);
+    world.step(0.02f);
+  }
+  const BodyState end = world.state(disc);
+  const float at = 0.1f + 0.03f / std::sqrt(2.0f);  // 0.1212
+  EXPECT_NEAR(end.position.x(), at, 2e-3f);
+  EXPECT_NEAR(end.position.y(), at, 2e-3f);
+  EXPECT_NEAR(end.position.x(), end.position.y(), 1e-6f);  // on the diagonal
+  const V2 f = world.contact_force(disc, box);
+  EXPECT_NEAR(f.x(), -push.x(), 1e-2f);
+  EXPECT_NEAR(f.y(), -push.y(), 1e-2f);
+}
+
+// A disc whose centre starts inside a box, 0.01 from its +x face and 0.19 from the others, leaves
+// through that face: it ends touching it (x = 0.1 + r) on the same line y = 0.
+TEST(PlanarWorld, DiscStartingInsideABoxLeavesThroughTheNearestFace) {
+  PlanarWorld world;
+  const int disc = world.add_disc(0.03f, Motion::kTranslating, BodyMaterial{});
+  const int box = world.add_box(V2(0.1f, 0.1f), Motion::kStatic, BodyMaterial{});
+  world.set_state(box, BodyState{});
+  world.set_state(disc, BodyState{V2(0.09f, 0.0f), 0.0f, V2::Zero(), 0.0f});
+  for (int s = 0; s < 100; ++s) world.step(0.02f);
+  const BodyState end = world.state(disc);
+  EXPECT_GT(end.position.x(), 0.1f + 0.03f - 2e-3f);
+  EXPECT_GT(end.velocity.x(), 0.0f);
+  EXPECT_EQ(end.position.y(), 0.0f);
+}
+
 TEST(PlanarWorld, PinnedBodyOnlyTurnsAndItsSpeedIsClamped) {
   PlanarWorld world;
   BodyMaterial bar;

@@ -7,6 +7,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "core/config.h"
 #include "tests/experiments/smarl_process.h"
 #include "tests/testing/test_dir.h"
 
@@ -65,8 +66,7 @@ TEST_F(Cli, MisspelledKeyExitsTwoWithOneLineNamingIt) {
       "algo": {"id": "plugin_algo", "lrr": 0.1}})");
   const auto out = run_smarl(plugin_ + " check " + file);
   EXPECT_EQ(out.exit_code, 2);
-  EXPECT_EQ(out.output, "smarl: error: " + file +
-                            ": algo.lrr: unknown key; allowed: lr, layers\n");
+  EXPECT_EQ(out.output, "smarl: error: " + file + ": algo.lrr: unknown key; allowed: lr, layers\n");
 }
 
 TEST_F(Cli, SetOverridesAreValidatedToo) {
@@ -105,6 +105,47 @@ TEST_F(Cli, ListShowsPluginEntriesAndBadArgumentsExitTwo) {
   out = run_smarl("--plugin /nonexistent.so list envs");
   EXPECT_EQ(out.exit_code, 2);
   EXPECT_THAT(out.output, HasSubstr("cannot load"));
+}
+
+// bench env --episodes: exactly K whole episodes per case (K x T iterations), and for a Bullet env
+// the microseconds per substep per env, real time / (B x substeps); a LiDAR env has no substeps.
+TEST_F(Cli, BenchEnvEpisodesStepsWholeEpisodesAndReportsTheBulletSubstepCost) {
+  auto out = run_smarl("bench env --env Transport --agents 2 --batch 2 --threads 1 --episodes 2");
+  ASSERT_EQ(out.exit_code, 0) << out.output;
+  auto rows = core::Json::parse(out.output.substr(out.output.find('{'))).at("results");
+  ASSERT_EQ(rows.size(), 1u);
+  const auto& row = rows[0];
+  EXPECT_EQ(row.at("episodes").get<int>(), 2);
+  EXPECT_EQ(row.at("iterations").get<int64_t>(), 2 * 128);  // Transport's T = 128
+  EXPECT_EQ(row.at("substeps").get<int>(), 20);
+  EXPECT_DOUBLE_EQ(row.at("us_per_substep_per_env").get<double>(),
+                   row.at("real_time_s").get<double>() * 1e6 / (2 * 20));
+  EXPECT_DOUBLE_EQ(row.at("env_steps_per_s").get<double>(),
+                   2 / row.at("real_time_s").get<double>());
+  out = run_smarl("bench env --env MPESpread --agents 3 --batch 1 --threads 1 --episodes 1");
+  ASSERT_EQ(out.exit_code, 0) << out.output;
+  rows = core::Json::parse(out.output.substr(out.output.find('{'))).at("results");
+  EXPECT_EQ(rows.at(0).at("iterations").get<int64_t>(), 128);
+  EXPECT_FALSE(rows.at(0).contains("us_per_substep_per_env"));
+  out = run_smarl("bench env --env Transport --episodes -1");
+  EXPECT_EQ(out.exit_code, 2);
+  EXPECT_THAT(out.output, HasSubstr("--episodes"));
+}
+
+// bench bullet: the bare world with Bullet's default (GJK) and with the analytic sphere-box pairs.
+TEST_F(Cli, BenchBulletTimesTheBareWorldWithBothSphereBoxAlgorithms) {
+  const auto out = run_smarl("bench bullet --agents 3 --min-time 0.01");
+  ASSERT_EQ(out.exit_code, 0) << out.output;
+  const auto rows = core::Json::parse(out.output.substr(out.output.find('{'))).at("results");
+  ASSERT_EQ(rows.size(), 2u);
+  const char* pairs[2] = {"gjk", "analytic"};
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_EQ(rows[i].at("N").get<int>(), 3);
+    EXPECT_EQ(rows[i].at("sphere_box").get<std::string>(), pairs[i]);
+    EXPECT_GT(rows[i].at("us_per_substep").get<double>(), 0.0);
+    EXPECT_DOUBLE_EQ(rows[i].at("us_per_substep").get<double>(),
+                     rows[i].at("real_time_s").get<double>() * 1e6);
+  }
 }
 
 }  // namespace

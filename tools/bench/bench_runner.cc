@@ -18,7 +18,8 @@ class CollectingReporter : public benchmark::BenchmarkReporter {
       nlohmann::json row = nlohmann::json::object();
       row["name"] = run.benchmark_name();
       row["iterations"] = run.iterations;
-      row["real_time_s"] = run.GetAdjustedRealTime() / benchmark::GetTimeUnitMultiplier(run.time_unit);
+      row["real_time_s"] =
+          run.GetAdjustedRealTime() / benchmark::GetTimeUnitMultiplier(run.time_unit);
       for (const auto& [key, counter] : run.counters) row[key] = counter.value;
       rows.push_back(row);
     }
@@ -31,10 +32,13 @@ nlohmann::json run_bench_cases(const std::vector<BenchCase>& cases, const BenchO
   nlohmann::json out = nlohmann::json::array();
   for (const auto& bench_case : cases) {
     benchmark::ClearRegisteredBenchmarks();
-    benchmark::RegisterBenchmark(bench_case.name.c_str(), bench_case.body)
-        ->MinTime(options.min_time_s)
-        ->UseRealTime()
-        ->Unit(benchmark::kMillisecond);
+    auto* registered = benchmark::RegisterBenchmark(bench_case.name.c_str(), bench_case.body);
+    registered->UseRealTime()->Unit(benchmark::kMillisecond);
+    if (options.iterations > 0) {
+      registered->Iterations(options.iterations);
+    } else {
+      registered->MinTime(options.min_time_s);
+    }
     CollectingReporter reporter;
     benchmark::RunSpecifiedBenchmarks(&reporter);
     for (auto& row : reporter.rows) {
@@ -57,7 +61,8 @@ double measure_matmul_gflops(int n, double min_time_s) {
                                        benchmark::DoNotOptimize(c.data_ptr());
                                      }
                                      state.counters["gflops"] = benchmark::Counter(
-                                         2.0 * n * n * n * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
+                                         2.0 * n * n * n * 1e-9,
+                                         benchmark::Counter::kIsIterationInvariantRate);
                                    }}};
   const auto rows = run_bench_cases(cases, BenchOptions{min_time_s});
   return rows.at(0).at("gflops").get<double>();

@@ -13,13 +13,14 @@
 namespace smarl::bench {
 
 struct BenchCase {
-  std::string name;                              // "env/LidarSpread/B=32/N=8/threads=2"
-  std::function<void(benchmark::State&)> body;   // the timed loop
+  std::string name;                                  // "env/LidarSpread/B=32/N=8/threads=2"
+  std::function<void(benchmark::State&)> body;       // the timed loop
   nlohmann::json labels = nlohmann::json::object();  // parameters copied into the result row
 };
 
 struct BenchOptions {
   double min_time_s = 0.5;  // per case
+  int64_t iterations = 0;   // > 0: exactly this many iterations per case, min_time_s ignored
 };
 
 // One JSON object per case: its labels, "real_time_s" per iteration, "iterations", and every

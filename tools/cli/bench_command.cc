@@ -45,6 +45,7 @@ Command add_bench_command(CLI::App& root, const std::vector<std::string>* plugin
   auto subcommands = std::make_shared<std::vector<Command>>(std::vector<Command>{
       add_bench_matmul(*app),
       add_bench_env(*app),
+      add_bench_bullet(*app),
       add_bench_models(*app),
       add_bench_train(*app, plugins),
   });

@@ -7,6 +7,14 @@
 // sqrt(N / 8) times the env's default and the obstacle count (where the env has one) as 3 N / 8,
 // keeping the density of the env with 8 agents. A config the env rejects (ConfigError) is reported
 // as skipped.
+//
+// Episodes: by default a case steps one batch for --min-time seconds from one reset, so a large B
+// measures only the first few steps of an episode and a small B thousands of steps past its end
+// (no env resets itself): where the cost of a step depends on the state (contacts in the Bullet
+// envs), B = 1 and B = 4096 then measure different states. --episodes K steps exactly K whole
+// episodes per case instead, each from a reset with new seeds (the resets are not timed), so every
+// B measures the same distribution of states. Envs whose config has "substeps" (the Bullet envs)
+// also report microseconds per Bullet substep per env.
 #include <cmath>
 #include <iostream>
 #include <memory>
@@ -28,6 +36,7 @@ struct EnvBenchOptions {
   std::vector<int> agents = {3, 8, 64, 512};
   std::vector<int> threads = {1, 2};
   double min_time_s = 0.05;
+  int episodes = 0;              // > 0: exactly this many whole episodes per case
   int64_t max_agents = 1 << 20;  // skip cases with B x N above this
 };
 
@@ -84,19 +93,36 @@ nlohmann::json run_env_bench(const EnvBenchOptions& o, Registries& registries) {
         for (const char* key : {"area_size", "num_obstacles"}) {
           if (config.contains(key)) labels[key] = config[key];
         }
-        std::vector<uint64_t> seeds(b);
-        for (int i = 0; i < b; ++i) seeds[i] = 1000 + i;
-        env->reset(seeds);
+        uint64_t next_seed = 1000;
+        const auto reset_all = [&] {
+          std::vector<uint64_t> seeds(b);
+          for (auto& seed : seeds) seed = next_seed++;
+          env->reset(seeds);
+        };
+        reset_all();
         torch::manual_seed(0);
         const torch::Tensor actions =
             torch::rand({b, env->spec().num_agents, env->spec().action_dim}) * 2 - 1;
+        const int64_t episode_steps = env->spec().max_steps;
+        bench::BenchOptions bench_options{o.min_time_s};
+        if (o.episodes > 0) {
+          bench_options.iterations = static_cast<int64_t>(o.episodes) * episode_steps;
+          labels["episodes"] = o.episodes;
+        }
         std::vector<bench::BenchCase> cases = {
             {"env/" + o.env + "/B=" + std::to_string(b) + "/N=" + std::to_string(n) +
                  "/threads=" + std::to_string(threads),
              [&](benchmark::State& state) {
+               int64_t step = 0;
                for (auto _ : state) {
+                 if (o.episodes > 0 && step > 0 && step % episode_steps == 0) {
+                   state.PauseTiming();
+                   reset_all();
+                   state.ResumeTiming();
+                 }
                  auto result = env->step(actions);
                  benchmark::DoNotOptimize(result.reward.data_ptr());
+                 ++step;
                }
                state.counters["env_steps_per_s"] =
                    benchmark::Counter(b, benchmark::Counter::kIsIterationInvariantRate);
@@ -104,7 +130,13 @@ nlohmann::json run_env_bench(const EnvBenchOptions& o, Registries& registries) {
                    static_cast<double>(b) * n, benchmark::Counter::kIsIterationInvariantRate);
              },
              labels}};
-        nlohmann::json row = bench::run_bench_cases(cases, bench::BenchOptions{o.min_time_s}).at(0);
+        nlohmann::json row = bench::run_bench_cases(cases, bench_options).at(0);
+        if (config.contains("substeps")) {
+          const int substeps = config["substeps"].get<int>();
+          row["substeps"] = substeps;
+          row["us_per_substep_per_env"] =
+              row["real_time_s"].get<double>() * 1e6 / (static_cast<double>(b) * substeps);
+        }
         // The ray casts alone: every agent's LiDAR recast from the current states.
         if (auto* lidar = dynamic_cast<envs::lidar::LidarVecEnv*>(env.get())) {
           const double ray_s = seconds_per_call([&] { lidar->recast_lidar(); }, o.min_time_s);
@@ -123,13 +155,14 @@ Command add_bench_env(CLI::App& bench) {
   auto options = std::make_shared<EnvBenchOptions>();
   CLI::App* app = bench.add_subcommand("env", "Env steps/s and agent steps/s over B x N x threads");
   app->add_option("--env", options->env, "Env id")->capture_default_str();
-  app->add_option("--batch", options->batch, "Batch sizes B (envs per VecEnv)")
-      ->delimiter(',');
-  app->add_option("--agents", options->agents, "Agent counts N")
-      ->delimiter(',');
-  app->add_option("--threads", options->threads, "Stepping thread counts")
-      ->delimiter(',');
+  app->add_option("--batch", options->batch, "Batch sizes B (envs per VecEnv)")->delimiter(',');
+  app->add_option("--agents", options->agents, "Agent counts N")->delimiter(',');
+  app->add_option("--threads", options->threads, "Stepping thread counts")->delimiter(',');
   app->add_option("--min-time", options->min_time_s, "Seconds per case")->capture_default_str();
+  app->add_option("--episodes", options->episodes,
+                  "Step exactly K whole episodes per case, each from a reset (0: --min-time)")
+      ->check(CLI::Range(0, 1000000))
+      ->capture_default_str();
   app->add_option("--max-agents", options->max_agents, "Skip cases with B x N above this")
       ->capture_default_str();
   return {app, [options](Registries& registries) {

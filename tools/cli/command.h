@@ -33,6 +33,8 @@ Command add_sweep_command(CLI::App& root, const std::vector<std::string>* plugin
 Command add_report_command(CLI::App& root);
 // smarl bench env (tools/cli/bench_env.cc), added by add_bench_command.
 Command add_bench_env(CLI::App& bench);
+// smarl bench bullet (tools/cli/bench_bullet.cc), added by add_bench_command.
+Command add_bench_bullet(CLI::App& bench);
 // smarl bench models (tools/cli/bench_models.cc), added by add_bench_command.
 Command add_bench_models(CLI::App& bench);
 // smarl bench train (tools/cli/bench_train.cc), added by add_bench_command.
