@@ -12,6 +12,7 @@ add_library(smarl_core
   progress.cc
   registry.cc
   rng.cc
+  stop_signals.cc
   thread_pool.cc
   ${CMAKE_BINARY_DIR}/generated/core/build_info.cc
 )

@@ -114,13 +114,8 @@ pid_t start_child(const ChildSpec& spec) {
   return pid;
 }
 
-ChildExit wait_child(pid_t pid) {
-  int status = 0;
-  pid_t done;
-  do {
-    done = ::waitpid(pid, &status, 0);
-  } while (done < 0 && errno == EINTR);
-  if (done < 0) throw core::IoError(std::string("waitpid: ") + std::strerror(errno));
+namespace {
+ChildExit exit_of(pid_t done, int status) {
   ChildExit exit;
   exit.pid = done;
   if (WIFEXITED(status)) {
@@ -130,6 +125,28 @@ ChildExit wait_child(pid_t pid) {
     exit.exit_code = 128 + exit.signal;
   }
   return exit;
+}
+}  // namespace
+
+ChildExit wait_child(pid_t pid) {
+  int status = 0;
+  pid_t done;
+  do {
+    done = ::waitpid(pid, &status, 0);
+  } while (done < 0 && errno == EINTR);
+  if (done < 0) throw core::IoError(std::string("waitpid: ") + std::strerror(errno));
+  return exit_of(done, status);
+}
+
+std::optional<ChildExit> poll_child() {
+  int status = 0;
+  pid_t done;
+  do {
+    done = ::waitpid(-1, &status, WNOHANG);
+  } while (done < 0 && errno == EINTR);
+  if (done < 0) throw core::IoError(std::string("waitpid: ") + std::strerror(errno));
+  if (done == 0) return std::nullopt;
+  return exit_of(done, status);
 }
 
 ChildExit run_child(const ChildSpec& spec) { return wait_child(start_child(spec)); }

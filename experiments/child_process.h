@@ -6,6 +6,7 @@
 
 #include <sys/types.h>
 
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -39,6 +40,10 @@ pid_t start_child(const ChildSpec& spec);
 
 // Waits for the child `pid` (or any child, with -1) to end.
 ChildExit wait_child(pid_t pid = -1);
+
+// The exit of any ended child, without waiting (nullopt while every child still runs); throws
+// core::IoError when there is no child at all.
+std::optional<ChildExit> poll_child();
 
 // start_child + wait_child.
 ChildExit run_child(const ChildSpec& spec);

@@ -12,6 +12,7 @@
 #include "core/cpu_set.h"
 #include "core/distributed.h"
 #include "core/errors.h"
+#include "core/stop_signals.h"
 #include "experiments/child_process.h"
 
 namespace smarl::experiments {
@@ -183,7 +184,13 @@ int run_local_ranks(const LocalRanksConfig& config, std::ostream& log) {
     const int rank = it->second;
     running.erase(it);
     g_rank_pids[rank] = -1;
-    if (exit.exit_code != 0 && first_failure == 0) {
+    if (exit.exit_code == core::kStoppedExitCode && first_failure == 0) {
+      // Stopped by a signal with its checkpoint: the others stop after the same iteration.
+      first_failure = exit.exit_code;
+      log << "smarl: rank " << rank << " stopped with a checkpoint (exit " << exit.exit_code
+          << ")\n"
+          << std::flush;
+    } else if (exit.exit_code != 0 && first_failure == 0) {
       first_failure = exit.exit_code;
       log << "smarl: rank " << rank << " ended (" << describe_exit(exit) << ")"
           << (running.empty() ? "" : "; stopping the other ranks") << "\n"

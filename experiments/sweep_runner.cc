@@ -1,16 +1,21 @@
 #include "experiments/sweep_runner.h"
 
+#include <signal.h>
+
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <ostream>
+#include <thread>
 
 #include "core/atomic_file.h"
 #include "core/distributed.h"
 #include "core/errors.h"
 #include "core/file_lock.h"
+#include "core/stop_signals.h"
 #include "core/thread_pool.h"
 #include "core/timer.h"
 #include "experiments/child_process.h"
@@ -76,8 +81,8 @@ std::string final_figures(const std::string& run_dir) {
       const auto it = done.find(key);
       return it != done.end() && it->is_number() ? fixed(it->get<double>(), 4) : std::string("nan");
     };
-    return "reward " + figure("eval/reward") + ", violation " + figure("eval/violation") + ", safe rate " +
-           figure("eval/safe_rate");
+    return "reward " + figure("eval/reward") + ", violation " + figure("eval/violation") +
+           ", safe rate " + figure("eval/safe_rate");
   } catch (const core::Error&) {
     return "no final figures";
   }
@@ -138,8 +143,8 @@ std::string mapped_run_dir(const SweepPlan& plan, const Json& state, const Sweep
       (fs::path(plan.sweep_dir) / it->get<std::string>()).lexically_normal().string();
   if (!fs::is_regular_file(fs::path(run_dir) / "resolved_config.json")) return "";
   if (without_threads(read_resolved_config(run_dir)) != without_threads(run.resolved)) {
-    throw core::Error("sweep run #" + std::to_string(run.index) + " (" + run.label + "): " +
-                      run_dir +
+    throw core::Error("sweep run #" + std::to_string(run.index) + " (" + run.label +
+                      "): " + run_dir +
                       " was started with a different configuration (did the experiment file or "
                       "--set change?); move " +
                       plan.sweep_dir + " away to start the sweep afresh");
@@ -195,9 +200,9 @@ SweepPlan plan_sweep(const std::string& file, const SweepOptions& options,
   const int total = static_cast<int>(plan.runs.size());
   if (options.task && (*options.task < 0 || *options.task >= total)) {
     throw core::ConfigError(
-        "--task", std::to_string(*options.task) + ": the sweep of " + file + " has " +
-                      std::to_string(total) +
-                      (total == 1 ? " run (#0)" : " runs (#0..#" + std::to_string(total - 1) + ")"));
+        "--task",
+        std::to_string(*options.task) + ": the sweep of " + file + " has " + std::to_string(total) +
+            (total == 1 ? " run (#0)" : " runs (#0..#" + std::to_string(total - 1) + ")"));
   }
   return plan;
 }
@@ -211,10 +216,11 @@ SweepResult run_sweep(const SweepPlan& plan, const SweepOptions& options, std::o
   const auto sweep_lock = core::FileLock::try_lock(
       plan.sweep_dir + "/lock", task ? core::LockMode::kShared : core::LockMode::kExclusive);
   if (!sweep_lock) {
-    throw core::Error(plan.sweep_dir + (task ? ": a whole smarl sweep is running these runs (its lock is "
-                                               "held); tasks run only beside other tasks"
-                                             : ": another smarl sweep, or a task of one, is running "
-                                               "these runs (its lock is held)"));
+    throw core::Error(plan.sweep_dir +
+                      (task ? ": a whole smarl sweep is running these runs (its lock is "
+                              "held); tasks run only beside other tasks"
+                            : ": another smarl sweep, or a task of one, is running "
+                              "these runs (its lock is held)"));
   }
   std::optional<core::FileLock> task_lock;
   if (task) {
@@ -268,8 +274,23 @@ SweepResult run_sweep(const SweepPlan& plan, const SweepOptions& options, std::o
            std::to_string(result.total) + " done] ";
   };
   size_t next = 0;
-  while (next < pending.size() || !active.empty()) {
-    while (next < pending.size() && static_cast<int>(active.size()) < plan.jobs) {
+  // A stop (SweepOptions::stop_signal) starts nothing more and forwards SIGTERM to the runs once.
+  const auto stop_requested = [&] {
+    if (result.stopped_by == 0 && options.stop_signal) {
+      if (const int signal = options.stop_signal()) {
+        result.stopped_by = signal;
+        log << progress() << "stopping on " << core::stop_signal_name(signal) << ": "
+            << active.size() << " running run(s) save a checkpoint and stop, "
+            << pending.size() - next << " not started\n"
+            << std::flush;
+        for (const auto& entry : active) ::kill(entry.first, SIGTERM);
+      }
+    }
+    return result.stopped_by != 0;
+  };
+  while ((next < pending.size() && !stop_requested()) || !active.empty()) {
+    while (next < pending.size() && static_cast<int>(active.size()) < plan.jobs &&
+           !stop_requested()) {
       const SweepRun& run = plan.runs[pending[next++]];
       std::string& run_dir = result.run_dirs[run.index];
       const bool resume = !run_dir.empty();
@@ -298,7 +319,13 @@ SweepResult run_sweep(const SweepPlan& plan, const SweepOptions& options, std::o
           << ": " << run_dir << " (log: " << child.log_file << ")\n"
           << std::flush;
     }
-    const ChildExit exit = wait_child(-1);
+    if (active.empty()) continue;  // stopped before another run started
+    std::optional<ChildExit> ended;
+    while (!(ended = poll_child())) {
+      stop_requested();
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    const ChildExit exit = *ended;
     const auto it = active.find(exit.pid);
     if (it == active.end()) continue;  // not one of ours
     const SweepRun& run = plan.runs[it->second.index];
@@ -309,6 +336,11 @@ SweepResult run_sweep(const SweepPlan& plan, const SweepOptions& options, std::o
       ++result.completed;
       log << progress() << "done   #" << run.index << " " << run.label << " in "
           << fixed(seconds, 1) << " s: " << final_figures(run_dir) << "\n";
+    } else if (exit.exit_code == core::kStoppedExitCode) {
+      ++result.stopped;
+      log << progress() << "stopped #" << run.index << " " << run.label << " after "
+          << fixed(seconds, 1) << " s with a checkpoint: " << last_log_line(run_dir + "/train.log")
+          << "\n";
     } else {
       std::string reason = describe_exit(exit);
       if (exit.exit_code == 0) reason += " without writing done.json";
@@ -335,6 +367,10 @@ SweepResult run_sweep(const SweepPlan& plan, const SweepOptions& options, std::o
           << (&failure == &result.failed.back() ? "" : ",");
     }
     log << "; rerun the sweep to resume them";
+  }
+  if (result.stopped_by != 0) {
+    log << "; stopped by " << core::stop_signal_name(result.stopped_by) << " (" << result.stopped
+        << " run(s) saved a checkpoint); rerun the sweep to resume";
   }
   log << "\n" << std::flush;
   return result;
@@ -371,13 +407,15 @@ int parse_sweep_task(const std::string& text, const char* slurm_array_task_id) {
   std::string source = text;
   if (text == "slurm") {
     if (slurm_array_task_id == nullptr) {
-      throw core::ConfigError("--task", "slurm: SLURM_ARRAY_TASK_ID is not set (run it as a task of "
-                                        "a Slurm job array: sbatch --array=0-<runs - 1> ...)");
+      throw core::ConfigError("--task",
+                              "slurm: SLURM_ARRAY_TASK_ID is not set (run it as a task of "
+                              "a Slurm job array: sbatch --array=0-<runs - 1> ...)");
     }
     value = slurm_array_task_id;
     source = "slurm: SLURM_ARRAY_TASK_ID '" + value + "'";
   }
-  if (value.empty() || value.size() > 9 || value.find_first_not_of("0123456789") != std::string::npos) {
+  if (value.empty() || value.size() > 9 ||
+      value.find_first_not_of("0123456789") != std::string::npos) {
     throw core::ConfigError("--task", source + " is not a run index (a number >= 0, or 'slurm')");
   }
   return std::stoi(value);

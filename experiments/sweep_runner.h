@@ -4,25 +4,28 @@
 //
 // The identity of a run is its expansion index. The sweep folder <runs_dir>/<name>/sweep/ (runs_dir
 // and name of expansion 0) holds
-//   state.json    {"experiment": name, "runs": {"<index>": "<run folder relative to the sweep folder>"}}
-//   <index>.json  the resolved document of expansion <index> as its run was started (a copy of the
+//   state.json    {"experiment": name, "runs": {"<index>": "<run folder relative to the sweep
+//   folder>"}} <index>.json  the resolved document of expansion <index> as its run was started (a
+//   copy of the
 //                 run's resolved_config.json)
-//   lock          flock: held exclusively by a whole sweep, shared by each task of a job array, so a
+//   lock          flock: held exclusively by a whole sweep, shared by each task of a job array, so
+//   a
 //                 whole sweep never runs beside tasks (or another whole sweep) on the same runs
 //   <index>.lock  flock: held exclusively by the task running expansion <index>, so two tasks never
 //                 drive the same run
 //   state.lock    flock: held while state.json is read, changed and rewritten, so tasks that start
 //                 at the same time all keep their entries
-// For a new expansion the sweep creates the run folder itself (create_run_folder, resolved_config.json),
-// records it in state.json, and only then starts `smarl train --resume <run>` on it, which starts a
-// folder without checkpoints from iteration 0. A rerun maps index i to its folder through state.json,
-// checks that the folder's resolved_config.json still equals expansion i (train.num_threads aside; a
-// changed experiment file or --set is an error), skips it when it is finished (done.json, see
-// run_folder.h) and resumes it from its last checkpoint otherwise. A mapped folder that was deleted is
-// started afresh. The locks need a file system with working flock (local disks, NFS, Lustre mounted
-// with -o flock).
+// For a new expansion the sweep creates the run folder itself (create_run_folder,
+// resolved_config.json), records it in state.json, and only then starts `smarl train --resume
+// <run>` on it, which starts a folder without checkpoints from iteration 0. A rerun maps index i to
+// its folder through state.json, checks that the folder's resolved_config.json still equals
+// expansion i (train.num_threads aside; a changed experiment file or --set is an error), skips it
+// when it is finished (done.json, see run_folder.h) and resumes it from its last checkpoint
+// otherwise. A mapped folder that was deleted is started afresh. The locks need a file system with
+// working flock (local disks, NFS, Lustre mounted with -o flock).
 #pragma once
 
+#include <functional>
 #include <iosfwd>
 #include <optional>
 #include <string>
@@ -35,20 +38,24 @@
 namespace smarl::experiments {
 
 struct SweepOptions {
-  int jobs = 1;                         // runs at a time
-  std::optional<int> task;              // run only this expansion (a job-array task); jobs = 1
-  std::vector<std::string> overrides;   // --set, applied before the sweep expands
-  int cores = 0;                        // cores to share among the jobs (0: usable_cores())
+  int jobs = 1;                        // runs at a time
+  std::optional<int> task;             // run only this expansion (a job-array task); jobs = 1
+  std::vector<std::string> overrides;  // --set, applied before the sweep expands
+  int cores = 0;                       // cores to share among the jobs (0: usable_cores())
   // plan_sweep validates a configuration-only env or algorithm without building it instead of
   // refusing it (for `smarl check`: such entries can be checked, not trained).
   bool accept_configuration_only = false;
-  std::string smarl_binary;             // the `smarl` executable each run is started with
-  std::vector<std::string> plugins;     // --plugin libraries, passed on to every run
+  std::string smarl_binary;          // the `smarl` executable each run is started with
+  std::vector<std::string> plugins;  // --plugin libraries, passed on to every run
+  // Polled while runs train (core/stop_signals.h): a non-zero signal number starts no further run
+  // and forwards SIGTERM to the running ones, which stop with a checkpoint (exit 75); rerunning
+  // the sweep resumes them.
+  std::function<int()> stop_signal = {};
 };
 
 struct SweepRun {
   int index = 0;
-  std::string label;   // the swept values: "algo=informarl cost_weight=0.5 train.seed=1"
+  std::string label;    // the swept values: "algo=informarl cost_weight=0.5 train.seed=1"
   ExperimentSpec spec;  // with the sweep's thread budget in train.num_threads
   core::Json resolved;  // spec.resolved()
 };
@@ -56,18 +63,20 @@ struct SweepRun {
 struct SweepPlan {
   std::string name;
   std::string sweep_dir;
-  int jobs = 1;              // min(SweepOptions::jobs, number of runs)
-  int threads_per_run = 1;   // max(1, cores / jobs)
+  int jobs = 1;             // min(SweepOptions::jobs, number of runs)
+  int threads_per_run = 1;  // max(1, cores / jobs)
   std::vector<SweepRun> runs;
 };
 
-// Reads the experiment file (extends, --set), validates every expansion, builds each one's algorithm
-// once (with one env, for its dimensions) so that what only the algorithm checks fails before any
-// run starts, and gives each the thread budget: train.num_threads 0 ("one per usable core") becomes
-// max(1, cores / jobs); an explicit value is kept. A configuration-only env or algorithm (registered
-// without a factory) cannot train: an error unless SweepOptions::accept_configuration_only. Errors
-// name the file; a task outside the sweep is a ConfigError on "--task".
-SweepPlan plan_sweep(const std::string& file, const SweepOptions& options, const Registries& registries);
+// Reads the experiment file (extends, --set), validates every expansion, builds each one's
+// algorithm once (with one env, for its dimensions) so that what only the algorithm checks fails
+// before any run starts, and gives each the thread budget: train.num_threads 0 ("one per usable
+// core") becomes max(1, cores / jobs); an explicit value is kept. A configuration-only env or
+// algorithm (registered without a factory) cannot train: an error unless
+// SweepOptions::accept_configuration_only. Errors name the file; a task outside the sweep is a
+// ConfigError on "--task".
+SweepPlan plan_sweep(const std::string& file, const SweepOptions& options,
+                     const Registries& registries);
 
 struct SweepFailure {
   int index = 0;
@@ -81,6 +90,8 @@ struct SweepResult {
   int skipped = 0;    // finished before this call
   int completed = 0;  // finished by this call
   std::vector<SweepFailure> failed;
+  int stopped = 0;     // runs that stopped on the forwarded signal with a checkpoint
+  int stopped_by = 0;  // the signal that stopped the sweep (SweepOptions::stop_signal), or 0
   std::vector<std::string> run_dirs;  // by expansion index
 };
 

@@ -1,6 +1,7 @@
 #include "experiments/trainer.h"
 
 #include <cmath>
+#include <csignal>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -13,6 +14,7 @@
 #include "core/metrics.h"
 #include "core/progress.h"
 #include "core/rng.h"
+#include "core/stop_signals.h"
 #include "core/thread_pool.h"
 #include "core/timer.h"
 #include "experiments/evaluate.h"
@@ -184,6 +186,30 @@ TrainResult train(const ExperimentSpec& spec, const Registries& registries,
   core::MetricsRow final_row;
   OpProfile op_profile;
 
+  // The state at the start of iteration `it` (after `it` updates): what --resume restarts from.
+  const auto save_checkpoint = [&](int64_t it) {
+    const double wall = wall_offset + clock.seconds();
+    core::write_dir_atomic(checkpoint_dir(result.run_dir, it), [&](const std::string& tmp) {
+      algorithm->save(tmp);
+      core::write_file_atomic(
+          tmp + "/trainer_state.json",
+          core::Json{{"iteration", it}, {"env_steps", env_steps}, {"wall_time", wall}}.dump());
+    });
+  };
+  // Whether to stop after this iteration: the signal, agreed by every rank (any rank's counts).
+  const auto stop_signal = [&]() -> int {
+    int signal = options.stop_signal ? options.stop_signal() : 0;
+    if (ranks) {
+      auto seen = torch::tensor({static_cast<double>(signal)}, torch::kFloat64);
+      ranks->broadcast({seen}, 0);  // rank 0's signal number names the stop
+      auto any = torch::tensor({signal != 0 ? 1.0 : 0.0}, torch::kFloat64);
+      ranks->average({any});
+      if (any.item<double>() == 0.0) return 0;
+      return seen.item<double>() != 0.0 ? static_cast<int>(seen.item<double>()) : SIGTERM;
+    }
+    return signal;
+  };
+
   for (int64_t it = start; it <= spec.train.iterations; ++it) {
     const bool last = it == spec.train.iterations;
     core::MetricsRow row;
@@ -204,13 +230,7 @@ TrainResult train(const ExperimentSpec& spec, const Registries& registries,
     const bool resumed_here = !options.resume_dir.empty() && it == start && start > 0;
     if (writer && !resumed_here &&
         (last || (spec.train.save_every > 0 && it % spec.train.save_every == 0))) {
-      const double wall = wall_offset + clock.seconds();
-      core::write_dir_atomic(checkpoint_dir(result.run_dir, it), [&](const std::string& tmp) {
-        algorithm->save(tmp);
-        core::write_file_atomic(
-            tmp + "/trainer_state.json",
-            core::Json{{"iteration", it}, {"env_steps", env_steps}, {"wall_time", wall}}.dump());
-      });
+      save_checkpoint(it);
     }
     if (!last) {
       // Env b of rank r is global env r·B + b: the ranks' episodes never repeat one another's.
@@ -255,8 +275,24 @@ TrainResult train(const ExperimentSpec& spec, const Registries& registries,
     if (writer) sink.write(row);
     if (last) final_row = row;
     if (!last) progress.update(it + 1, progress_figures(last_eval));
+    if (!last) {
+      if (const int signal = stop_signal()) {
+        if (writer) save_checkpoint(it + 1);
+        result.stopped_by = signal;
+        result.stopped_at = it + 1;
+        break;
+      }
+    }
   }
   progress.finish();
+  if (result.stopped_by != 0) {
+    log << "stopped by " << core::stop_signal_name(result.stopped_by) << " after iteration "
+        << result.stopped_at - 1 << ": checkpoint " << result.stopped_at
+        << " written; continue with"
+        << " smarl train --resume " << result.run_dir << "\n"
+        << std::flush;
+    return result;
+  }
   result.iterations = spec.train.iterations;
   if (ranks) {
     check_ranks_in_sync(*ranks, algorithm->parameters());

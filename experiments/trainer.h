@@ -12,6 +12,7 @@
 // have rank 0's configuration (checked first) and its networks still equal rank 0's at the end.
 #pragma once
 
+#include <functional>
 #include <iosfwd>
 #include <memory>
 #include <string>
@@ -32,6 +33,10 @@ struct TrainOptions {
   // update; not evaluations or checkpoints) and rank 0 writes the op table (OpProfile::table)
   // to this JSON file at the end.
   std::string profile_ops_file = {};
+  // Polled after every iteration but the last (core/stop_signals.h): a non-zero signal number
+  // stops the run there with a checkpoint of the next iteration, so that `--resume` continues it
+  // bitwise. With ranks, every rank stops after the same iteration (any rank's signal counts).
+  std::function<int()> stop_signal = {};
 };
 
 struct TrainResult {
@@ -39,6 +44,8 @@ struct TrainResult {
   EpisodeMetrics initial_eval;  // iteration 0 (the untrained policy); empty when resumed past it
   EpisodeMetrics final_eval;
   int64_t iterations = 0;
+  int stopped_by = 0;       // the signal that stopped the run early (TrainOptions::stop_signal)
+  int64_t stopped_at = -1;  // the iteration its checkpoint resumes from, when stopped_by != 0
 };
 
 TrainResult train(const ExperimentSpec& spec, const Registries& registries,

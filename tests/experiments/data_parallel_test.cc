@@ -301,8 +301,10 @@ TEST_F(DataParallel, NprocPassesATerminateSignalOnToEveryRank) {
   ASSERT_EQ(parent_of(rank0), launcher.pid());
   ASSERT_EQ(parent_of(rank1), launcher.pid());
   ::kill(launcher.pid(), SIGTERM);  // as Slurm or `kill` would end the job
-  EXPECT_EQ(launcher.finish(), 128 + SIGTERM) << launcher.output();
-  EXPECT_THAT(launcher.output(), HasSubstr("ended (killed by signal 15"));
+  // A rank that had not yet joined its group ends at once (killed by signal 15); one already
+  // training stops with a checkpoint (exit 75): either way every rank is gone in time.
+  const int status = launcher.finish();
+  EXPECT_TRUE(status == 128 + SIGTERM || status == 75) << status << "\n" << launcher.output();
   EXPECT_LT(std::chrono::steady_clock::now() - started, std::chrono::seconds(120));
   EXPECT_NE(::kill(rank0, 0), 0);  // both ranks are gone (reaped by the launcher)
   EXPECT_NE(::kill(rank1, 0), 0);
@@ -321,8 +323,12 @@ TEST_F(DataParallel, NprocPinsEachRankToItsShareOfTheCpus) {
   const auto shares = share_cpus(core::affinity_cpus(), 2);
   EXPECT_EQ(testing::allowed_cpus(rank0), shares[0]);
   EXPECT_EQ(testing::allowed_cpus(rank1), shares[1]);
+  // Both ranks train: the forwarded SIGTERM stops them after the same iteration with a
+  // checkpoint (exit 75), the launcher's status too.
   ::kill(launcher.pid(), SIGTERM);
-  EXPECT_EQ(launcher.finish(), 128 + SIGTERM) << launcher.output();
+  EXPECT_EQ(launcher.finish(), 75) << launcher.output();
+  EXPECT_THAT(launcher.output(), HasSubstr("stopped by SIGTERM after iteration "));
+  EXPECT_THAT(launcher.output(), HasSubstr("stopped with a checkpoint (exit 75)"));
 }
 
 TEST(StartChild, TheChildStartsWithNoSignalBlockedAndKeepsTheIgnoredOnes) {

@@ -3,6 +3,9 @@
 // that run side by side on one sweep folder.
 #include "experiments/sweep_runner.h"
 
+#include <signal.h>
+
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <thread>
@@ -14,6 +17,7 @@
 #include "core/file_lock.h"
 #include "core/metrics.h"
 #include "core/thread_pool.h"
+#include "experiments/child_process.h"
 #include "experiments/run_folder.h"
 #include "tests/experiments/smarl_process.h"
 #include "tests/testing/test_dir.h"
@@ -243,6 +247,65 @@ TEST_F(SweepTest, InterruptedSweepResumesWithoutRerunningFinishedRuns) {
                                     " was started with a different configuration"));
 }
 
+// SIGTERM to a sweep (what a scheduler sends before it preempts a job): it starts no further run,
+// forwards the signal to the running one, which finishes its iteration, writes a checkpoint and
+// exits 75; the sweep exits 75 too. Rerunning it resumes run #0 from that checkpoint.
+TEST_F(SweepTest, SigtermStopsTheRunningRunWithACheckpointAndTheRerunResumesIt) {
+  const auto file = write_tiny("stop.json", R"({"train.seed": [0, 1]})", 30);
+  core::write_file_atomic(file, [&] {
+    auto doc = core::read_json_file(file);
+    doc["train"]["save_every"] = 100;  // only the stop and the end write checkpoints
+    return doc.dump(2);
+  }());
+  ChildSpec spec;
+  spec.argv = {testing::kSmarlBinary, "sweep", file, "--jobs", "1"};
+  spec.log_file = (dir_ / "sweep.log").string();
+  const pid_t pid = start_child(spec);
+  const fs::path sweep_dir = dir_ / "runs" / "tiny_sweep" / "sweep";
+  // Wait until run #0 has logged 3 iterations.
+  std::string run0;
+  for (int wait = 0; wait < 1200; ++wait) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    if (!fs::exists(sweep_dir / "state.json")) continue;
+    const auto runs = state_runs(sweep_dir);
+    if (runs.empty() || !fs::exists(runs[0] + "/metrics.jsonl")) continue;
+    try {  // (a row may be half written while we read)
+      if (core::read_jsonl_metrics(runs[0] + "/metrics.jsonl").size() >= 3) {
+        run0 = runs[0];
+        break;
+      }
+    } catch (const core::Error&) {
+    }
+  }
+  ASSERT_FALSE(run0.empty()) << core::read_file(spec.log_file);
+  ASSERT_EQ(::kill(pid, SIGTERM), 0);
+  const ChildExit exit = wait_child(pid);
+  const std::string log = core::read_file(spec.log_file);
+  ASSERT_EQ(exit.exit_code, 75) << log;
+  EXPECT_THAT(log, HasSubstr("stopping on SIGTERM: 1 running run(s) save a checkpoint and stop, "
+                             "1 not started"));
+  EXPECT_THAT(log, HasSubstr("stopped #0 train.seed=0 after "));
+  EXPECT_THAT(log, HasSubstr("stopped by SIGTERM (1 run(s) saved a checkpoint)"));
+  EXPECT_THAT(log, Not(HasSubstr("#1 train.seed=1:")));  // never started
+  EXPECT_FALSE(run_finished(run0));
+  const auto checkpoint = latest_checkpoint(run0);
+  ASSERT_TRUE(checkpoint.has_value());
+  EXPECT_GE(*checkpoint, 3);
+  EXPECT_LT(*checkpoint, 30);
+  EXPECT_EQ(core::read_jsonl_metrics(run0 + "/metrics.jsonl").size(),
+            static_cast<size_t>(*checkpoint));  // rows 0 .. checkpoint - 1
+  EXPECT_THAT(core::read_file(run0 + "/train.log"),
+              HasSubstr("stopped by SIGTERM after iteration " + std::to_string(*checkpoint - 1)));
+
+  const auto out = testing::run_smarl("sweep " + file);
+  ASSERT_EQ(out.exit_code, 0) << out.output;
+  EXPECT_THAT(out.output, HasSubstr("resume #0 train.seed=0: " + run0));
+  EXPECT_THAT(out.output, HasSubstr("sweep tiny_sweep: 2 of 2 runs finished\n"));
+  EXPECT_THAT(core::read_file(run0 + "/train.log"),
+              HasSubstr("from iteration " + std::to_string(*checkpoint)));
+  EXPECT_EQ(core::read_jsonl_metrics(run0 + "/metrics.jsonl").size(), 31u);
+}
+
 TEST_F(SweepTest, AFailedRunIsNamedAndTheExitCodeIsNonZero) {
   // A 0.1 x 0.1 arena passes validation and builds, but its first reset cannot place two agents
   // 4r apart: run #1 fails while training, run #0 finishes.
@@ -252,8 +315,9 @@ TEST_F(SweepTest, AFailedRunIsNamedAndTheExitCodeIsNonZero) {
   EXPECT_THAT(out.output, HasSubstr("done   #0 env.area_size=1.5"));
   EXPECT_THAT(out.output, HasSubstr("FAILED #1 env.area_size=0.1 (exit 2: smarl: error: "));
   EXPECT_THAT(out.output, HasSubstr("reset could not place"));
-  EXPECT_THAT(out.output,
-              HasSubstr("sweep tiny_sweep: 1 of 2 runs finished; 1 failed: #1 env.area_size=0.1 ("));
+  EXPECT_THAT(
+      out.output,
+      HasSubstr("sweep tiny_sweep: 1 of 2 runs finished; 1 failed: #1 env.area_size=0.1 ("));
 }
 
 TEST_F(SweepTest, ArrayTasksRunSideBySideEachOnlyItsRunAndAWholeSweepThenSkipsThem) {
@@ -288,11 +352,17 @@ TEST_F(SweepTest, ArrayTasksRunSideBySideEachOnlyItsRunAndAWholeSweepThenSkipsTh
 
   out = testing::run_smarl("sweep " + file + " --list");
   EXPECT_EQ(out.exit_code, 0) << out.output;
-  EXPECT_EQ(out.output, "sweep tiny_sweep: 3 runs (2 finished, 0 unfinished, 1 not started); "
-                        "sweep folder " + sweep_dir.string() + "\n"
-                        "#0 train.seed=0: finished (" + run0 + ")\n"
-                        "#1 train.seed=1: not started\n"
-                        "#2 train.seed=2: finished (" + run2 + ")\n");
+  EXPECT_EQ(out.output,
+            "sweep tiny_sweep: 3 runs (2 finished, 0 unfinished, 1 not started); "
+            "sweep folder " +
+                sweep_dir.string() +
+                "\n"
+                "#0 train.seed=0: finished (" +
+                run0 +
+                ")\n"
+                "#1 train.seed=1: not started\n"
+                "#2 train.seed=2: finished (" +
+                run2 + ")\n");
   // A finished task reruns as a skip; the whole sweep then runs only the missing run.
   out = testing::run_smarl("sweep " + file + " --task 0");
   EXPECT_EQ(out.exit_code, 0) << out.output;
@@ -315,20 +385,25 @@ TEST_F(SweepTest, ATaskIsRefusedWhileItsRunOrAWholeSweepHoldsTheLock) {
     ASSERT_TRUE(task1.has_value());
     auto out = testing::run_smarl("sweep " + file + " --task 1");
     EXPECT_EQ(out.exit_code, 2) << out.output;
-    EXPECT_EQ(out.output, "smarl: error: sweep run #1 (train.seed=1): another smarl sweep task is "
-                          "running it (" + (sweep_dir / "1.lock").string() + " is held)\n");
+    EXPECT_EQ(out.output,
+              "smarl: error: sweep run #1 (train.seed=1): another smarl sweep task is "
+              "running it (" +
+                  (sweep_dir / "1.lock").string() + " is held)\n");
     // Another task runs beside it; a whole sweep does not.
     out = testing::run_smarl("sweep " + file + " --task 0");
     EXPECT_EQ(out.exit_code, 0) << out.output;
   }
   {
-    const auto task = core::FileLock::try_lock((sweep_dir / "lock").string(), core::LockMode::kShared);
+    const auto task =
+        core::FileLock::try_lock((sweep_dir / "lock").string(), core::LockMode::kShared);
     ASSERT_TRUE(task.has_value());
     const auto out = testing::run_smarl("sweep " + file);
     EXPECT_EQ(out.exit_code, 2) << out.output;
-    EXPECT_THAT(out.output, HasSubstr("another smarl sweep, or a task of one, is running these runs"));
+    EXPECT_THAT(out.output,
+                HasSubstr("another smarl sweep, or a task of one, is running these runs"));
   }
-  const auto whole = core::FileLock::try_lock((sweep_dir / "lock").string(), core::LockMode::kExclusive);
+  const auto whole =
+      core::FileLock::try_lock((sweep_dir / "lock").string(), core::LockMode::kExclusive);
   ASSERT_TRUE(whole.has_value());
   const auto out = testing::run_smarl("sweep " + file + " --task 1");
   EXPECT_EQ(out.exit_code, 2) << out.output;

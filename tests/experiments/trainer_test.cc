@@ -1,6 +1,7 @@
 // Training end to end on a small LidarSpread: reproducibility, checkpoints, resume.
 #include "experiments/trainer.h"
 
+#include <csignal>
 #include <filesystem>
 #include <sstream>
 
@@ -125,6 +126,57 @@ TEST_F(TrainerTest, SameSeedIsBitwiseReproducibleAndResumeEqualsUninterrupted) {
   ASSERT_FALSE(params_a.empty());
   for (size_t i = 0; i < params_a.size(); ++i)
     EXPECT_TRUE(torch::equal(params_a[i], params_c[i])) << i;
+}
+
+// A stop request (SIGTERM / SIGINT through TrainOptions::stop_signal) after iteration 1 of 4:
+// the run writes checkpoint 2 (none is due: save_every 100), no done.json, and returns; --resume
+// then gives every metrics value and the final networks of the uninterrupted run.
+TEST_F(TrainerTest, AStopSignalCheckpointsTheNextIterationAndResumeEqualsUninterrupted) {
+  auto four = [&](const std::string& sub) {
+    auto s = spec(sub);
+    s.train.iterations = 4;
+    s.train.save_every = 100;
+    return s;
+  };
+  std::ostringstream log;
+  const auto whole = train(four("whole"), registries_, TrainOptions{"", false}, log);
+  TrainOptions stopping{"", false};
+  int polls = 0;
+  stopping.stop_signal = [&] { return ++polls == 2 ? SIGTERM : 0; };  // after iteration 1
+  const auto stopped = train(four("stopped"), registries_, stopping, log);
+  EXPECT_EQ(polls, 2);
+  EXPECT_EQ(stopped.stopped_by, SIGTERM);
+  EXPECT_EQ(stopped.stopped_at, 2);
+  EXPECT_EQ(latest_checkpoint(stopped.run_dir), 2);
+  EXPECT_FALSE(fs::exists(checkpoint_dir(stopped.run_dir, 1)));
+  EXPECT_FALSE(run_finished(stopped.run_dir));
+  EXPECT_EQ(core::read_jsonl_metrics(stopped.run_dir + "/metrics.jsonl").size(), 2u);
+  EXPECT_NE(log.str().find("stopped by SIGTERM after iteration 1: checkpoint 2 written"),
+            std::string::npos);
+  const auto resumed = train(load_run_spec(stopped.run_dir, registries_), registries_,
+                             TrainOptions{stopped.run_dir, false}, log);
+  EXPECT_EQ(resumed.stopped_by, 0);
+  EXPECT_TRUE(run_finished(stopped.run_dir));
+  const auto rows_a = core::read_jsonl_metrics(whole.run_dir + "/metrics.jsonl");
+  const auto rows_b = core::read_jsonl_metrics(stopped.run_dir + "/metrics.jsonl");
+  ASSERT_EQ(rows_a.size(), 5u);
+  ASSERT_EQ(rows_b.size(), rows_a.size());
+  int compared = 0;
+  for (size_t i = 0; i < rows_a.size(); ++i) {
+    for (const auto& [key, value] : rows_a[i].items()) {
+      if (key.rfind("time/", 0) == 0 || key == "wall_time" || key.rfind("compute/gflops", 0) == 0)
+        continue;  // clocks
+      ASSERT_TRUE(rows_b[i].has(key)) << key << " " << i;
+      EXPECT_EQ(rows_b[i].get(key), value) << key << " " << i;
+      ++compared;
+    }
+  }
+  EXPECT_GT(compared, 100);
+  const auto params_a = parameters_of(checkpoint_dir(whole.run_dir, 4), registries_, four("a"));
+  const auto params_b = parameters_of(checkpoint_dir(stopped.run_dir, 4), registries_, four("a"));
+  ASSERT_EQ(params_a.size(), params_b.size());
+  for (size_t i = 0; i < params_a.size(); ++i)
+    EXPECT_TRUE(torch::equal(params_a[i], params_b[i])) << i;
 }
 
 TEST_F(TrainerTest, MinibatchAndChunkMismatchesNameTheKey) {

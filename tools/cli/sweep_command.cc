@@ -6,6 +6,7 @@
 #include <iostream>
 #include <memory>
 
+#include "core/stop_signals.h"
 #include "experiments/child_process.h"
 #include "experiments/experiment_spec.h"
 #include "experiments/sweep_runner.h"
@@ -27,10 +28,12 @@ struct SweepCommandOptions {
 Command add_sweep_command(CLI::App& root, const std::vector<std::string>* plugins) {
   auto options = std::make_shared<SweepCommandOptions>();
   CLI::App* app = root.add_subcommand(
-      "sweep", "Run every configuration of an experiment's sweep (resumable: finished runs are skipped)");
+      "sweep",
+      "Run every configuration of an experiment's sweep (resumable: finished runs are skipped)");
   app->add_option("experiment", options->experiment, "Experiment name or file")->required();
-  auto* jobs = app->add_option("--jobs,-j", options->jobs, "Runs at a time; each gets max(1, cores / jobs) threads")
-      ->check(CLI::Range(1, 1024));
+  auto* jobs = app->add_option("--jobs,-j", options->jobs,
+                               "Runs at a time; each gets max(1, cores / jobs) threads")
+                   ->check(CLI::Range(1, 1024));
   auto* task = app->add_option(
       "--task", options->task,
       "Run only expansion K (0-based), or 'slurm' for $SLURM_ARRAY_TASK_ID: one task of a job "
@@ -47,8 +50,8 @@ Command add_sweep_command(CLI::App& root, const std::vector<std::string>* plugin
             sweep.jobs = options->jobs;
             sweep.overrides = options->overrides;
             if (!options->task.empty()) {
-              sweep.task = experiments::parse_sweep_task(options->task,
-                                                         std::getenv("SLURM_ARRAY_TASK_ID"));
+              sweep.task =
+                  experiments::parse_sweep_task(options->task, std::getenv("SLURM_ARRAY_TASK_ID"));
             }
             sweep.smarl_binary = experiments::current_executable("smarl");
             sweep.plugins = *plugins;
@@ -62,8 +65,12 @@ Command add_sweep_command(CLI::App& root, const std::vector<std::string>* plugin
               experiments::list_sweep(plan, std::cout);
               return 0;
             }
+            // SIGTERM / SIGINT: no new run; the running ones checkpoint and stop; exit 75.
+            const core::StopSignals stop_signals;
+            sweep.stop_signal = [] { return core::StopSignals::received(); };
             const auto result = experiments::run_sweep(plan, sweep, std::cout);
-            return result.failed.empty() ? 0 : 1;
+            if (!result.failed.empty()) return 1;
+            return result.stopped_by != 0 ? core::kStoppedExitCode : 0;
           }};
 }
 
