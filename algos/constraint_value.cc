@@ -12,7 +12,8 @@ ConstraintValue::ConstraintValue(const ConstraintValueConfig& config, OnPolicyCo
   net_config.use_global_info = true;
   net_ = models::AgentValueNet(net_config, core.graph_dims(), core.context().env.num_costs);
   net_->to(core.device());
-  optimizer_ = std::make_unique<NetworkOptimizer>(net_->parameters(), core.optimizer_config(config.lr));
+  optimizer_ =
+      std::make_unique<NetworkOptimizer>(net_->parameters(), core.optimizer_config(config.lr));
 }
 
 torch::Tensor ConstraintValue::scan(const Rollout& rollout) {
@@ -24,12 +25,13 @@ torch::Tensor ConstraintValue::scan(const Rollout& rollout) {
   return out.value.transpose(0, 1).to(torch::kCPU);  // [B,T+1,N,H]
 }
 
-void ConstraintValue::update(const Rollout& mb, const torch::Tensor& target, core::MetricsRow& row) {
+void ConstraintValue::update(const Rollout& mb, const torch::Tensor& target,
+                             core::MetricsRow& row) {
   const auto graphs = on_device(mb.graphs, core_.device());
   const int64_t N = mb.costs.size(2);
-  const auto out = net_->evaluate_sequence(graphs, mb.steps,
-                                           net_->initial_state(mb.num_envs, N, graphs.nodes.options()),
-                                           core_.chunk_len(mb.steps));
+  const auto out = net_->evaluate_sequence(
+      graphs, mb.steps, net_->initial_state(mb.num_envs, N, graphs.nodes.options()),
+      core_.chunk_len(mb.steps));
   const auto target_tm = target.transpose(0, 1).to(core_.device());  // [T,B_mb,N,H]
   const auto loss = 0.5 * (out.value - target_tm).pow(2).mean();
   optimizer_->zero_grad();
@@ -53,8 +55,7 @@ void ConstraintValue::load(const std::string& dir) {
     torch::load(net_, dir + "/Vh.pt");
     torch::load(optimizer_->adam(), dir + "/Vh_optimizer.pt");
   } catch (const c10::Error& e) {
-    throw core::CheckpointError(dir + ": checkpoint does not match this configuration: " +
-                                e.msg().substr(0, 200));
+    throw checkpoint_load_error(dir, e);
   }
 }
 

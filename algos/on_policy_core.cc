@@ -24,6 +24,18 @@ void load_generator(torch::Generator& generator, const std::string& path) {
 }
 }  // namespace
 
+core::CheckpointError checkpoint_load_error(const std::string& dir, const c10::Error& e) {
+  const std::string what = e.msg().substr(0, 200);
+  // LibTorch's archive reader: a zip it cannot parse (a cut or overwritten file).
+  if (what.find("PytorchStreamReader") != std::string::npos) {
+    return core::CheckpointError(dir +
+                                 ": checkpoint is damaged or incomplete (a file cannot be "
+                                 "read as a LibTorch archive: " +
+                                 what + ")");
+  }
+  return core::CheckpointError(dir + ": checkpoint does not match this configuration: " + what);
+}
+
 void require_checkpoint_files(const std::string& dir, const std::vector<std::string>& files) {
   for (const auto& name : files) {
     if (!std::filesystem::exists(dir + "/" + name)) {
@@ -65,8 +77,8 @@ OnPolicyCore::OnPolicyCore(const OnPolicyConfig& config, const AlgoContext& cont
   vl_ = models::GlobalValueNet(vl_config, graph_dims());
   actor_->to(context.device);
   vl_->to(context.device);
-  actor_optimizer_ = std::make_unique<NetworkOptimizer>(actor_->parameters(),
-                                                        optimizer_config(config.lr_actor));
+  actor_optimizer_ =
+      std::make_unique<NetworkOptimizer>(actor_->parameters(), optimizer_config(config.lr_actor));
   vl_optimizer_ =
       std::make_unique<NetworkOptimizer>(vl_->parameters(), optimizer_config(config.lr_Vl));
 }
@@ -309,8 +321,7 @@ void OnPolicyCore::load(const std::string& dir) {
           core::make_torch_generator(core::derive_seed(drawn, context_.rank_purpose("actions")));
     }
   } catch (const c10::Error& e) {
-    throw core::CheckpointError(
-        dir + ": checkpoint does not match this configuration: " + e.msg().substr(0, 200));
+    throw checkpoint_load_error(dir, e);
   }
   const auto rng = core::Json::parse(core::read_file(dir + "/minibatch_rng.json"));
   core::Rng::State state;

@@ -103,6 +103,11 @@ class OnPolicyCore {
 // Throws CheckpointError naming the first of `files` missing from checkpoint folder `dir`.
 void require_checkpoint_files(const std::string& dir, const std::vector<std::string>& files);
 
+// The CheckpointError for LibTorch's failure `e` to load a file of checkpoint `dir`: a file it
+// cannot read as an archive at all (truncated, corrupted) is "damaged or incomplete"; a readable
+// one that does not fit the networks "does not match this configuration".
+core::CheckpointError checkpoint_load_error(const std::string& dir, const c10::Error& e);
+
 // Copies a GraphBatch of a rollout to `device` (a no-op on the CPU).
 core::GraphBatch on_device(const core::GraphBatch& graph, const torch::Device& device);
 

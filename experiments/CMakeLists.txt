@@ -10,6 +10,7 @@ add_library(smarl_experiments
   registries.cc
   report.cc
   report_verdict.cc
+  checkpoint_manifest.cc
   run_folder.cc
   sweep_runner.cc
   trainer.cc

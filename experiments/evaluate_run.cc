@@ -10,6 +10,7 @@
 #include "core/fnv1a.h"
 #include "core/metrics.h"
 #include "envs/video.h"
+#include "experiments/checkpoint_manifest.h"
 #include "experiments/run_folder.h"
 #include "experiments/trainer.h"
 
@@ -90,10 +91,14 @@ EvalRunResult evaluate_run(const std::string& run_dir, const EvalRunOptions& opt
   const algos::AlgoContext context{env->spec(), spec.train.iterations,
                                    static_cast<uint64_t>(spec.train.seed), torch::kCPU};
   auto algorithm = registries.algos.get(spec.algo_id).make(spec.algo_config, context);
+  if (const auto damage = checkpoint_damage(checkpoint)) {
+    throw core::CheckpointError(run_dir + ": checkpoint " + std::to_string(result.checkpoint) +
+                                " is damaged (" + *damage + ")");
+  }
   algorithm->load(checkpoint);
   torch::set_num_threads(1);
-  result.eval = evaluate_policy(*algorithm, *env,
-                                EvalOptions{options.stochastic, options.seed, options.video_episodes});
+  result.eval = evaluate_policy(
+      *algorithm, *env, EvalOptions{options.stochastic, options.seed, options.video_episodes});
 
   core::MetricsRow row;
   result.eval.metrics.add_to(row, "");
@@ -109,8 +114,8 @@ EvalRunResult evaluate_run(const std::string& run_dir, const EvalRunOptions& opt
                     {"episode_safe_rates", result.eval.episode_safe_rates},
                     {"episode_goal_rates", result.eval.episode_goal_rates}};
   const std::string name =
-      "ckpt" + std::to_string(result.checkpoint) + "_n" + std::to_string(result.num_agents) + "_ep" +
-      std::to_string(options.episodes) +
+      "ckpt" + std::to_string(result.checkpoint) + "_n" + std::to_string(result.num_agents) +
+      "_ep" + std::to_string(options.episodes) +
       (options.obstacles >= 0 ? "_obs" + std::to_string(options.obstacles) : "") +
       (options.keep_density ? "_density" : "") +
       (options.env_overrides.empty() ? "" : "_set" + overrides_tag(options.env_overrides)) +
@@ -118,12 +123,12 @@ EvalRunResult evaluate_run(const std::string& run_dir, const EvalRunOptions& opt
   result.json_path = run_dir + "/eval/" + name;
   core::write_file_atomic(result.json_path, doc.dump(2) + "\n");
   for (size_t v = 0; v < result.eval.videos.size(); ++v) {
-    const std::string video =
-        run_dir + "/videos/" + std::to_string(result.checkpoint) + "/n" +
-        std::to_string(result.num_agents) + "_epi" + (v < 10 ? "0" : "") + std::to_string(v) +
-        "_reward" + format("%.3f", result.eval.episode_rewards[v]) + "_maxh" +
-        format("%.3f", result.eval.episode_max_h[v]) + "_sr" +
-        format("%.0f", 100 * result.eval.episode_safe_rates[v]) + ".mp4";
+    const std::string video = run_dir + "/videos/" + std::to_string(result.checkpoint) + "/n" +
+                              std::to_string(result.num_agents) + "_epi" + (v < 10 ? "0" : "") +
+                              std::to_string(v) + "_reward" +
+                              format("%.3f", result.eval.episode_rewards[v]) + "_maxh" +
+                              format("%.3f", result.eval.episode_max_h[v]) + "_sr" +
+                              format("%.0f", 100 * result.eval.episode_safe_rates[v]) + ".mp4";
     fs::create_directories(fs::path(video).parent_path());
     envs::write_mp4(result.eval.videos[v], video);
     result.video_paths.push_back(video);

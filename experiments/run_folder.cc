@@ -1,5 +1,6 @@
 #include "experiments/run_folder.h"
 
+#include <algorithm>
 #include <ctime>
 #include <filesystem>
 
@@ -26,27 +27,35 @@ std::string checkpoint_dir(const std::string& run_dir, int64_t iteration) {
   return (fs::path(run_dir) / "checkpoints" / std::to_string(iteration)).string();
 }
 
-std::optional<int64_t> latest_checkpoint(const std::string& run_dir) {
+std::vector<int64_t> checkpoints_newest_first(const std::string& run_dir) {
   const fs::path root = fs::path(run_dir) / "checkpoints";
-  if (!fs::is_directory(root)) return std::nullopt;
-  std::optional<int64_t> best;
+  std::vector<int64_t> out;
+  if (!fs::is_directory(root)) return out;
   for (const auto& entry : fs::directory_iterator(root)) {
     const std::string name = entry.path().filename().string();
     if (!entry.is_directory() || name.empty() ||
         name.find_first_not_of("0123456789") != std::string::npos) {
       continue;  // temporaries of an interrupted write start with '.'
     }
-    const int64_t iteration = std::stoll(name);
-    if (!best || iteration > *best) best = iteration;
+    out.push_back(std::stoll(name));
   }
-  return best;
+  std::sort(out.rbegin(), out.rend());
+  return out;
+}
+
+std::optional<int64_t> latest_checkpoint(const std::string& run_dir) {
+  const auto all = checkpoints_newest_first(run_dir);
+  if (all.empty()) return std::nullopt;
+  return all.front();
 }
 
 std::string done_marker_path(const std::string& run_dir) {
   return (fs::path(run_dir) / "done.json").string();
 }
 
-bool run_finished(const std::string& run_dir) { return fs::is_regular_file(done_marker_path(run_dir)); }
+bool run_finished(const std::string& run_dir) {
+  return fs::is_regular_file(done_marker_path(run_dir));
+}
 
 core::Json read_resolved_config(const std::string& run_dir) {
   const fs::path file = fs::path(run_dir) / "resolved_config.json";

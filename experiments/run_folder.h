@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "experiments/experiment_spec.h"
 
@@ -24,6 +25,8 @@ std::string checkpoint_dir(const std::string& run_dir, int64_t iteration);
 // The highest complete checkpoint of a run (folders are renamed into place, so every listed
 // one is complete), or nullopt.
 std::optional<int64_t> latest_checkpoint(const std::string& run_dir);
+// Every checkpoint iteration of the run, newest first.
+std::vector<int64_t> checkpoints_newest_first(const std::string& run_dir);
 
 // <run_dir>/done.json: {"iterations", "env_steps", "wall_time", "eval/reward", "eval/violation",
 // "eval/safe_rate", ...} of the final evaluation. train() writes it (atomically) as its very last

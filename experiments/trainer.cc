@@ -17,6 +17,7 @@
 #include "core/stop_signals.h"
 #include "core/thread_pool.h"
 #include "core/timer.h"
+#include "experiments/checkpoint_manifest.h"
 #include "experiments/evaluate.h"
 #include "experiments/op_profile.h"
 #include "experiments/rank_sync.h"
@@ -129,16 +130,26 @@ TrainResult train(const ExperimentSpec& spec, const Registries& registries,
   double env_steps = 0, wall_offset = 0;
   if (!options.resume_dir.empty()) {
     result.run_dir = options.resume_dir;
-    if (const auto last = latest_checkpoint(result.run_dir)) {
-      const std::string dir = checkpoint_dir(result.run_dir, *last);
+    // The newest intact checkpoint (experiments/checkpoint_manifest.h); damaged ones are named.
+    bool resumed = false;
+    for (const int64_t iteration : checkpoints_newest_first(result.run_dir)) {
+      const std::string dir = checkpoint_dir(result.run_dir, iteration);
+      if (const auto damage = checkpoint_damage(dir)) {
+        log << "smarl: warning: checkpoint " << iteration << " is damaged (" << *damage
+            << "): trying the one before\n";
+        continue;
+      }
       algorithm->load(dir);
       const auto state = core::Json::parse(core::read_file(dir + "/trainer_state.json"));
       start = state.at("iteration").get<int64_t>();
       env_steps = state.at("env_steps").get<double>();
       wall_offset = state.at("wall_time").get<double>();
       log << "resuming " << result.run_dir << " from iteration " << start << "\n";
-    } else {
-      log << "no checkpoint in " << result.run_dir << ": starting it from iteration 0\n";
+      resumed = true;
+      break;
+    }
+    if (!resumed) {
+      log << "no intact checkpoint in " << result.run_dir << ": starting it from iteration 0\n";
     }
   }
   if (ranks) {
@@ -194,6 +205,7 @@ TrainResult train(const ExperimentSpec& spec, const Registries& registries,
       core::write_file_atomic(
           tmp + "/trainer_state.json",
           core::Json{{"iteration", it}, {"env_steps", env_steps}, {"wall_time", wall}}.dump());
+      write_checkpoint_manifest(tmp);  // last: a checkpoint without it is an old one
     });
   };
   // Whether to stop after this iteration: the signal, agreed by every rank (any rank's counts).

@@ -42,8 +42,7 @@ torch::Tensor Dgppo::barrier_values(const Rollout& rollout) {
   const auto final_graph = on_device(rollout.final_graph, device);
   const auto final_state = core_.actor()->next_state(final_graph, states[T - 1]);
   const auto final_value =
-      vh_->forward_with_carry(final_graph, vh_carry(final_state))
-          .value;  // [B,N,H]
+      vh_->forward_with_carry(final_graph, vh_carry(final_state)).value;  // [B,N,H]
   values = torch::cat({values, final_value}).view({T + 1, B, values.size(1), values.size(2)});
   return values.transpose(0, 1);  // [B,T+1,N,H]
 }
@@ -156,8 +155,7 @@ void Dgppo::load(const std::string& dir) {
     torch::load(vh_, dir + "/Vh.pt");
     torch::load(vh_optimizer_->adam(), dir + "/Vh_optimizer.pt");
   } catch (const c10::Error& e) {
-    throw core::CheckpointError(
-        dir + ": checkpoint does not match this configuration: " + e.msg().substr(0, 200));
+    throw checkpoint_load_error(dir, e);
   }
   det_rollouts_ = core::Json::parse(core::read_file(dir + "/dgppo_state.json"))
                       .at("det_rollouts")

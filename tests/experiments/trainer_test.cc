@@ -2,13 +2,17 @@
 #include "experiments/trainer.h"
 
 #include <csignal>
+#include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <sstream>
 
 #include <gtest/gtest.h>
 
 #include "algos/dgppo/dgppo.h"
 #include "core/metrics.h"
+#include "experiments/checkpoint_manifest.h"
+#include "experiments/evaluate_run.h"
 #include "experiments/run_folder.h"
 #include "tests/testing/test_dir.h"
 
@@ -177,6 +181,91 @@ TEST_F(TrainerTest, AStopSignalCheckpointsTheNextIterationAndResumeEqualsUninter
   ASSERT_EQ(params_a.size(), params_b.size());
   for (size_t i = 0; i < params_a.size(); ++i)
     EXPECT_TRUE(torch::equal(params_a[i], params_b[i])) << i;
+}
+
+// FNV-1a 64 of a file's bytes, written out here rather than taken from the code under test.
+std::string fnv1a64_hex(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  uint64_t h = 14695981039346656037ull;
+  for (const unsigned char c : bytes) h = (h ^ c) * 1099511628211ull;
+  char text[17];
+  std::snprintf(text, sizeof(text), "%016llx", static_cast<unsigned long long>(h));
+  return text;
+}
+
+void truncate_file(const std::string& path, uintmax_t bytes) { fs::resize_file(path, bytes); }
+
+// Every checkpoint ends with manifest.json: each file's size and checksum. A run whose newest
+// checkpoint is damaged resumes from the one before (with a warning naming the damage) and still
+// equals the uninterrupted run; `smarl eval` of the damaged one says so; a damaged file in a
+// checkpoint without a manifest (an old one) is reported as damaged, not as a configuration
+// mismatch.
+TEST_F(TrainerTest, ADamagedCheckpointIsNamedAndResumeFallsBackToTheNewestIntactOne) {
+  std::ostringstream log;
+  const auto first = train(spec("a"), registries_, TrainOptions{"", false}, log);
+  const std::string ck2 = checkpoint_dir(first.run_dir, 2);
+  const auto manifest = core::read_json_file(ck2 + "/manifest.json").at("files");
+  for (const char* name : {"actor.pt", "Vl.pt", "Vh.pt", "trainer_state.json"}) {
+    ASSERT_TRUE(manifest.contains(name)) << name;
+    EXPECT_EQ(manifest[name]["bytes"].get<uintmax_t>(), fs::file_size(ck2 + "/" + name)) << name;
+    EXPECT_EQ(manifest[name]["fnv1a64"].get<std::string>(), fnv1a64_hex(ck2 + "/" + name)) << name;
+  }
+  EXPECT_FALSE(manifest.contains("manifest.json"));
+  EXPECT_EQ(checkpoint_damage(ck2), std::nullopt);
+
+  // Killed after a checkpoint 2 whose actor.pt was cut short (checkpoint 3 never written).
+  const fs::path run = root_ / "damaged";
+  fs::copy(first.run_dir, run, fs::copy_options::recursive);
+  fs::remove_all(checkpoint_dir(run.string(), 3));
+  fs::remove(done_marker_path(run.string()));
+  const std::string actor = checkpoint_dir(run.string(), 2) + "/actor.pt";
+  const auto full = fs::file_size(actor);
+  truncate_file(actor, full / 2);
+  EXPECT_EQ(checkpoint_damage(checkpoint_dir(run.string(), 2)),
+            "actor.pt: " + std::to_string(full / 2) + " bytes, the manifest says " +
+                std::to_string(full));
+  EvalRunOptions eval;
+  eval.checkpoint = 2;
+  eval.episodes = 1;
+  try {
+    evaluate_run(run.string(), eval, registries_);
+    ADD_FAILURE() << "evaluated a damaged checkpoint";
+  } catch (const core::CheckpointError& e) {
+    EXPECT_NE(std::string(e.what()).find(": checkpoint 2 is damaged (actor.pt: "),
+              std::string::npos)
+        << e.what();
+  }
+  std::ostringstream resume_log;
+  train(load_run_spec(run.string(), registries_), registries_, TrainOptions{run.string(), false},
+        resume_log);
+  EXPECT_NE(resume_log.str().find("smarl: warning: checkpoint 2 is damaged (actor.pt: "),
+            std::string::npos)
+      << resume_log.str();
+  EXPECT_NE(resume_log.str().find("from iteration 1"), std::string::npos) << resume_log.str();
+  EXPECT_EQ(checkpoint_damage(checkpoint_dir(run.string(), 2)), std::nullopt);  // rewritten
+  const auto rows_a = core::read_jsonl_metrics(first.run_dir + "/metrics.jsonl");
+  const auto rows_b = core::read_jsonl_metrics(run.string() + "/metrics.jsonl");
+  ASSERT_EQ(rows_b.size(), rows_a.size());
+  for (size_t i = 0; i < rows_a.size(); ++i) {
+    for (const char* key : {"Vl/loss", "policy/loss", "Vh/loss_Vh", "eval/reward"}) {
+      if (rows_a[i].has(key)) EXPECT_EQ(rows_b[i].get(key), rows_a[i].get(key)) << key << i;
+    }
+  }
+
+  // A checkpoint from before manifests: the same cut file is named as damage by the loader.
+  fs::remove(checkpoint_dir(run.string(), 1) + "/manifest.json");
+  truncate_file(checkpoint_dir(run.string(), 1) + "/actor.pt", 100);
+  auto env = registries_.envs.get("LidarSpread").make(spec("a").env_config, {1, 1});
+  algos::AlgoContext context{env->spec(), 3, 99, torch::kCPU};
+  auto algo = registries_.algos.get("dgppo").make(spec("a").algo_config, context);
+  try {
+    algo->load(checkpoint_dir(run.string(), 1));
+    ADD_FAILURE() << "loaded a cut actor.pt";
+  } catch (const core::CheckpointError& e) {
+    EXPECT_NE(std::string(e.what()).find("checkpoint is damaged or incomplete"), std::string::npos)
+        << e.what();
+  }
 }
 
 TEST_F(TrainerTest, MinibatchAndChunkMismatchesNameTheKey) {

@@ -1,0 +1,89 @@
+#include "experiments/checkpoint_manifest.h"
+
+#include <algorithm>
+#include <cinttypes>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <vector>
+
+#include "core/atomic_file.h"
+#include "core/config.h"
+#include "core/errors.h"
+
+namespace smarl::experiments {
+
+namespace fs = std::filesystem;
+
+namespace {
+// FNV-1a 64 over the file's bytes (core/fnv1a.h's constants), streamed; nullopt if unreadable.
+std::optional<std::string> file_checksum(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) return std::nullopt;
+  uint64_t hash = 0xCBF29CE484222325ull;
+  std::vector<char> buffer(1 << 16);
+  while (in) {
+    in.read(buffer.data(), static_cast<std::streamsize>(buffer.size()));
+    for (std::streamsize i = 0; i < in.gcount(); ++i) {
+      hash ^= static_cast<unsigned char>(buffer[static_cast<size_t>(i)]);
+      hash *= 0x100000001B3ull;
+    }
+  }
+  if (in.bad()) return std::nullopt;
+  char text[17];
+  std::snprintf(text, sizeof(text), "%016" PRIx64, hash);
+  return std::string(text);
+}
+}  // namespace
+
+void write_checkpoint_manifest(const std::string& dir) {
+  std::vector<std::string> names;
+  for (const auto& entry : fs::recursive_directory_iterator(dir)) {
+    if (!entry.is_regular_file()) continue;
+    const std::string name = fs::relative(entry.path(), dir).generic_string();
+    if (name != kCheckpointManifest) names.push_back(name);
+  }
+  std::sort(names.begin(), names.end());
+  core::Json files = core::Json::object();
+  for (const auto& name : names) {
+    const fs::path file = fs::path(dir) / name;
+    const auto checksum = file_checksum(file);
+    if (!checksum) throw core::IoError(file.string() + ": cannot read it for the manifest");
+    files[name] = {{"bytes", fs::file_size(file)}, {"fnv1a64", *checksum}};
+  }
+  core::write_file_atomic((fs::path(dir) / kCheckpointManifest).string(),
+                          core::Json{{"files", files}}.dump(1) + "\n");
+}
+
+std::optional<std::string> checkpoint_damage(const std::string& dir) {
+  const fs::path manifest = fs::path(dir) / kCheckpointManifest;
+  if (!fs::exists(manifest)) return std::nullopt;
+  core::Json files;
+  try {
+    files = core::Json::parse(core::read_file(manifest.string())).at("files");
+    if (!files.is_object()) return std::string(kCheckpointManifest) + ": no file list";
+  } catch (const std::exception&) {
+    return std::string(kCheckpointManifest) + " cannot be read";
+  }
+  for (const auto& [name, expected] : files.items()) {
+    const fs::path file = fs::path(dir) / name;
+    if (!fs::is_regular_file(file)) return name + ": missing";
+    try {
+      const uint64_t bytes = fs::file_size(file), want = expected.at("bytes").get<uint64_t>();
+      if (bytes != want) {
+        return name + ": " + std::to_string(bytes) + " bytes, the manifest says " +
+               std::to_string(want);
+      }
+      const auto checksum = file_checksum(file);
+      if (!checksum) return name + ": cannot be read";
+      if (*checksum != expected.at("fnv1a64").get<std::string>()) {
+        return name + ": its contents differ from the manifest's checksum";
+      }
+    } catch (const core::Json::exception&) {
+      return std::string(kCheckpointManifest) + ": a bad entry for " + name;
+    }
+  }
+  return std::nullopt;
+}
+
+}  // namespace smarl::experiments
