@@ -144,10 +144,18 @@ std::vector<MetricsRow> read_jsonl_metrics(const std::string& path) {
   if (!in) throw IoError(path + ": cannot open metrics file");
   std::vector<MetricsRow> rows;
   std::string line;
+  int64_t number = 0;
   while (std::getline(in, line)) {
+    ++number;
     if (line.empty()) continue;
     auto doc = nlohmann::json::parse(line, nullptr, /*allow_exceptions=*/false);
-    if (doc.is_discarded() || !doc.is_object()) continue;  // a line torn by a crash
+    if (doc.is_discarded() || !doc.is_object()) {
+      // A row is one write ending in a newline: a crash can only tear the last line, which then
+      // has none (and the next --resume rewrites the file without it). Anything else is damage.
+      if (in.eof()) continue;
+      throw Error(path + ":" + std::to_string(number) +
+                  ": not a metrics row (a JSON object on one line): the file is damaged");
+    }
     MetricsRow row;
     for (const auto& item : doc.items()) {
       row.set(item.key(), item.value().is_number() ? item.value().get<double>()

@@ -17,9 +17,7 @@ namespace fs = std::filesystem;
 
 class MetricsFiles : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = testing::fresh_test_dir("smarl_metrics_test");
-  }
+  void SetUp() override { dir_ = testing::fresh_test_dir("smarl_metrics_test"); }
   void TearDown() override { fs::remove_all(dir_); }
   fs::path dir_;
 };
@@ -55,6 +53,24 @@ TEST_F(MetricsFiles, JsonlWritesOneFlushedRowPerCallAndAppends) {
   EXPECT_EQ(rows[1].get("loss"), 0.25);
 }
 
+// Only a last line without its newline can be torn by a crash; a bad line before it is damage,
+// named by file and line (smarl eval, report and --resume then exit 2 with it).
+TEST_F(MetricsFiles, ADamagedLineIsNamedByFileAndLineButATornLastLineIsSkipped) {
+  const auto path = (dir_ / "m.jsonl").string();
+  core::write_file_atomic(path, "{\"iteration\":0}\n{\"iteration\": 1, \"lo\n{\"iteration\":2}\n");
+  try {
+    read_jsonl_metrics(path);
+    ADD_FAILURE() << "read a damaged file";
+  } catch (const Error& e) {
+    EXPECT_EQ(std::string(e.what()),
+              path + ":2: not a metrics row (a JSON object on one line): the file is damaged");
+  }
+  core::write_file_atomic(path, "{\"iteration\":0}\n[1, 2]\n");
+  EXPECT_THROW(read_jsonl_metrics(path), Error);                          // valid JSON, not a row
+  core::write_file_atomic(path, "{\"iteration\":0}\n{\"iteration\":1}");  // whole, no newline
+  EXPECT_EQ(read_jsonl_metrics(path).size(), 2u);
+}
+
 TEST_F(MetricsFiles, CsvWidensHeaderAndLeavesMissingCellsEmpty) {
   const auto path = (dir_ / "m.csv").string();
   {
@@ -64,15 +80,13 @@ TEST_F(MetricsFiles, CsvWidensHeaderAndLeavesMissingCellsEmpty) {
     sink.write(MetricsRow().set("iteration", 2).set("eval_reward", -1.25).set("loss", 0.125));
     sink.write(MetricsRow().set("iteration", 3).set("loss", std::nan("")));
   }
-  EXPECT_EQ(read_file(path),
-            "iteration,loss,eval_reward\n1,0.5,\n2,0.125,-1.25\n3,nan,\n");
+  EXPECT_EQ(read_file(path), "iteration,loss,eval_reward\n1,0.5,\n2,0.125,-1.25\n3,nan,\n");
   {
     CsvSink resumed(path);  // a resumed run keeps the rows and the header
     EXPECT_EQ(resumed.columns(), (std::vector<std::string>{"iteration", "loss", "eval_reward"}));
     resumed.write(MetricsRow().set("iteration", 4).set("eval_reward", 2));
   }
-  EXPECT_EQ(read_file(path),
-            "iteration,loss,eval_reward\n1,0.5,\n2,0.125,-1.25\n3,nan,\n4,,2\n");
+  EXPECT_EQ(read_file(path), "iteration,loss,eval_reward\n1,0.5,\n2,0.125,-1.25\n3,nan,\n4,,2\n");
 }
 
 TEST_F(MetricsFiles, AtomicFileAndFolderReplaceWholly) {

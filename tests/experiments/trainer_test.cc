@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "algos/dgppo/dgppo.h"
+#include "core/atomic_file.h"
 #include "core/metrics.h"
 #include "experiments/checkpoint_manifest.h"
 #include "experiments/evaluate_run.h"
@@ -265,6 +266,38 @@ TEST_F(TrainerTest, ADamagedCheckpointIsNamedAndResumeFallsBackToTheNewestIntact
   } catch (const core::CheckpointError& e) {
     EXPECT_NE(std::string(e.what()).find("checkpoint is damaged or incomplete"), std::string::npos)
         << e.what();
+  }
+}
+
+// A damaged metrics line (not the torn last one) or resolved_config.json stops --resume with the
+// file (and line) named, before anything is written.
+TEST_F(TrainerTest, ResumeNamesADamagedMetricsLineOrConfigFile) {
+  std::ostringstream log;
+  const auto first = train(spec("a"), registries_, TrainOptions{"", false}, log);
+  const fs::path run = root_ / "bad_metrics";
+  fs::copy(first.run_dir, run, fs::copy_options::recursive);
+  fs::remove(done_marker_path(run.string()));
+  const std::string jsonl = (run / "metrics.jsonl").string();
+  std::string text = core::read_file(jsonl);
+  const auto second_line = text.find('\n') + 1;
+  text.replace(second_line, 10, "#garbage#");
+  core::write_file_atomic(jsonl, text);
+  try {
+    train(load_run_spec(run.string(), registries_), registries_, TrainOptions{run.string(), false},
+          log);
+    ADD_FAILURE() << "resumed over a damaged metrics file";
+  } catch (const core::Error& e) {
+    EXPECT_NE(std::string(e.what()).find(jsonl + ":2: not a metrics row"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_EQ(core::read_file(jsonl), text);  // untouched
+  core::write_file_atomic((run / "resolved_config.json").string(), "{\"name\": \"tiny\",\n  oops");
+  try {
+    load_run_spec(run.string(), registries_);
+    ADD_FAILURE() << "read a damaged resolved_config.json";
+  } catch (const core::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("resolved_config.json"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("line 2"), std::string::npos) << e.what();
   }
 }
 
