@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <vector>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -130,6 +131,29 @@ TEST_F(Cli, BenchEnvEpisodesStepsWholeEpisodesAndReportsTheBulletSubstepCost) {
   out = run_smarl("bench env --env Transport --episodes -1");
   EXPECT_EQ(out.exit_code, 2);
   EXPECT_THAT(out.output, HasSubstr("--episodes"));
+}
+
+// Out-of-range values of the benchmarks' and eval's flags exit 2 with the flag named (bench env
+// --batch 0 used to reach an internal check and exit 3).
+TEST_F(Cli, OutOfRangeFlagsExitTwoNamingTheFlag) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"bench env --batch 0", "--batch"},
+      {"bench env --agents 0", "--agents"},
+      {"bench env --threads 0", "--threads"},
+      {"bench env --min-time -1", "--min-time"},
+      {"bench env --max-agents 0", "--max-agents"},
+      {"bench models --batch 0", "--batch"},
+      {"bench models --density 1.5", "--density"},
+      {"bench models --threads -1", "--threads"},
+      {"bench matmul --sizes 0", "--sizes"},
+      {"bench bullet --agents 0", "--agents"},
+      {"eval some_run --checkpoint -3", "--checkpoint"},
+  };
+  for (const auto& [args, flag] : cases) {
+    const auto out = run_smarl(args);
+    EXPECT_EQ(out.exit_code, 2) << args << "\n" << out.output;
+    EXPECT_THAT(out.output, HasSubstr(flag)) << args;
+  }
 }
 
 // bench bullet: the bare world with Bullet's default (GJK) and with the analytic sphere-box pairs.

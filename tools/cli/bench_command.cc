@@ -19,10 +19,14 @@ struct MatmulOptions {
 
 Command add_bench_matmul(CLI::App& bench) {
   auto options = std::make_shared<MatmulOptions>();
-  CLI::App* app = bench.add_subcommand("matmul", "LibTorch float32 matrix-multiply GFLOP/s (roofline)");
-  app->add_option("--sizes", options->sizes, "Matrix sizes n (n x n times n x n)");
-  app->add_option("--threads", options->threads, "Intra-op thread counts");
-  app->add_option("--min-time", options->min_time_s, "Seconds per case");
+  CLI::App* app =
+      bench.add_subcommand("matmul", "LibTorch float32 matrix-multiply GFLOP/s (roofline)");
+  app->add_option("--sizes", options->sizes, "Matrix sizes n (n x n times n x n)")
+      ->check(CLI::Range(1, 16384));
+  app->add_option("--threads", options->threads, "Intra-op thread counts")
+      ->check(CLI::Range(1, 1024));
+  app->add_option("--min-time", options->min_time_s, "Seconds per case")
+      ->check(CLI::Range(0.0, 3600.0));
   return {app, [options](Registries&) {
             nlohmann::json rows = nlohmann::json::array();
             for (int threads : options->threads) {

@@ -155,15 +155,24 @@ Command add_bench_env(CLI::App& bench) {
   auto options = std::make_shared<EnvBenchOptions>();
   CLI::App* app = bench.add_subcommand("env", "Env steps/s and agent steps/s over B x N x threads");
   app->add_option("--env", options->env, "Env id")->capture_default_str();
-  app->add_option("--batch", options->batch, "Batch sizes B (envs per VecEnv)")->delimiter(',');
-  app->add_option("--agents", options->agents, "Agent counts N")->delimiter(',');
-  app->add_option("--threads", options->threads, "Stepping thread counts")->delimiter(',');
-  app->add_option("--min-time", options->min_time_s, "Seconds per case")->capture_default_str();
+  app->add_option("--batch", options->batch, "Batch sizes B (envs per VecEnv)")
+      ->delimiter(',')
+      ->check(CLI::Range(1, 1 << 20));
+  app->add_option("--agents", options->agents, "Agent counts N")
+      ->delimiter(',')
+      ->check(CLI::Range(1, 1 << 20));
+  app->add_option("--threads", options->threads, "Stepping thread counts")
+      ->delimiter(',')
+      ->check(CLI::Range(1, 1024));
+  app->add_option("--min-time", options->min_time_s, "Seconds per case")
+      ->check(CLI::Range(0.0, 3600.0))
+      ->capture_default_str();
   app->add_option("--episodes", options->episodes,
                   "Step exactly K whole episodes per case, each from a reset (0: --min-time)")
       ->check(CLI::Range(0, 1000000))
       ->capture_default_str();
   app->add_option("--max-agents", options->max_agents, "Skip cases with B x N above this")
+      ->check(CLI::Range(int64_t{1}, int64_t{1} << 40))
       ->capture_default_str();
   return {app, [options](Registries& registries) {
             const nlohmann::json rows = run_env_bench(*options, registries);

@@ -59,10 +59,14 @@ Command add_bench_models(CLI::App& bench) {
   auto options = std::make_shared<ModelsOptions>();
   CLI::App* app = bench.add_subcommand(
       "models", "Actor / Vl / Vh graphs/s and GFLOP/s on LidarSpread-shaped graphs");
-  app->add_option("--batch", options->batches, "Graphs per forward (repeatable)");
-  app->add_option("--threads", options->threads, "Intra-op threads (0: LibTorch's default)");
-  app->add_option("--min-time", options->min_time_s, "Seconds per case");
-  app->add_option("--density", options->density, "Fraction of real neighbour slots");
+  app->add_option("--batch", options->batches, "Graphs per forward (repeatable)")
+      ->check(CLI::Range(1, 1 << 20));
+  app->add_option("--threads", options->threads, "Intra-op threads (0: LibTorch's default)")
+      ->check(CLI::Range(0, 1024));
+  app->add_option("--min-time", options->min_time_s, "Seconds per case")
+      ->check(CLI::Range(0.0, 3600.0));
+  app->add_option("--density", options->density, "Fraction of real neighbour slots")
+      ->check(CLI::Range(0.0, 1.0));
   return {
       app, [options](Registries&) {
         if (options->threads > 0) torch::set_num_threads(options->threads);

@@ -1,6 +1,6 @@
 // smarl check FILE... : validates experiment files (extends, keys, types, ranges, ids, every sweep
-// expansion) and builds each expansion's algorithm once, as `smarl sweep` does before its first run,
-// without training anything.
+// expansion) and builds each expansion's algorithm once, as `smarl sweep` does before its first
+// run, without training anything.
 #include <iostream>
 #include <memory>
 
@@ -27,7 +27,8 @@ Command add_check_command(CLI::App& root) {
             for (const auto& name : options->files) {
               try {
                 const std::string file = experiments::find_experiment_file(name);
-                const auto spec = experiments::load_experiment(file, options->overrides, registries);
+                const auto spec =
+                    experiments::load_experiment(file, options->overrides, registries);
                 experiments::SweepOptions sweep;
                 sweep.overrides = options->overrides;
                 sweep.accept_configuration_only = true;

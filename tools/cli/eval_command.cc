@@ -60,7 +60,8 @@ Command add_eval_command(CLI::App& root) {
   auto o = std::make_shared<EvalCommandOptions>();
   CLI::App* app = root.add_subcommand("eval", "Evaluate a trained run on fixed episodes");
   app->add_option("run", o->run, "Run folder")->required();
-  app->add_option("--checkpoint", o->eval.checkpoint, "Checkpoint iteration (default: the latest)");
+  app->add_option("--checkpoint", o->eval.checkpoint, "Checkpoint iteration (default: the latest)")
+      ->check(CLI::Range(int64_t{0}, int64_t{1} << 62));
   app->add_option("--episodes", o->eval.episodes, "Episodes (one env each)")
       ->check(CLI::Range(1, 100000));
   app->add_option("--agents", o->agents,
@@ -72,7 +73,8 @@ Command add_eval_command(CLI::App& root) {
   app->add_option("--obstacles", o->eval.obstacles, "Number of obstacles (default: as trained)")
       ->check(CLI::Range(0, 100000));
   app->add_option("--set", o->overrides, "Override an env value: env.key=value (repeatable)");
-  app->add_flag("--stochastic", o->eval.stochastic, "Sample actions instead of the deterministic mode");
+  app->add_flag("--stochastic", o->eval.stochastic,
+                "Sample actions instead of the deterministic mode");
   app->add_flag("--video", o->video, "Render MP4s of the first episodes");
   app->add_option("--video-episodes", o->video_episodes, "Episodes to render with --video")
       ->check(CLI::Range(1, 1000));
@@ -84,7 +86,8 @@ Command add_eval_command(CLI::App& root) {
             options.seed = static_cast<uint64_t>(o->seed);
             for (const auto& assignment : o->overrides) {
               if (assignment.rfind("env.", 0) != 0) {
-                throw core::ConfigError("--set", assignment + ": eval changes only the env (env.key=value)");
+                throw core::ConfigError("--set",
+                                        assignment + ": eval changes only the env (env.key=value)");
               }
               options.env_overrides.push_back(assignment.substr(4));
             }

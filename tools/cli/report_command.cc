@@ -19,7 +19,8 @@ struct ReportCommandOptions {
 Command add_report_command(CLI::App& root) {
   auto options = std::make_shared<ReportCommandOptions>();
   CLI::App* app = root.add_subcommand("report", "Table and plots over the runs under a folder");
-  app->add_option("dir", options->dir, "Folder holding run folders (e.g. runs/<experiment>)")->required();
+  app->add_option("dir", options->dir, "Folder holding run folders (e.g. runs/<experiment>)")
+      ->required();
   app->add_option("--python", options->python,
                   "Python with matplotlib for the plots (default: /usr/bin/python3, else python3)");
   return {app, [options](Registries&) {
@@ -30,7 +31,8 @@ Command add_report_command(CLI::App& root) {
             for (const auto& skipped : report.skipped) {
               std::cout << "note: " << skipped << " has no evaluation yet; left out\n";
             }
-            std::cout << "report: " << report.groups.size() << " configurations, " << runs << " runs\n"
+            std::cout << "report: " << report.groups.size() << " configurations, " << runs
+                      << " runs\n"
                       << options->dir << "/report.md\n"
                       << options->dir << "/report.csv\n";
             const auto plots = experiments::draw_report_plots(options->dir, options->python);
@@ -39,8 +41,8 @@ Command add_report_command(CLI::App& root) {
                 experiments::link_report_plots(options->dir);
                 return 0;
               case experiments::PlotOutcome::kSkipped:
-                std::cerr << "smarl: warning: curves.png and safety_vs_cost.png skipped: " << plots.message
-                          << "\n";
+                std::cerr << "smarl: warning: curves.png and safety_vs_cost.png skipped: "
+                          << plots.message << "\n";
                 return 0;
               case experiments::PlotOutcome::kFailed:
                 std::cerr << "smarl: error: " << plots.message << "\n";
