@@ -4,8 +4,10 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -20,33 +22,64 @@ namespace {
 std::string temp_sibling(const fs::path& path) {
   static std::atomic<uint64_t> counter{0};
   const auto ticks = std::chrono::steady_clock::now().time_since_epoch().count();
-  return (path.parent_path() / ("." + path.filename().string() + ".tmp." +
-                                std::to_string(::getpid()) + "." + std::to_string(ticks) + "." +
-                                std::to_string(counter++)))
+  return (path.parent_path() /
+          ("." + path.filename().string() + ".tmp." + std::to_string(::getpid()) + "." +
+           std::to_string(ticks) + "." + std::to_string(counter++)))
       .string();
 }
 
-void fsync_path(const std::string& path, int flags) {
+// fsync; the errno of a failure (a full disk or an I/O error may only show here), or 0.
+int fsync_path(const std::string& path, int flags) {
   const int fd = ::open(path.c_str(), flags);
-  if (fd >= 0) {
-    ::fsync(fd);
-    ::close(fd);
+  if (fd < 0) return errno;
+  const int error = ::fsync(fd) == 0 ? 0 : errno;
+  ::close(fd);
+  return error;
+}
+
+std::function<bool(const std::string&)>& write_fault() {
+  static std::function<bool(const std::string&)> fail;
+  return fail;
+}
+
+// Writes content to a new file `tmp`; the errno of a failure, or 0.
+int write_new_file(const std::string& tmp, const std::string& content, bool inject_fault) {
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) return errno;
+  const size_t length = inject_fault ? content.size() / 2 : content.size();
+  size_t done = 0;
+  int error = 0;
+  while (done < length) {
+    const ssize_t n = ::write(fd, content.data() + done, length - done);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      error = errno;
+      break;
+    }
+    done += static_cast<size_t>(n);
   }
+  if (error == 0 && inject_fault) error = ENOSPC;
+  if (error == 0 && ::fsync(fd) != 0) error = errno;
+  if (::close(fd) != 0 && error == 0) error = errno;
+  return error;
 }
 }  // namespace
+
+void set_write_fault_for_testing(std::function<bool(const std::string& path)> fail) {
+  write_fault() = std::move(fail);
+}
 
 void write_file_atomic(const std::string& path, const std::string& content) {
   const fs::path target(path);
   if (target.has_parent_path()) fs::create_directories(target.parent_path());
   const std::string tmp = temp_sibling(target);
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw IoError(path + ": cannot write (temporary file " + tmp + ")");
-    out << content;
-    out.flush();
-    if (!out) throw IoError(path + ": write failed");
+  const bool inject = write_fault() && write_fault()(path);
+  if (const int error = write_new_file(tmp, content, inject)) {
+    std::error_code ignored;
+    fs::remove(tmp, ignored);  // nothing half-written stays behind
+    throw IoError(path + ": write failed: " + std::strerror(error) +
+                  (inject ? " (injected fault)" : ""));
   }
-  fsync_path(tmp, O_RDONLY);
   std::error_code ec;
   fs::rename(tmp, target, ec);
   if (ec) {

@@ -17,4 +17,13 @@ void write_dir_atomic(const std::string& path, const std::function<void(const st
 // Reads a whole file; throws IoError if it cannot be read.
 std::string read_file(const std::string& path);
 
+// A full disk or an I/O error (ENOSPC, EIO, also reported late by fsync) makes write_file_atomic
+// throw IoError naming the file and the system's reason, after removing its temporary file: the
+// target keeps its old content and nothing half-written is left behind (write_dir_atomic likewise
+// removes its temporary folder).
+//
+// Test seam: while `fail` is set, a write_file_atomic whose target path it accepts writes half of
+// its content and then fails as a full disk does (errno ENOSPC). Pass {} to clear it.
+void set_write_fault_for_testing(std::function<bool(const std::string& path)> fail);
+
 }  // namespace smarl::core

@@ -1,6 +1,8 @@
 #include "core/metrics.h"
 
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <iomanip>
 #include <limits>
@@ -79,7 +81,7 @@ JsonlSink::JsonlSink(const std::string& path) : path_(path) { open_for_append(ou
 void JsonlSink::write(const MetricsRow& row) {
   out_ << row.to_json().dump() << "\n";
   out_.flush();
-  if (!out_) throw IoError(path_ + ": write failed");
+  if (!out_) throw IoError(path_ + ": write failed: " + std::strerror(errno));
 }
 
 CsvSink::CsvSink(const std::string& path) : path_(path) {

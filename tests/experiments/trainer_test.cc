@@ -301,6 +301,47 @@ TEST_F(TrainerTest, ResumeNamesADamagedMetricsLineOrConfigFile) {
   }
 }
 
+// A full disk while checkpoint 2 is written (the injected ENOSPC of core/atomic_file.h): the run
+// stops with one IoError naming the file and the reason, leaves no checkpoint 2 and no temporary
+// folder; once there is space, --resume continues from checkpoint 1 to the uninterrupted result.
+TEST_F(TrainerTest, AFullDiskStopsTheRunCleanlyAndResumeContinuesAfterSpaceIsFreed) {
+  std::ostringstream log;
+  const auto whole = train(spec("whole"), registries_, TrainOptions{"", false}, log);
+  core::set_write_fault_for_testing([](const std::string& path) {
+    return path.find("/checkpoints/.2.tmp") != std::string::npos &&
+           path.find("trainer_state.json") != std::string::npos;
+  });
+  std::string run_dir;
+  try {
+    train(spec("full"), registries_, TrainOptions{"", false}, log);
+    ADD_FAILURE() << "the full disk went unnoticed";
+  } catch (const core::IoError& e) {
+    EXPECT_NE(
+        std::string(e.what()).find("trainer_state.json: write failed: No space left on device"),
+        std::string::npos)
+        << e.what();
+  }
+  core::set_write_fault_for_testing({});
+  for (const auto& entry : fs::recursive_directory_iterator(root_ / "full")) {
+    if (entry.path().filename() == "checkpoints") run_dir = entry.path().parent_path().string();
+  }
+  ASSERT_FALSE(run_dir.empty());
+  EXPECT_EQ(latest_checkpoint(run_dir), 1);
+  for (const auto& entry : fs::directory_iterator(run_dir + "/checkpoints")) {
+    EXPECT_NE(entry.path().filename().string().front(), '.') << entry.path();  // no temporaries
+  }
+  EXPECT_FALSE(run_finished(run_dir));
+  train(load_run_spec(run_dir, registries_), registries_, TrainOptions{run_dir, false}, log);
+  const auto rows_a = core::read_jsonl_metrics(whole.run_dir + "/metrics.jsonl");
+  const auto rows_b = core::read_jsonl_metrics(run_dir + "/metrics.jsonl");
+  ASSERT_EQ(rows_b.size(), rows_a.size());
+  for (size_t i = 0; i < rows_a.size(); ++i) {
+    for (const char* key : {"Vl/loss", "policy/loss", "Vh/loss_Vh", "eval/reward"}) {
+      if (rows_a[i].has(key)) EXPECT_EQ(rows_b[i].get(key), rows_a[i].get(key)) << key << i;
+    }
+  }
+}
+
 TEST_F(TrainerTest, MinibatchAndChunkMismatchesNameTheKey) {
   std::ostringstream log;
   auto bad_envs = spec("a");
