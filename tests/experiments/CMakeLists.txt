@@ -17,6 +17,7 @@ smarl_test_binary(smarl_experiments_tests
   data_parallel_test.cc
   episode_metrics_test.cc
   evaluate_run_test.cc
+  fault_test.cc
   experiment_spec_test.cc
   learning_test.cc
   plugin_test.cc
