@@ -45,6 +45,23 @@ torch::Device parse_device(const std::string& text) {
 
 // Drops the rows of iterations >= `from` (written after the checkpoint a resumed run restarts
 // from) so that every iteration appears once.
+// The temporary files and folders of writes a crash interrupted (core/atomic_file.h names them
+// ".<name>.tmp.<pid>...."), in the run folder and its checkpoints: nothing reads them, and a
+// resumed run rewrites what they were for.
+void remove_stale_temporaries(const std::string& run_dir) {
+  for (const fs::path& dir : {fs::path(run_dir), fs::path(run_dir) / "checkpoints"}) {
+    if (!fs::is_directory(dir)) continue;
+    std::vector<fs::path> stale;
+    for (const auto& entry : fs::directory_iterator(dir)) {
+      const std::string name = entry.path().filename().string();
+      if (name.size() > 1 && name[0] == '.' && name.find(".tmp.") != std::string::npos) {
+        stale.push_back(entry.path());
+      }
+    }
+    for (const auto& path : stale) fs::remove_all(path);
+  }
+}
+
 void truncate_metrics(const std::string& run_dir, int64_t from) {
   const std::string jsonl = run_dir + "/metrics.jsonl";
   if (!fs::exists(jsonl)) return;
@@ -168,6 +185,7 @@ TrainResult train(const ExperimentSpec& spec, const Registries& registries,
   } else if (writer) {
     fs::remove(done_marker_path(result.run_dir));  // unfinished until this call completes
     truncate_metrics(result.run_dir, start);
+    remove_stale_temporaries(result.run_dir);
   }
   if (ranks) {
     ranks->broadcast(algorithm->parameters(), 0);

@@ -97,6 +97,12 @@ TEST(Faults, TwentyRandomKillsAndResumesEndBitwiseLikeAnUninterruptedRun) {
   ASSERT_FALSE(run.empty());
   EXPECT_EQ(kills, 20);
   EXPECT_TRUE(run_finished(run));
+  // Writes that a kill interrupted leave temporaries; the resumes removed them.
+  for (const fs::path& folder : {fs::path(run), fs::path(run) / "checkpoints"}) {
+    for (const auto& entry : fs::directory_iterator(folder)) {
+      EXPECT_EQ(entry.path().filename().string().find(".tmp."), std::string::npos) << entry.path();
+    }
+  }
   const auto rows_a = core::read_jsonl_metrics(reference + "/metrics.jsonl");
   const auto rows_b = core::read_jsonl_metrics(run + "/metrics.jsonl");
   ASSERT_EQ(rows_a.size(), 101u);

@@ -237,9 +237,14 @@ TEST_F(TrainerTest, ADamagedCheckpointIsNamedAndResumeFallsBackToTheNewestIntact
               std::string::npos)
         << e.what();
   }
+  // What a kill during a write leaves: a temporary checkpoint folder and a temporary file.
+  fs::create_directories(run / "checkpoints" / ".3.tmp.4242.17.0");
+  core::write_file_atomic((run / ".metrics.jsonl.tmp.4242.18.1").string(), "partial");
   std::ostringstream resume_log;
   train(load_run_spec(run.string(), registries_), registries_, TrainOptions{run.string(), false},
         resume_log);
+  EXPECT_FALSE(fs::exists(run / "checkpoints" / ".3.tmp.4242.17.0"));  // removed on resume
+  EXPECT_FALSE(fs::exists(run / ".metrics.jsonl.tmp.4242.18.1"));
   EXPECT_NE(resume_log.str().find("smarl: warning: checkpoint 2 is damaged (actor.pt: "),
             std::string::npos)
       << resume_log.str();
@@ -250,7 +255,9 @@ TEST_F(TrainerTest, ADamagedCheckpointIsNamedAndResumeFallsBackToTheNewestIntact
   ASSERT_EQ(rows_b.size(), rows_a.size());
   for (size_t i = 0; i < rows_a.size(); ++i) {
     for (const char* key : {"Vl/loss", "policy/loss", "Vh/loss_Vh", "eval/reward"}) {
-      if (rows_a[i].has(key)) EXPECT_EQ(rows_b[i].get(key), rows_a[i].get(key)) << key << i;
+      if (rows_a[i].has(key)) {
+        EXPECT_EQ(rows_b[i].get(key), rows_a[i].get(key)) << key << i;
+      }
     }
   }
 
@@ -337,7 +344,9 @@ TEST_F(TrainerTest, AFullDiskStopsTheRunCleanlyAndResumeContinuesAfterSpaceIsFre
   ASSERT_EQ(rows_b.size(), rows_a.size());
   for (size_t i = 0; i < rows_a.size(); ++i) {
     for (const char* key : {"Vl/loss", "policy/loss", "Vh/loss_Vh", "eval/reward"}) {
-      if (rows_a[i].has(key)) EXPECT_EQ(rows_b[i].get(key), rows_a[i].get(key)) << key << i;
+      if (rows_a[i].has(key)) {
+        EXPECT_EQ(rows_b[i].get(key), rows_a[i].get(key)) << key << i;
+      }
     }
   }
 }
