@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <vector>
 
 #include "core/errors.h"
 
@@ -19,11 +20,14 @@ namespace smarl::core {
 namespace fs = std::filesystem;
 
 namespace {
+// Temporaries are named ".<name>.tmp.<pid>.<ticks>.<counter>" (remove_interrupted_writes).
+constexpr const char* kTempMark = ".tmp.";
+
 std::string temp_sibling(const fs::path& path) {
   static std::atomic<uint64_t> counter{0};
   const auto ticks = std::chrono::steady_clock::now().time_since_epoch().count();
   return (path.parent_path() /
-          ("." + path.filename().string() + ".tmp." + std::to_string(::getpid()) + "." +
+          ("." + path.filename().string() + kTempMark + std::to_string(::getpid()) + "." +
            std::to_string(ticks) + "." + std::to_string(counter++)))
       .string();
 }
@@ -64,6 +68,18 @@ int write_new_file(const std::string& tmp, const std::string& content, bool inje
   return error;
 }
 }  // namespace
+
+void remove_interrupted_writes(const std::string& dir) {
+  if (!fs::is_directory(dir)) return;
+  std::vector<fs::path> stale;
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    const std::string name = entry.path().filename().string();
+    if (name.size() > 1 && name[0] == '.' && name.find(kTempMark) != std::string::npos) {
+      stale.push_back(entry.path());
+    }
+  }
+  for (const auto& path : stale) fs::remove_all(path);
+}
 
 void set_write_fault_for_testing(std::function<bool(const std::string& path)> fail) {
   write_fault() = std::move(fail);

@@ -22,6 +22,10 @@ std::string read_file(const std::string& path);
 // target keeps its old content and nothing half-written is left behind (write_dir_atomic likewise
 // removes its temporary folder).
 //
+// Removes from folder `dir` (not below it) the temporary files and folders that writes of this
+// file's functions left when their process was killed mid-write; a missing `dir` is fine.
+void remove_interrupted_writes(const std::string& dir);
+
 // Test seam: while `fail` is set, a write_file_atomic whose target path it accepts writes half of
 // its content and then fails as a full disk does (errno ENOSPC). Pass {} to clear it.
 void set_write_fault_for_testing(std::function<bool(const std::string& path)> fail);

@@ -10,24 +10,22 @@
 #include "core/atomic_file.h"
 #include "core/config.h"
 #include "core/errors.h"
+#include "core/fnv1a.h"
 
 namespace smarl::experiments {
 
 namespace fs = std::filesystem;
 
 namespace {
-// FNV-1a 64 over the file's bytes (core/fnv1a.h's constants), streamed; nullopt if unreadable.
+// FNV-1a 64 over the file's bytes (core/fnv1a.h), streamed; nullopt if unreadable.
 std::optional<std::string> file_checksum(const fs::path& file) {
   std::ifstream in(file, std::ios::binary);
   if (!in) return std::nullopt;
-  uint64_t hash = 0xCBF29CE484222325ull;
+  uint64_t hash = core::kFnv1aOffset;
   std::vector<char> buffer(1 << 16);
   while (in) {
     in.read(buffer.data(), static_cast<std::streamsize>(buffer.size()));
-    for (std::streamsize i = 0; i < in.gcount(); ++i) {
-      hash ^= static_cast<unsigned char>(buffer[static_cast<size_t>(i)]);
-      hash *= 0x100000001B3ull;
-    }
+    hash = core::fnv1a(std::string_view(buffer.data(), static_cast<size_t>(in.gcount())), hash);
   }
   if (in.bad()) return std::nullopt;
   char text[17];

@@ -45,23 +45,6 @@ torch::Device parse_device(const std::string& text) {
 
 // Drops the rows of iterations >= `from` (written after the checkpoint a resumed run restarts
 // from) so that every iteration appears once.
-// The temporary files and folders of writes a crash interrupted (core/atomic_file.h names them
-// ".<name>.tmp.<pid>...."), in the run folder and its checkpoints: nothing reads them, and a
-// resumed run rewrites what they were for.
-void remove_stale_temporaries(const std::string& run_dir) {
-  for (const fs::path& dir : {fs::path(run_dir), fs::path(run_dir) / "checkpoints"}) {
-    if (!fs::is_directory(dir)) continue;
-    std::vector<fs::path> stale;
-    for (const auto& entry : fs::directory_iterator(dir)) {
-      const std::string name = entry.path().filename().string();
-      if (name.size() > 1 && name[0] == '.' && name.find(".tmp.") != std::string::npos) {
-        stale.push_back(entry.path());
-      }
-    }
-    for (const auto& path : stale) fs::remove_all(path);
-  }
-}
-
 void truncate_metrics(const std::string& run_dir, int64_t from) {
   const std::string jsonl = run_dir + "/metrics.jsonl";
   if (!fs::exists(jsonl)) return;
@@ -185,7 +168,9 @@ TrainResult train(const ExperimentSpec& spec, const Registries& registries,
   } else if (writer) {
     fs::remove(done_marker_path(result.run_dir));  // unfinished until this call completes
     truncate_metrics(result.run_dir, start);
-    remove_stale_temporaries(result.run_dir);
+    // Nothing reads what an interrupted write left; the resumed run rewrites what it was for.
+    core::remove_interrupted_writes(result.run_dir);
+    core::remove_interrupted_writes(result.run_dir + "/checkpoints");
   }
   if (ranks) {
     ranks->broadcast(algorithm->parameters(), 0);
@@ -228,16 +213,12 @@ TrainResult train(const ExperimentSpec& spec, const Registries& registries,
   };
   // Whether to stop after this iteration: the signal, agreed by every rank (any rank's counts).
   const auto stop_signal = [&]() -> int {
-    int signal = options.stop_signal ? options.stop_signal() : 0;
-    if (ranks) {
-      auto seen = torch::tensor({static_cast<double>(signal)}, torch::kFloat64);
-      ranks->broadcast({seen}, 0);  // rank 0's signal number names the stop
-      auto any = torch::tensor({signal != 0 ? 1.0 : 0.0}, torch::kFloat64);
-      ranks->average({any});
-      if (any.item<double>() == 0.0) return 0;
-      return seen.item<double>() != 0.0 ? static_cast<int>(seen.item<double>()) : SIGTERM;
-    }
-    return signal;
+    const int signal = options.stop_signal ? options.stop_signal() : 0;
+    if (!ranks) return signal;
+    auto any = torch::tensor({signal != 0 ? 1.0 : 0.0}, torch::kFloat64);
+    ranks->average({any});
+    if (any.item<double>() == 0.0) return 0;
+    return signal != 0 ? signal : SIGTERM;  // a rank without its own signal stops on another's
   };
 
   for (int64_t it = start; it <= spec.train.iterations; ++it) {

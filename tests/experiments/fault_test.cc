@@ -1,6 +1,7 @@
 // What a cluster does to a run, through the built binary: SIGKILL at 20 random moments (start-up,
-// collection, update, evaluation, checkpoint and metrics writes alike: 150-1400 ms after a start,
-// of which LibTorch's start-up takes ~750), each followed by `smarl train --resume`; the finished
+// collection, update, evaluation, checkpoint and metrics writes alike: 2-7% of an uninterrupted
+// run's wall time after a start, so that 20 kills fall inside the training on a slow or a fast
+// machine alike), each followed by `smarl train --resume`; the finished
 // run equals one that was never killed, on every metrics value and every network parameter.
 #include <signal.h>
 
@@ -16,6 +17,7 @@
 #include "experiments/child_process.h"
 #include "experiments/run_folder.h"
 #include "experiments/trainer.h"
+#include "tests/experiments/checkpoint_parameters.h"
 #include "tests/testing/test_dir.h"
 #include "tests/testing/test_paths.h"
 
@@ -35,12 +37,8 @@ std::string only_run(const fs::path& runs) {
 
 std::vector<torch::Tensor> final_parameters(const std::string& run_dir, int64_t iteration,
                                             const Registries& registries) {
-  const auto spec = load_run_spec(run_dir, registries);
-  auto env = registries.envs.get(spec.env_id).make(spec.env_config, envs::EnvBuildOptions{1, 1});
-  algos::AlgoContext context{env->spec(), spec.train.iterations, 99, torch::kCPU};
-  auto algo = registries.algos.get(spec.algo_id).make(spec.algo_config, context);
-  algo->load(checkpoint_dir(run_dir, iteration));
-  return algo->parameters();
+  return testing::checkpoint_parameters(checkpoint_dir(run_dir, iteration), registries,
+                                        load_run_spec(run_dir, registries));
 }
 
 TEST(Faults, TwentyRandomKillsAndResumesEndBitwiseLikeAnUninterruptedRun) {
@@ -62,12 +60,15 @@ TEST(Faults, TwentyRandomKillsAndResumesEndBitwiseLikeAnUninterruptedRun) {
   ChildSpec whole;
   whole.argv = {smarl, "train", write_experiment("whole"), "--no-progress"};
   whole.log_file = (dir / "whole.log").string();
+  const auto started = std::chrono::steady_clock::now();
   ASSERT_EQ(run_child(whole).exit_code, 0) << core::read_file(whole.log_file);
+  const double whole_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started).count();
   const std::string reference = only_run(dir / "whole");
 
   const std::string file = write_experiment("killed");
   std::mt19937 random(2026);
-  std::uniform_int_distribution<int> delay_ms(150, 1400);
+  std::uniform_real_distribution<double> delay_ms(0.02 * whole_ms, 0.07 * whole_ms);
   int kills = 0, starts = 0, kills_in_training = 0;
   std::string run;
   for (;;) {
@@ -79,7 +80,7 @@ TEST(Faults, TwentyRandomKillsAndResumesEndBitwiseLikeAnUninterruptedRun) {
     const pid_t pid = start_child(child);
     ++starts;
     if (kills < 20) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms(random)));
+      std::this_thread::sleep_for(std::chrono::duration<double, std::milli>(delay_ms(random)));
       if (run.empty() || !run_finished(run)) ++kills_in_training;
       ::kill(pid, SIGKILL);
     }
@@ -123,7 +124,7 @@ TEST(Faults, TwentyRandomKillsAndResumesEndBitwiseLikeAnUninterruptedRun) {
   for (size_t i = 0; i < params_a.size(); ++i) {
     EXPECT_TRUE(torch::equal(params_a[i], params_b[i])) << i;
   }
-  // (100 iterations take longer than 20 kills let the run train on this kind of machine.)
+  // (20 kills at 4.5% of the whole run's time on average let it train < 90% of its iterations.)
   EXPECT_GE(kills_in_training, 15);
   std::cout << "faults: " << kills << " kills (" << kills_in_training
             << " before the run had finished) over " << starts << " starts\n";

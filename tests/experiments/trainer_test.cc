@@ -15,6 +15,7 @@
 #include "experiments/checkpoint_manifest.h"
 #include "experiments/evaluate_run.h"
 #include "experiments/run_folder.h"
+#include "tests/experiments/checkpoint_parameters.h"
 #include "tests/testing/test_dir.h"
 
 namespace smarl::experiments {
@@ -45,14 +46,7 @@ class TrainerTest : public ::testing::Test {
   Registries registries_;
 };
 
-std::vector<torch::Tensor> parameters_of(const std::string& checkpoint,
-                                         const Registries& registries, const ExperimentSpec& spec) {
-  auto env = registries.envs.get(spec.env_id).make(spec.env_config, envs::EnvBuildOptions{1, 1});
-  algos::AlgoContext context{env->spec(), spec.train.iterations, 99, torch::kCPU};
-  auto algo = registries.algos.get(spec.algo_id).make(spec.algo_config, context);
-  algo->load(checkpoint);
-  return algo->parameters();
-}
+using testing::checkpoint_parameters;
 
 TEST_F(TrainerTest, WritesRunFolderMetricsAndCheckpoints) {
   std::ostringstream log;
@@ -125,8 +119,10 @@ TEST_F(TrainerTest, SameSeedIsBitwiseReproducibleAndResumeEqualsUninterrupted) {
       }
     }
   }
-  const auto params_a = parameters_of(checkpoint_dir(first.run_dir, 3), registries_, spec("a"));
-  const auto params_c = parameters_of(checkpoint_dir(killed.string(), 3), registries_, spec("a"));
+  const auto params_a =
+      checkpoint_parameters(checkpoint_dir(first.run_dir, 3), registries_, spec("a"));
+  const auto params_c =
+      checkpoint_parameters(checkpoint_dir(killed.string(), 3), registries_, spec("a"));
   ASSERT_EQ(params_a.size(), params_c.size());
   ASSERT_FALSE(params_a.empty());
   for (size_t i = 0; i < params_a.size(); ++i)
@@ -177,8 +173,10 @@ TEST_F(TrainerTest, AStopSignalCheckpointsTheNextIterationAndResumeEqualsUninter
     }
   }
   EXPECT_GT(compared, 100);
-  const auto params_a = parameters_of(checkpoint_dir(whole.run_dir, 4), registries_, four("a"));
-  const auto params_b = parameters_of(checkpoint_dir(stopped.run_dir, 4), registries_, four("a"));
+  const auto params_a =
+      checkpoint_parameters(checkpoint_dir(whole.run_dir, 4), registries_, four("a"));
+  const auto params_b =
+      checkpoint_parameters(checkpoint_dir(stopped.run_dir, 4), registries_, four("a"));
   ASSERT_EQ(params_a.size(), params_b.size());
   for (size_t i = 0; i < params_a.size(); ++i)
     EXPECT_TRUE(torch::equal(params_a[i], params_b[i])) << i;
@@ -264,11 +262,8 @@ TEST_F(TrainerTest, ADamagedCheckpointIsNamedAndResumeFallsBackToTheNewestIntact
   // A checkpoint from before manifests: the same cut file is named as damage by the loader.
   fs::remove(checkpoint_dir(run.string(), 1) + "/manifest.json");
   truncate_file(checkpoint_dir(run.string(), 1) + "/actor.pt", 100);
-  auto env = registries_.envs.get("LidarSpread").make(spec("a").env_config, {1, 1});
-  algos::AlgoContext context{env->spec(), 3, 99, torch::kCPU};
-  auto algo = registries_.algos.get("dgppo").make(spec("a").algo_config, context);
   try {
-    algo->load(checkpoint_dir(run.string(), 1));
+    checkpoint_parameters(checkpoint_dir(run.string(), 1), registries_, spec("a"));
     ADD_FAILURE() << "loaded a cut actor.pt";
   } catch (const core::CheckpointError& e) {
     EXPECT_NE(std::string(e.what()).find("checkpoint is damaged or incomplete"), std::string::npos)
