@@ -44,14 +44,9 @@ if(SMARL_USE_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
 endif()
 
 # ---- dependencies (Debian packages by default; any LibTorch via CMAKE_PREFIX_PATH) ----
-find_package(Torch REQUIRED)
-find_package(nlohmann_json 3.10 REQUIRED)
-find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-find_package(Bullet REQUIRED)
+# What the public targets need is shared with the installed smarlConfig.cmake.
+include(tools/cmake/smarl_dependencies.cmake)
 find_package(CLI11 REQUIRED)
-find_package(Threads REQUIRED)
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
 if(SMARL_BUILD_TESTS)
   find_package(GTest REQUIRED)
 endif()
@@ -62,16 +57,12 @@ if(SMARL_USE_TCMALLOC)
   find_library(TCMALLOC_MINIMAL_LIB NAMES tcmalloc_minimal libtcmalloc_minimal.so.4 REQUIRED)
 endif()
 
-# Bullet's CMake config gives plain variables; wrap them in one imported target.
-add_library(smarl_bullet INTERFACE)
-target_include_directories(smarl_bullet SYSTEM INTERFACE ${BULLET_INCLUDE_DIRS})
-target_link_libraries(smarl_bullet INTERFACE ${BULLET_LIBRARIES})
-
-# LibTorch headers are SYSTEM so that our warnings stay about our code.
-add_library(smarl_torch INTERFACE)
-target_include_directories(smarl_torch SYSTEM INTERFACE ${TORCH_INCLUDE_DIRS})
-target_link_libraries(smarl_torch INTERFACE ${TORCH_LIBRARIES})
-target_compile_options(smarl_torch INTERFACE ${TORCH_CXX_FLAGS_LIST})
+# ---- install layout (docs/install.md) ----
+include(GNUInstallDirs)
+# Installed binaries find the smarl libraries beside them (the build tree keeps CMake's rpath).
+file(RELATIVE_PATH smarl_bin_to_lib "${CMAKE_INSTALL_FULL_BINDIR}" "${CMAKE_INSTALL_FULL_LIBDIR}")
+set(CMAKE_INSTALL_RPATH "$ORIGIN" "$ORIGIN/${smarl_bin_to_lib}")
+set(SMARL_INSTALL_CMAKEDIR "${CMAKE_INSTALL_LIBDIR}/cmake/smarl")
 
 # ---- build info (git commit for --version) ----
 execute_process(COMMAND git rev-parse --short=12 HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
@@ -85,7 +76,12 @@ configure_file(core/build_info.cc.in ${CMAKE_BINARY_DIR}/generated/core/build_in
 # Every target shares the same compile flags and definitions so that they can reuse one precompiled
 # header of <torch/torch.h>; defines that differ per target go into generated headers instead.
 function(smarl_target_settings target)
-  target_include_directories(${target} PUBLIC ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
+  # Installed, the headers sit under include/smarl/: both <smarl/core/graph.h> and the in-tree
+  # spelling "core/graph.h" (which the headers themselves use) resolve.
+  target_include_directories(${target} PUBLIC
+    $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}> $<BUILD_INTERFACE:${CMAKE_BINARY_DIR}/generated>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/smarl>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wno-unused-parameter)
   if(NOT target STREQUAL "smarl_pch")
     target_precompile_headers(${target} REUSE_FROM smarl_pch)
@@ -103,7 +99,7 @@ function(smarl_executable target)
 endfunction()
 
 add_library(smarl_pch OBJECT tools/pch.cc)
-target_link_libraries(smarl_pch PUBLIC smarl_torch nlohmann_json::nlohmann_json Eigen3::Eigen)
+target_link_libraries(smarl_pch PUBLIC smarl::torch nlohmann_json::nlohmann_json Eigen3::Eigen)
 smarl_target_settings(smarl_pch)
 target_precompile_headers(smarl_pch PUBLIC tools/pch.h)
 
@@ -113,6 +109,7 @@ add_subdirectory(envs)
 add_subdirectory(algos)
 add_subdirectory(experiments)
 add_subdirectory(tools)
+include(tools/cmake/smarl_install.cmake)
 
 if(SMARL_BUILD_TESTS)
   enable_testing()

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -13,6 +14,7 @@
 #include "core/distributed.h"
 #include "core/metrics.h"
 #include "envs/vec_env.h"
+#include "models/policy_description.h"
 
 namespace smarl::algos {
 
@@ -56,6 +58,12 @@ class Algorithm {
 
   // Every trained parameter of every network, in a fixed order.
   virtual std::vector<torch::Tensor> parameters() const = 0;
+
+  // What rebuilds the actor for deployment (policy.json, experiments/deployed_policy.h), or
+  // nullopt for an algorithm whose actor is not smarl's TanhGaussianPolicy.
+  virtual std::optional<models::PolicyDescription> actor_description() const {
+    return std::nullopt;
+  }
 
   // Networks, optimiser states and random streams, into / from a folder.
   virtual void save(const std::string& dir) const = 0;

@@ -22,6 +22,9 @@ class OnPolicyAlgorithm : public Algorithm {
   torch::Tensor initial_state(int64_t num_envs, int64_t num_agents) const override {
     return core_.initial_state(num_envs, num_agents);
   }
+  std::optional<models::PolicyDescription> actor_description() const override {
+    return core_.actor_description();
+  }
   std::vector<torch::Tensor> parameters() const override { return core_.parameters(); }
   void save(const std::string& dir) const override { core_.save(dir); }
   void load(const std::string& dir) override { core_.load(dir); }

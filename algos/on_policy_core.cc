@@ -68,9 +68,10 @@ OnPolicyCore::OnPolicyCore(const OnPolicyConfig& config, const AlgoContext& cont
     throw core::ConfigError("algo.equivariant_actor",
                             "env " + context.env.id + " declares no point reflection symmetry");
   }
-  actor_ = models::TanhGaussianPolicy(
+  actor_description_ = models::PolicyDescription{
       actor_config,
-      models::PolicyDims{graph_dims(), context.env.action_dim, context.env.point_reflection});
+      models::PolicyDims{graph_dims(), context.env.action_dim, context.env.point_reflection}};
+  actor_ = models::TanhGaussianPolicy(actor_description_.config, actor_description_.dims);
   models::GlobalValueConfig vl_config;
   vl_config.gnn = models::GnnConfig::with_layers(config.Vl_gnn_layers);
   vl_config.rnn = rnn_config();
@@ -294,6 +295,9 @@ std::vector<torch::Tensor> OnPolicyCore::parameters() const {
 
 void OnPolicyCore::save(const std::string& dir) const {
   torch::save(actor_, dir + "/actor.pt");
+  // What rebuilds the actor without the trainer (experiments/deployed_policy.h); load() does not
+  // need it, so checkpoints from before it existed still resume.
+  models::write_policy_description(dir, actor_description_);
   torch::save(vl_, dir + "/Vl.pt");
   torch::save(actor_optimizer_->adam(), dir + "/actor_optimizer.pt");
   torch::save(vl_optimizer_->adam(), dir + "/Vl_optimizer.pt");

@@ -20,6 +20,7 @@
 #include "core/rng.h"
 #include "models/global_value_net.h"
 #include "models/policy.h"
+#include "models/policy_description.h"
 
 namespace smarl::algos {
 
@@ -41,6 +42,7 @@ class OnPolicyCore {
   // In place: the mean over the ranks of a data-parallel run (nothing in a one-process run).
   void average_over_ranks(const std::vector<torch::Tensor>& tensors) const;
   models::TanhGaussianPolicy& actor() { return actor_; }
+  const models::PolicyDescription& actor_description() const { return actor_description_; }
   models::GlobalValueNet& vl() { return vl_; }
   torch::Device device() const { return context_.device; }
 
@@ -93,6 +95,7 @@ class OnPolicyCore {
  private:
   OnPolicyConfig config_;
   AlgoContext context_;
+  models::PolicyDescription actor_description_;  // written as policy.json into checkpoints
   models::TanhGaussianPolicy actor_{nullptr};
   models::GlobalValueNet vl_{nullptr};
   std::unique_ptr<NetworkOptimizer> actor_optimizer_, vl_optimizer_;

@@ -8,6 +8,7 @@ add_library(smarl_core
   file_lock.cc
   graph.cc
   graph_reflection.cc
+  install_paths.cc
   metrics.cc
   progress.cc
   registry.cc
@@ -16,6 +17,6 @@ add_library(smarl_core
   thread_pool.cc
   ${CMAKE_BINARY_DIR}/generated/core/build_info.cc
 )
-target_link_libraries(smarl_core PUBLIC smarl_torch nlohmann_json::nlohmann_json Threads::Threads
+target_link_libraries(smarl_core PUBLIC smarl::torch nlohmann_json::nlohmann_json Threads::Threads
                       ${CMAKE_DL_LIBS})
 smarl_target_settings(smarl_core)

@@ -4,6 +4,8 @@
 #include <fstream>
 #include <set>
 
+#include "core/install_paths.h"
+
 namespace smarl::core {
 
 namespace fs = std::filesystem;
@@ -110,7 +112,13 @@ Json read_with_extends(const fs::path& file, std::vector<fs::path>& chain) {
       throw ConfigError("extends", "expected a path or an array of paths", file.string());
     }
     for (const auto& base : bases) {
-      const fs::path base_path = file.parent_path() / base;
+      // "smarl:base/recipe.json": a file of smarl's own experiments folder (installed or the
+      // source tree's, core/install_paths.h), for experiment files that live outside it.
+      const std::string shipped = "smarl:";
+      const fs::path base_path =
+          base.rfind(shipped, 0) == 0
+              ? fs::path(data_path("experiments")) / base.substr(shipped.size())
+              : file.parent_path() / base;
       if (!fs::exists(base_path)) {
         throw ConfigError("extends", "no such file: " + base_path.string(), file.string());
       }

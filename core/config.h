@@ -214,7 +214,8 @@ Json read_json_file(const std::string& file);
 void deep_merge(Json& base, const Json& patch);
 
 // Reads `file` and resolves its "extends" chain (a path relative to the file that names it, or an
-// array of such paths, merged in order, the extending file last). Cycles are an error.
+// array of such paths, merged in order, the extending file last). "smarl:base/recipe.json" names
+// a file of smarl's shipped experiments folder (core::data_path). Cycles are an error.
 Json read_json_with_extends(const std::string& file);
 
 // Applies one override "a.b.c=value" to `doc`. The value is parsed as JSON when it is valid JSON

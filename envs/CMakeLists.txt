@@ -22,5 +22,5 @@ add_library(smarl_envs
   mpe/mpe_sampling.cc
   mpe/mpe_vec_env.cc
 )
-target_link_libraries(smarl_envs PUBLIC smarl_core smarl_bullet Eigen3::Eigen PkgConfig::CAIRO)
+target_link_libraries(smarl_envs PUBLIC smarl_core smarl::bullet Eigen3::Eigen PkgConfig::CAIRO)
 smarl_target_settings(smarl_envs)

@@ -11,6 +11,8 @@ add_library(smarl_experiments
   report.cc
   report_verdict.cc
   checkpoint_manifest.cc
+  deployed_policy.cc
+  policy_export.cc
   run_folder.cc
   sweep_runner.cc
   trainer.cc

@@ -37,6 +37,8 @@ std::string overrides_tag(const std::vector<std::string>& overrides) {
   return buffer;
 }
 
+}  // namespace
+
 Json eval_env_config(const Json& trained, const EvalRunOptions& options) {
   Json env = trained;
   if (options.agents > 0) {
@@ -63,8 +65,6 @@ Json eval_env_config(const Json& trained, const EvalRunOptions& options) {
   }
   return env;
 }
-
-}  // namespace
 
 EvalRunResult evaluate_run(const std::string& run_dir, const EvalRunOptions& options,
                            const Registries& registries) {

@@ -37,6 +37,10 @@ struct EvalRunResult {
   std::vector<std::string> video_paths;
 };
 
+// The env config `options` makes of the trained one: agents, density scaling, obstacles, overrides
+// (in that order). Throws ConfigError for an override that does not apply.
+core::Json eval_env_config(const core::Json& trained, const EvalRunOptions& options);
+
 // Throws CheckpointError for a run without that checkpoint (naming the latest one), ConfigError
 // for an env the options make invalid.
 EvalRunResult evaluate_run(const std::string& run_dir, const EvalRunOptions& options,

@@ -3,7 +3,7 @@
 #include <cstdlib>
 #include <filesystem>
 
-#include "core/build_info.h"
+#include "core/install_paths.h"
 
 namespace smarl::experiments {
 
@@ -196,7 +196,7 @@ std::string experiments_dir() {
   if (fs::is_directory("experiments") && fs::exists("experiments/CMakeLists.txt")) {
     return "experiments";
   }
-  return (fs::path(core::kSourceDir) / "experiments").string();
+  return core::data_path("experiments");
 }
 
 std::vector<std::string> list_experiments() {

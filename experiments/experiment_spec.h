@@ -48,8 +48,9 @@ std::vector<core::Json> expand_sweep(const core::Json& doc);
 // `smarl sweep` can apply --set recipe.KEY=... to every run after its axes.
 std::vector<core::Json> expand_sweep_axes(const core::Json& doc);
 
-// Where experiment names are looked up: $SMARL_EXPERIMENTS_DIR, else ./experiments if it exists,
-// else the source tree's experiments/ folder.
+// Where experiment names are looked up: $SMARL_EXPERIMENTS_DIR, else ./experiments if it is a
+// smarl source tree's, else the installed share/smarl/experiments (core/install_paths.h), else
+// the source tree's experiments/ folder.
 std::string experiments_dir();
 
 // A file path as given if it exists, else <experiments_dir>/<name>.json. Throws ConfigError when

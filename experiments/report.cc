@@ -13,7 +13,7 @@
 #include <sstream>
 
 #include "core/atomic_file.h"
-#include "core/build_info.h"
+#include "core/install_paths.h"
 #include "core/errors.h"
 #include "core/metrics.h"
 #include "experiments/child_process.h"
@@ -320,7 +320,7 @@ std::string find_python(const std::string& python) {
 }
 
 PlotOutcome draw_report_plots(const std::string& dir, const std::string& python) {
-  const std::string script = (fs::path(core::kSourceDir) / "tools" / "report_plots.py").string();
+  const std::string script = core::data_path("tools/report_plots.py");
   if (!fs::is_regular_file(script)) return {PlotOutcome::kSkipped, script + " not found"};
   const std::string interpreter = find_python(python);
   if (!runnable(interpreter)) return {PlotOutcome::kSkipped, "no python: cannot run " + interpreter + " (pass --python)"};

@@ -13,6 +13,7 @@ add_library(smarl_models
   masked_softmax.cc
   mlp.cc
   policy.cc
+  policy_description.cc
   rnn.cc
   slot_attention.cc
   tanh_normal.cc

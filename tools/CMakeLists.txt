@@ -3,11 +3,13 @@ add_executable(smarl
   bench/bench_runner.cc
   cli/bench_bullet.cc
   cli/bench_command.cc
+  cli/bench_deploy.cc
   cli/bench_env.cc
   cli/bench_models.cc
   cli/bench_train.cc
   cli/check_command.cc
   cli/eval_command.cc
+  cli/export_command.cc
   cli/list_command.cc
   cli/report_command.cc
   cli/sweep_command.cc

@@ -24,6 +24,7 @@ int run(int argc, char** argv) {
   std::vector<cli::Command> commands = {
       cli::add_train_command(app, &plugins),
       cli::add_eval_command(app),
+      cli::add_export_command(app),
       cli::add_sweep_command(app, &plugins),
       cli::add_report_command(app),
       cli::add_list_command(app),

@@ -161,6 +161,21 @@ TEST_F(ConfigFiles, ExtendsCycleAndMissingBaseAreErrors) {
               ::testing::ThrowsMessage<ConfigError>(HasSubstr("no such file")));
 }
 
+TEST_F(ConfigFiles, ExtendsWithTheSmarlPrefixReadsTheShippedExperiments) {
+  // A file outside smarl's folder extends the shipped recipe (this build tree: the source tree's
+  // experiments/); its own keys win.
+  const auto file = write("mine.json", R"({"extends": "smarl:base/recipe.json",
+                                           "train": {"iterations": 3}})");
+  const Json doc = read_json_with_extends(file);
+  EXPECT_EQ(doc["train"]["iterations"], 3);
+  EXPECT_EQ(doc["train"]["num_envs"], 32);  // base/recipe.json's
+  EXPECT_EQ(doc["recipe"]["epoch_ppo"], 4);
+  EXPECT_FALSE(doc.contains("extends"));
+  const auto missing = write("missing.json", R"({"extends": "smarl:base/nothing.json"})");
+  EXPECT_THAT([&] { read_json_with_extends(missing); },
+              ::testing::ThrowsMessage<ConfigError>(HasSubstr("experiments/base/nothing.json")));
+}
+
 TEST_F(ConfigFiles, ParseErrorNamesFileAndLine) {
   const auto file = write("bad.json", "{\n  \"a\": 1,\n  \"b\": \n}\n");
   try {

@@ -3,6 +3,7 @@ smarl_test_binary(smarl_models_tests
   graph_layers_test.cc
   layer_norm_test.cc
   networks_test.cc
+  policy_description_test.cc
   policy_test.cc
   rnn_test.cc
   slot_attention_test.cc

@@ -28,6 +28,7 @@ Command add_bench_command(CLI::App& root, const std::vector<std::string>* plugin
 // `plugins` (the root's --plugin values) is passed on to the ranks of `train --nproc`.
 Command add_train_command(CLI::App& root, const std::vector<std::string>* plugins);
 Command add_eval_command(CLI::App& root);
+Command add_export_command(CLI::App& root);
 // `plugins` (the root's --plugin values, filled in by parsing) is passed on to the sweep's runs.
 Command add_sweep_command(CLI::App& root, const std::vector<std::string>* plugins);
 Command add_report_command(CLI::App& root);
@@ -37,6 +38,8 @@ Command add_bench_env(CLI::App& bench);
 Command add_bench_bullet(CLI::App& bench);
 // smarl bench models (tools/cli/bench_models.cc), added by add_bench_command.
 Command add_bench_models(CLI::App& bench);
+// smarl bench deploy (tools/cli/bench_deploy.cc), added by add_bench_command.
+Command add_bench_deploy(CLI::App& bench);
 // smarl bench train (tools/cli/bench_train.cc), added by add_bench_command.
 Command add_bench_train(CLI::App& bench, const std::vector<std::string>* plugins);
 
