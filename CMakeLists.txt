@@ -15,6 +15,8 @@ option(SMARL_BUILD_TESTS "Build the GoogleTest binaries" ON)
 option(SMARL_BUILD_BENCHMARKS "Build the Google Benchmark based figures" ON)
 option(SMARL_USE_TCMALLOC "Link tcmalloc_minimal into every executable (see DESIGN §11)" ON)
 option(SMARL_USE_CCACHE "Compile through ccache when it is installed (docs/building.md)" ON)
+option(SMARL_FUZZ "Build the libFuzzer targets of tests/fuzz/ (clang; tools/fuzz.sh)" OFF)
+option(SMARL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer (tools/sanitize.sh)" OFF)
 
 # ---- ccache: a second clone of the same commit, in any folder, reuses the first one's objects ----
 # base_dir makes the command lines relative to the build folder (so the clone's path drops out of
@@ -41,6 +43,19 @@ if(SMARL_USE_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
         CCACHE_INODECACHE=true ${SMARL_CCACHE_PROGRAM})
     message(STATUS "smarl: compiling through ${SMARL_CCACHE_PROGRAM} (base_dir ${smarl_ccache_base})")
   endif()
+endif()
+
+# ---- sanitizers (tools/sanitize.sh): every target of ours, compiled and linked with them ----
+# UBSan stops at the first finding (no recover), so a finding fails its test. vptr is left out:
+# LibTorch is not built with it, and its polymorphic types would read as false downcasts.
+if(SMARL_SANITIZE)
+  if(SMARL_USE_TCMALLOC)
+    message(FATAL_ERROR "SMARL_SANITIZE needs -DSMARL_USE_TCMALLOC=OFF (ASan replaces the allocator)")
+  endif()
+  set(smarl_sanitize_flags -fsanitize=address,undefined -fno-sanitize=vptr
+      -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_compile_options(${smarl_sanitize_flags})
+  add_link_options(${smarl_sanitize_flags})
 endif()
 
 # ---- dependencies (Debian packages by default; any LibTorch via CMAKE_PREFIX_PATH) ----
@@ -114,4 +129,10 @@ include(tools/cmake/smarl_install.cmake)
 if(SMARL_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(SMARL_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "SMARL_FUZZ needs clang (-DCMAKE_CXX_COMPILER=clang++): libFuzzer is clang's")
+  endif()
+  add_subdirectory(tests/fuzz)
 endif()

@@ -17,7 +17,8 @@ std::string join_path(const std::string& path, const std::string& key) {
 }
 
 std::string describe_json(const Json& value) {
-  std::string text = value.dump();
+  // replace: a string that is not UTF-8 is shown with U+FFFD instead of throwing.
+  std::string text = value.dump(-1, ' ', false, Json::error_handler_t::replace);
   if (text.size() > 60) text = text.substr(0, 57) + "...";
   return text;
 }
@@ -68,9 +69,12 @@ Json read_json_file(const std::string& file) {
   if (!in) throw IoError(file + ": cannot open file");
   try {
     return Json::parse(in, nullptr, true, /*ignore_comments=*/true);
-  } catch (const Json::parse_error& e) {
+  } catch (const Json::exception& e) {
+    // parse_error, and out_of_range for a number too large for a double (found by fuzzing:
+    // tests/data/fuzz/experiment_reader/regression_number_overflow.txt).
     std::string what = e.what();
-    const auto pos = what.find("parse error");
+    auto pos = what.find("parse error");
+    if (pos == std::string::npos) pos = what.find("number overflow");
     throw ConfigError("", pos == std::string::npos ? what : what.substr(pos), file);
   }
 }
@@ -138,6 +142,14 @@ Json read_json_with_extends(const std::string& file) {
 }
 
 void apply_override(Json& doc, const std::string& assignment) {
+  // JSON text is UTF-8: a key or string value that is not could not be written back (the run's
+  // resolved_config.json), so it is refused here, where the user can see which --set it was.
+  try {
+    (void)Json(assignment).dump();
+  } catch (const Json::type_error&) {
+    throw ConfigError("--set", "not valid UTF-8: " + Json(assignment).dump(
+                                   -1, ' ', false, Json::error_handler_t::replace));
+  }
   const auto eq = assignment.find('=');
   if (eq == std::string::npos || eq == 0) {
     throw ConfigError("--set", "expected key.path=value, got \"" + assignment + "\"");

@@ -4,6 +4,7 @@ add_library(smarl_experiments
   evaluate.cc
   evaluate_run.cc
   experiment_spec.cc
+  sweep_expansion.cc
   local_ranks.cc
   op_profile.cc
   rank_sync.cc

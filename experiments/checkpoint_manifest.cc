@@ -64,7 +64,13 @@ std::optional<std::string> checkpoint_damage(const std::string& dir) {
     return std::string(kCheckpointManifest) + " cannot be read";
   }
   for (const auto& [name, expected] : files.items()) {
-    const fs::path file = fs::path(dir) / name;
+    // Only files inside the folder are checked: a listed path that leaves it (absolute, or
+    // through "..") is never read, and the manifest is damaged.
+    const fs::path relative(name);
+    bool escapes = relative.is_absolute() || relative.empty();
+    for (const auto& part : relative) escapes = escapes || part == "..";
+    if (escapes) return std::string(kCheckpointManifest) + ": lists a path outside the folder";
+    const fs::path file = fs::path(dir) / relative;
     if (!fs::is_regular_file(file)) return name + ": missing";
     try {
       const uint64_t bytes = fs::file_size(file), want = expected.at("bytes").get<uint64_t>();

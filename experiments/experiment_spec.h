@@ -10,6 +10,7 @@
 
 #include "core/config.h"
 #include "experiments/registries.h"
+#include "experiments/sweep_expansion.h"
 #include "experiments/train_config.h"
 
 namespace smarl::experiments {
@@ -37,16 +38,6 @@ ExperimentSpec parse_experiment(const core::Json& doc, const Registries& registr
 // Errors name the file.
 ExperimentSpec load_experiment(const std::string& file, const std::vector<std::string>& overrides,
                                const Registries& registries);
-
-// The runs of a sweep: the cartesian product of the sweep block's value lists (keys in sorted
-// order, the last key varying fastest), each applied onto `doc` without its "sweep". A value that is
-// an object is merged into the object at its path, unless it names a different "id" than the one
-// there, in which case it replaces it (so {"id": "informarl"} does not inherit DGPPO's keys). A doc
-// without a sweep expands to itself. Each expansion then has its "recipe" merged into "algo".
-std::vector<core::Json> expand_sweep(const core::Json& doc);
-// The same runs with their "recipe" block still apart (parse_experiment merges it), so that
-// `smarl sweep` can apply --set recipe.KEY=... to every run after its axes.
-std::vector<core::Json> expand_sweep_axes(const core::Json& doc);
 
 // Where experiment names are looked up: $SMARL_EXPERIMENTS_DIR, else ./experiments if it is a
 // smarl source tree's, else the installed share/smarl/experiments (core/install_paths.h), else

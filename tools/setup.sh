@@ -6,6 +6,8 @@
 #   BUILD_TYPE  CMake build type (default: Release)
 #   JOBS        parallel compile jobs (default: number of cores)
 #   TARGETS     space-separated build targets (default: all; tools/run.sh builds only smarl)
+#   CMAKE_ARGS  extra arguments of the first configure (tools/sanitize.sh's options)
+#   EXTRA_PACKAGES  Debian packages needed beyond the list below (tools/fuzz.sh: clang)
 set -euo pipefail
 
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -13,6 +15,7 @@ build_dir="${BUILD_DIR:-$root/build}"
 build_type="${BUILD_TYPE:-Release}"
 jobs="${JOBS:-$(nproc)}"
 read -r -a targets <<<"${TARGETS:-all}"
+read -r -a cmake_args <<<"${CMAKE_ARGS:-}"
 
 packages=(
   build-essential cmake ninja-build git pkg-config ccache
@@ -21,6 +24,8 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libcairo2-dev ffmpeg libgloo-dev libgoogle-perftools-dev python3-matplotlib
 )
+read -r -a extra_packages <<<"${EXTRA_PACKAGES:-}"
+packages+=("${extra_packages[@]}")
 
 missing=()
 for p in "${packages[@]}"; do
@@ -54,7 +59,8 @@ mkdir -p "$build_dir"
 log="$build_dir/build.log"
 if [[ ! -f "$build_dir/build.ninja" ]]; then
   echo "smarl setup: configuring $build_type build in $build_dir"
-  if ! cmake -S "$root" -B "$build_dir" -G Ninja -DCMAKE_BUILD_TYPE="$build_type" >"$log" 2>&1; then
+  if ! cmake -S "$root" -B "$build_dir" -G Ninja -DCMAKE_BUILD_TYPE="$build_type" \
+       "${cmake_args[@]}" >"$log" 2>&1; then
     cat "$log" >&2
     exit 1
   fi

@@ -119,6 +119,20 @@ TEST(Config, OverrideSetsNestedValuesAndParsesJson) {
   EXPECT_THROW(apply_override(doc, "a..b=1"), ConfigError);
 }
 
+// Found by tools/fuzz.sh (tests/data/fuzz/experiment_reader/regression_override_not_utf8.txt): a
+// --set value that is not UTF-8 became a JSON string that could not be written or even named in
+// an error message (nlohmann's type_error escaped as an internal error).
+TEST(Config, OverrideThatIsNotUtf8IsAConfigError) {
+  Json doc = {{"env", {{"num_agents", 3}}}};
+  EXPECT_THAT([&] { apply_override(doc, "env.num_agents=-4s\x91\x01"); },
+              ::testing::ThrowsMessage<ConfigError>(HasSubstr("--set: not valid UTF-8")));
+  EXPECT_THAT([&] { apply_override(doc, "na\xffme=x"); },
+              ::testing::ThrowsMessage<ConfigError>(HasSubstr("not valid UTF-8")));
+  EXPECT_EQ(doc["env"]["num_agents"], 3);
+  // A string value that is not UTF-8 inside a document is named without throwing.
+  EXPECT_EQ(describe_json(Json(std::string("a\xff"))), "\"a\xEF\xBF\xBD\"");
+}
+
 TEST(Config, DeepMergeMergesObjectsAndReplacesTheRest) {
   Json base = Json::parse(R"({"a": {"x": 1, "y": [1, 2]}, "b": 2})");
   deep_merge(base, Json::parse(R"({"a": {"y": [3], "z": 4}, "c": 5})"));
@@ -186,6 +200,11 @@ TEST_F(ConfigFiles, ParseErrorNamesFileAndLine) {
     EXPECT_THAT(e.what(), HasSubstr("line 4"));
   }
   EXPECT_THROW(read_json_file((dir_ / "nothere.json").string()), IoError);
+  // Found by tools/fuzz.sh (regression_number_overflow.txt): a number beyond a double's range is
+  // nlohmann's out_of_range, not a parse_error, and escaped as an internal error.
+  const auto huge = write("huge.json", "{\"a\": 1e99999}");
+  EXPECT_THAT([&] { read_json_file(huge); },
+              ::testing::ThrowsMessage<ConfigError>(HasSubstr("number overflow")));
 }
 
 }  // namespace

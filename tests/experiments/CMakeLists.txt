@@ -13,6 +13,7 @@ smarl_target_settings(smarl_test_paths)
 
 smarl_test_binary(smarl_experiments_tests
   all_algorithms_test.cc
+  checkpoint_manifest_test.cc
   cli_test.cc
   data_parallel_test.cc
   deployed_policy_test.cc
