@@ -2,7 +2,7 @@
 # Builds smarl with AddressSanitizer + UndefinedBehaviorSanitizer into build-sanitize/ (tcmalloc off:
 # ASan brings its own allocator) and runs the test suite there (docs/building.md#sanitizers).
 # Any ASan report or UBSan finding fails the test that hit it. Arguments go to ctest
-# (e.g. tools/sanitize.sh -R smarl_core_tests).
+# (e.g. tools/sanitize.sh -R smarl_core_tests; TARGETS="smarl_core_tests" builds only that binary).
 #   JOBS  parallel compile jobs and ctest processes (default: number of cores)
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
