@@ -30,18 +30,7 @@ std::string resolve_checkpoint(const std::string& path, const DeployedPolicyOpti
   }
   const auto all = checkpoints_newest_first(path);
   if (all.empty()) throw core::CheckpointError(path + ": the run has no checkpoint");
-  if (options.checkpoint >= 0) {
-    const std::string dir = experiments::checkpoint_dir(path, options.checkpoint);
-    if (!fs::is_directory(dir)) {
-      throw core::CheckpointError(path + ": no checkpoint " + std::to_string(options.checkpoint) +
-                                  " (latest: " + std::to_string(all.front()) + ")");
-    }
-    if (const auto damage = checkpoint_damage(dir)) {
-      throw core::CheckpointError(path + ": checkpoint " + std::to_string(options.checkpoint) +
-                                  " is damaged (" + *damage + ")");
-    }
-    return dir;
-  }
+  if (options.checkpoint >= 0) return intact_checkpoint_dir(path, options.checkpoint);
   std::string damaged;
   for (const int64_t iteration : all) {
     const std::string dir = experiments::checkpoint_dir(path, iteration);

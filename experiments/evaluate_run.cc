@@ -76,11 +76,7 @@ EvalRunResult evaluate_run(const std::string& run_dir, const EvalRunOptions& opt
   if (!last) throw core::CheckpointError(run_dir + ": the run has no checkpoint");
   EvalRunResult result;
   result.checkpoint = options.checkpoint >= 0 ? options.checkpoint : *last;
-  const std::string checkpoint = checkpoint_dir(run_dir, result.checkpoint);
-  if (!fs::is_directory(checkpoint)) {
-    throw core::CheckpointError(run_dir + ": no checkpoint " + std::to_string(result.checkpoint) +
-                                " (latest: " + std::to_string(*last) + ")");
-  }
+  const std::string checkpoint = intact_checkpoint_dir(run_dir, result.checkpoint);
   result.env_config = eval_env_config(spec.env_config, options);
   const auto& env_entry = registries.envs.get(spec.env_id);
   env_entry.validate(result.env_config, "env");
@@ -91,10 +87,6 @@ EvalRunResult evaluate_run(const std::string& run_dir, const EvalRunOptions& opt
   const algos::AlgoContext context{env->spec(), spec.train.iterations,
                                    static_cast<uint64_t>(spec.train.seed), torch::kCPU};
   auto algorithm = registries.algos.get(spec.algo_id).make(spec.algo_config, context);
-  if (const auto damage = checkpoint_damage(checkpoint)) {
-    throw core::CheckpointError(run_dir + ": checkpoint " + std::to_string(result.checkpoint) +
-                                " is damaged (" + *damage + ")");
-  }
   algorithm->load(checkpoint);
   torch::set_num_threads(1);
   result.eval = evaluate_policy(

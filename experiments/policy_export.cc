@@ -3,7 +3,6 @@
 #include <filesystem>
 
 #include "core/errors.h"
-#include "experiments/checkpoint_manifest.h"
 #include "experiments/run_folder.h"
 #include "experiments/trainer.h"
 #include "models/policy_description.h"
@@ -17,13 +16,7 @@ PolicyExportResult export_policy_descriptions(const std::string& run_dir, int64_
   const ExperimentSpec spec = load_run_spec(run_dir, registries);
   std::vector<int64_t> iterations = checkpoints_newest_first(run_dir);
   if (iterations.empty()) throw core::CheckpointError(run_dir + ": the run has no checkpoint");
-  if (checkpoint >= 0) {
-    if (!fs::is_directory(checkpoint_dir(run_dir, checkpoint))) {
-      throw core::CheckpointError(run_dir + ": no checkpoint " + std::to_string(checkpoint) +
-                                  " (latest: " + std::to_string(iterations.front()) + ")");
-    }
-    iterations = {checkpoint};
-  }
+  if (checkpoint >= 0) iterations = {checkpoint};  // a missing one: intact_checkpoint_dir below
   // The algorithm as `smarl eval` builds it: one env for its spec, the run's seed.
   auto env = registries.envs.get(spec.env_id).make(spec.env_config, envs::EnvBuildOptions{1, 1});
   const algos::AlgoContext context{env->spec(), spec.train.iterations,
@@ -40,10 +33,7 @@ PolicyExportResult export_policy_descriptions(const std::string& run_dir, int64_
       result.present.push_back(iteration);
       continue;
     }
-    if (const auto damage = checkpoint_damage(dir)) {
-      throw core::CheckpointError(run_dir + ": checkpoint " + std::to_string(iteration) +
-                                  " is damaged (" + *damage + ")");
-    }
+    intact_checkpoint_dir(run_dir, iteration);  // exists and matches its manifest, or throws
     algorithm->load(dir);  // the weights must fit the description
     models::write_policy_description(dir, *description);
     result.written.push_back(iteration);

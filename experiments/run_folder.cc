@@ -5,6 +5,7 @@
 #include <filesystem>
 
 #include "core/errors.h"
+#include "experiments/checkpoint_manifest.h"
 
 namespace smarl::experiments {
 
@@ -47,6 +48,21 @@ std::optional<int64_t> latest_checkpoint(const std::string& run_dir) {
   const auto all = checkpoints_newest_first(run_dir);
   if (all.empty()) return std::nullopt;
   return all.front();
+}
+
+std::string intact_checkpoint_dir(const std::string& run_dir, int64_t iteration) {
+  const std::string dir = checkpoint_dir(run_dir, iteration);
+  if (!fs::is_directory(dir)) {
+    const auto last = latest_checkpoint(run_dir);
+    if (!last) throw core::CheckpointError(run_dir + ": the run has no checkpoint");
+    throw core::CheckpointError(run_dir + ": no checkpoint " + std::to_string(iteration) +
+                                " (latest: " + std::to_string(*last) + ")");
+  }
+  if (const auto damage = checkpoint_damage(dir)) {
+    throw core::CheckpointError(run_dir + ": checkpoint " + std::to_string(iteration) +
+                                " is damaged (" + *damage + ")");
+  }
+  return dir;
 }
 
 std::string done_marker_path(const std::string& run_dir) {

@@ -27,6 +27,10 @@ std::string checkpoint_dir(const std::string& run_dir, int64_t iteration);
 std::optional<int64_t> latest_checkpoint(const std::string& run_dir);
 // Every checkpoint iteration of the run, newest first.
 std::vector<int64_t> checkpoints_newest_first(const std::string& run_dir);
+// The folder of checkpoint `iteration` after checking it against its manifest. Throws
+// CheckpointError "<run>: no checkpoint K (latest: L)", "<run>: the run has no checkpoint" or
+// "<run>: checkpoint K is damaged (<what>)".
+std::string intact_checkpoint_dir(const std::string& run_dir, int64_t iteration);
 
 // <run_dir>/done.json: {"iterations", "env_steps", "wall_time", "eval/reward", "eval/violation",
 // "eval/safe_rate", ...} of the final evaluation. train() writes it (atomically) as its very last
