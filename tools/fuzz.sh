@@ -55,7 +55,7 @@ for t in "${targets[@]}"; do
   if [[ $rc -ne 0 ]]; then
     status=1
     echo "smarl fuzz: $t FOUND A FAULT after $runs executions; the input is in $findings/:" >&2
-    grep -E "ERROR|runtime error|terminate|SUMMARY|Test unit written" "$log" | head -20 >&2
+    grep -E "ERROR|runtime error|terminate|SUMMARY|Test unit written" "$log" | awk 'NR <= 20' >&2 || true
   else
     echo "smarl fuzz: $t: $runs executions, no finding ($(ls "$corpus" | wc -l) corpus inputs)"
   fi

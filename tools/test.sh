@@ -4,6 +4,8 @@
 # Arguments go to ctest (e.g. tools/test.sh -R smarl_core_tests).
 #   JOBS          parallel compile jobs and ctest processes (default: number of cores)
 #   SLOWEST       how many of the slowest tests to list (default: 10)
+# No pipeline here ends in a reader that stops early (head, grep -q): under pipefail the writer's
+# SIGPIPE (exit 141) would fail a green run.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build_dir="${BUILD_DIR:-$root/build}"
@@ -21,7 +23,7 @@ seconds=$(( $(date +%s) - start ))
 echo "smarl test: the ${SLOWEST:-10} slowest tests (per-test limit: the TIMEOUT in tests/CMakeLists.txt)"
 grep -E '^ *[0-9]+/[0-9]+ +Test +#[0-9]+: ' "$log" |
   sed -E 's/^ *[0-9]+\/[0-9]+ +Test +#[0-9]+: ([^ ]+) .* ([0-9.]+) sec.*$/\2 \1/' |
-  sort -rn | head -n "${SLOWEST:-10}" | awk '{ printf "  %8.2f s  %s\n", $1, $2 }'
+  sort -rn | awk -v n="${SLOWEST:-10}" 'NR <= n { printf "  %8.2f s  %s\n", $1, $2 }'
 echo "smarl test: ctest took $seconds s"
 # Repeat ctest's verdict last, where CI reads it.
 grep -E '^[0-9]+% tests passed' "$log" | tail -n 1 || true
