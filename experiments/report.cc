@@ -173,18 +173,23 @@ SeedStat seed_stat(const std::vector<double>& values) {
   return stat;
 }
 
-Report build_report(const std::string& dir) {
-  if (!fs::is_directory(dir)) throw core::IoError(dir + ": not a folder");
+Report build_report(const std::string& dir, const std::vector<std::string>& also) {
   std::vector<fs::path> run_dirs;
-  for (auto it = fs::recursive_directory_iterator(dir); it != fs::recursive_directory_iterator(); ++it) {
-    if (!it->is_directory()) continue;
-    if (fs::is_regular_file(it->path() / "resolved_config.json") &&
-        fs::is_regular_file(it->path() / "metrics.jsonl")) {
-      run_dirs.push_back(it->path());
-      it.disable_recursion_pending();  // checkpoints, eval, videos
+  std::vector<std::string> roots{dir};
+  roots.insert(roots.end(), also.begin(), also.end());
+  for (const auto& root : roots) {
+    if (!fs::is_directory(root)) throw core::IoError(root + ": not a folder");
+    for (auto it = fs::recursive_directory_iterator(root); it != fs::recursive_directory_iterator(); ++it) {
+      if (!it->is_directory()) continue;
+      if (fs::is_regular_file(it->path() / "resolved_config.json") &&
+          fs::is_regular_file(it->path() / "metrics.jsonl")) {
+        run_dirs.push_back(fs::weakly_canonical(it->path()));
+        it.disable_recursion_pending();  // checkpoints, eval, videos
+      }
     }
   }
   std::sort(run_dirs.begin(), run_dirs.end());
+  run_dirs.erase(std::unique(run_dirs.begin(), run_dirs.end()), run_dirs.end());
   Report report;
   std::vector<std::pair<Json, ConfigGroup>> groups;
   for (const auto& run_dir : run_dirs) {
@@ -203,7 +208,7 @@ Report build_report(const std::string& dir) {
     it->second.runs.push_back(std::move(*run));
   }
   if (groups.empty()) {
-    throw core::Error(dir + ": no run with an evaluation found (a run folder holds resolved_config.json "
+    throw core::Error(dir + (also.empty() ? "" : " (and the included folders)") + ": no run with an evaluation found (a run folder holds resolved_config.json "
                       "and metrics.jsonl)");
   }
   for (auto& [key, group] : groups) {
@@ -228,7 +233,12 @@ Report build_report(const std::string& dir) {
   return report;
 }
 
-void write_report_files(const Report& report, const std::string& dir) {
+// A run folder as report.md names it: relative to the report's folder.
+std::string report_path(const std::string& run_dir, const std::string& dir) {
+  return fs::relative(run_dir, fs::weakly_canonical(dir)).string();
+}
+
+void write_report_files(const Report& report, const std::string& dir, const ReportOrigin& origin) {
   const char* kFull = "%.10g";
   std::ostringstream csv;
   csv << "config,algo,seeds,unfinished,reward_mean,reward_std,violation_mean,violation_std,safe_rate_mean,"
@@ -248,7 +258,16 @@ void write_report_files(const Report& report, const std::string& dir) {
   core::write_file_atomic(dir + "/report.csv", csv.str());
 
   std::ostringstream md;
+  double wall_total = 0;
+  size_t runs = 0;
+  for (const auto& g : report.groups) {
+    wall_total += g.wall_time_total;
+    runs += g.runs.size();
+  }
   md << "# Report: " << dir << "\n\n"
+     << "Made with `" << origin.command << "` on " << origin.made_at << "; machine: " << origin.machine
+     << ". The " << runs << " runs' wall time in all: " << format_number(wall_total, "%.0f") << " s ("
+     << format_number(wall_total / 3600.0, "%.1f") << " h), as each run's trainer measured it.\n\n"
      << "Final evaluation of each run (the last metrics row with eval/* figures), mean ± sample std "
         "(n − 1) over seeds; env steps and wall time are per run (mean).\n\n"
      << "| configuration | seeds | eval reward | eval violation | eval safe rate | eval goal rate | "
@@ -268,7 +287,7 @@ void write_report_files(const Report& report, const std::string& dir) {
   for (const auto& g : report.groups) {
     md << "\n**" << g.label << "**\n\n";
     for (const auto& run : g.runs) {
-      md << "- seed " << run.seed << ": `" << fs::relative(run.run_dir, dir).string() << "` — reward "
+      md << "- seed " << run.seed << ": `" << report_path(run.run_dir, dir) << "` — reward "
          << format_number(run.reward, "%.3f") << ", violation " << format_number(run.violation, "%.3f")
          << ", safe rate " << format_number(run.safe_rate, "%.3f");
       if (std::isfinite(run.goal_rate)) md << ", goal rate " << format_number(run.goal_rate, "%.3f");
@@ -278,7 +297,7 @@ void write_report_files(const Report& report, const std::string& dir) {
   }
   if (!report.skipped.empty()) {
     md << "\nSkipped (no evaluation row yet):\n\n";
-    for (const auto& run_dir : report.skipped) md << "- `" << fs::relative(run_dir, dir).string() << "`\n";
+    for (const auto& run_dir : report.skipped) md << "- `" << report_path(run_dir, dir) << "`\n";
   }
   core::write_file_atomic(dir + "/report.md", md.str());
 
@@ -286,7 +305,7 @@ void write_report_files(const Report& report, const std::string& dir) {
   for (const auto& g : report.groups) {
     Json runs = Json::array(), seeds = Json::array();
     for (const auto& run : g.runs) {
-      runs.push_back(fs::relative(run.run_dir, dir).string());
+      runs.push_back(report_path(run.run_dir, dir));
       seeds.push_back(run.seed);
     }
     groups.push_back({{"label", g.label},

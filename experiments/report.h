@@ -15,11 +15,12 @@
 #include <vector>
 
 #include "core/config.h"
+#include "experiments/report_origin.h"
 
 namespace smarl::experiments {
 
 struct RunSummary {
-  std::string run_dir;   // as found under the report folder
+  std::string run_dir;   // canonical path (report.md names it relative to the report folder)
   core::Json config;     // its resolved_config.json
   int64_t seed = 0;
   bool finished = false;  // done.json present
@@ -51,17 +52,20 @@ struct Report {
   std::vector<std::string> skipped;  // run folders without an evaluation row yet
 };
 
-// Finds and groups the runs under `dir`; throws core::Error when there is none.
-Report build_report(const std::string& dir);
+// Finds and groups the runs under `dir` and under each of `also` (other sweeps' folders, e.g. the
+// 1x-budget comparison beside a 2x-budget sweep); throws core::Error when there is none. Run
+// folders are named relative to `dir` in the report. A folder under two of them counts once.
+Report build_report(const std::string& dir, const std::vector<std::string>& also = {});
 
-// Writes <dir>/report.md (the table, the verdict on the paper's claims of report_verdict.h, and the
+// Writes <dir>/report.md (its origin, the table, the verdict on the paper's claims of report_verdict.h, and the
 // runs of each row), <dir>/report.csv (columns config, algo,
 // seeds, unfinished, reward_mean, reward_std, violation_mean, violation_std, safe_rate_mean,
 // safe_rate_std, goal_rate_mean, goal_rate_std, env_steps_mean, wall_time_mean_s,
 // wall_time_total_s, goal_rate_agent_radius_mean, goal_rate_agent_radius_std; an empty std for
 // one seed, empty goal rate cells when a seed has no such figure) and <dir>/report.json (the same per group, with each seed's values and run
 // folders; read by tools/report_plots.py).
-void write_report_files(const Report& report, const std::string& dir);
+// report.md opens with `origin` (command, time, machine) and the runs' wall time in all.
+void write_report_files(const Report& report, const std::string& dir, const ReportOrigin& origin);
 
 // Appends the two PNGs of draw_report_plots to <dir>/report.md.
 void link_report_plots(const std::string& dir);

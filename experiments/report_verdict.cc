@@ -107,7 +107,8 @@ EnvVerdict judge_env(const std::string& env_id, const std::vector<const ConfigGr
     if (group->algo_id == "dgppo") {
       dgppo.push_back(group);
     } else if (is_unconstrained_informarl(*group)) {
-      unconstrained = group;
+      // Several (a 2x-budget sweep reported with the 1x one): the cheapest is the one to match.
+      if (!unconstrained || task_cost(*group) < task_cost(*unconstrained)) unconstrained = group;
     } else {
       baselines.push_back(group);
     }

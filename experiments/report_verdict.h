@@ -3,10 +3,11 @@
 //                at least the baseline's mean minus one standard deviation;
 //   performance  DGPPO's eval task cost (−reward, docs/glossary.md) against the unconstrained
 //                InforMARL row's (informarl with cost_weight 0): holds when DGPPO's mean is at most
-//                that row's mean plus one standard deviation;
+//                that row's mean plus one standard deviation (of several such rows, e.g. a
+//                2x-budget sweep reported with the 1x one, the one with the lowest task cost);
 // with σ the larger of the two configurations' sample stds over seeds (0 for a single seed), and
 // every configuration's rank by safe rate (1 = safest) and by task cost (1 = cheapest); tied
-// means share a rank. The baselines are every configuration but DGPPO and the unconstrained row.
+// means share a rank. The baselines are every configuration but DGPPO and the unconstrained rows.
 #pragma once
 
 #include <string>

@@ -32,6 +32,16 @@ PANELS = [("eval/reward", "eval reward (sum over episode)"),
           ("eval/goal_rate_agent_radius", "eval goal rate (within the agent radius)")]
 
 
+# One marker shape per algorithm and one of 20 colours per configuration, so that a scan's 20+ rows
+# stay apart; the legends sit outside the axes.
+MARKERS = {"dgppo": "*", "informarl": "o", "informarl_lagr": "s", "hcbfcrpo": "^", "crpo": "D"}
+
+
+def style(index, group):
+    colour = plt.get_cmap("tab20")(index % 20)
+    return colour, MARKERS.get(group.get("algo"), "P")
+
+
 def read_eval_rows(run_dir):
     rows = []
     with open(os.path.join(run_dir, "metrics.jsonl")) as f:
@@ -80,14 +90,15 @@ def main():
     with open(report_file) as f:
         groups = json.load(f)["groups"]
 
-    fig, axes = plt.subplots(1, len(PANELS), figsize=(21, 4.5))
+    legend_rows = math.ceil(len(groups) / 3)
+    fig, axes = plt.subplots(1, len(PANELS), figsize=(21, 4.5 + 0.2 * legend_rows))
     for index, group in enumerate(groups):
-        color = f"C{index % 10}"
+        color, marker = style(index, group)
         runs = [read_eval_rows(os.path.join(folder, run)) for run in group["runs"]]
         label = f'{group["label"]} (n={len(runs)})'
         for ax, (key, title) in zip(axes, PANELS):
             steps, means, stds = curve(runs, key)
-            ax.plot(steps, means, color=color, marker="o", markersize=3, label=label)
+            ax.plot(steps, means, color=color, marker=marker, markersize=3, label=label)
             low = [m - s if math.isfinite(s) else m for m, s in zip(means, stds)]
             high = [m + s if math.isfinite(s) else m for m, s in zip(means, stds)]
             ax.fill_between(steps, low, high, color=color, alpha=0.2, linewidth=0)
@@ -96,13 +107,14 @@ def main():
             ax.grid(alpha=0.3)
     axes[2].set_ylim(-0.05, 1.05)
     axes[3].set_ylim(-0.05, 1.05)
-    axes[0].legend(fontsize=8)
-    fig.tight_layout()
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0.2 * legend_rows / (4.5 + 0.2 * legend_rows), 1, 1))
     curves = os.path.join(folder, "curves.png")
     fig.savefig(curves, dpi=100)
     plt.close(fig)
 
-    fig, ax = plt.subplots(figsize=(7, 5))
+    fig, ax = plt.subplots(figsize=(7 + (4 if len(groups) > 6 else 2), 5))
     for index, group in enumerate(groups):
         def stat(name):
             value = group[name]
@@ -112,13 +124,14 @@ def main():
         reward, reward_std = stat("reward")
         task_cost = -reward  # the paper's x axis: the summed stage cost
         safe, safe_std = stat("safe_rate")
-        ax.errorbar(task_cost, safe, xerr=reward_std, yerr=safe_std, fmt="o", color=f"C{index % 10}",
-                    capsize=4, label=f'{group["label"]} (n={len(group["runs"])})')
+        color, marker = style(index, group)
+        ax.errorbar(task_cost, safe, xerr=reward_std, yerr=safe_std, fmt=marker, color=color,
+                    markersize=10 if marker == "*" else 6, capsize=4, label=f'{group["label"]} (n={len(group["runs"])})')
     ax.set_xlabel("final eval task cost (-reward)")
     ax.set_ylabel("final eval safe rate")
     ax.set_ylim(-0.05, 1.05)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     fig.tight_layout()
     scatter = os.path.join(folder, "safety_vs_cost.png")
     fig.savefig(scatter, dpi=100)

@@ -222,6 +222,36 @@ TEST(ExperimentFiles, EveryComparisonAblationAndGeneralisationRunSharesOneRecipe
   EXPECT_GE(checked, 13u * 21u);
 }
 
+// The paper's "baselines with twice the samples still lose": budget/LidarSpread_baselines_2x runs
+// the six baseline rows of compare/LidarSpread with twice the recipe's iterations (so twice the
+// env steps and gradient steps) and nothing else changed; DGPPO is not in it (its 1x runs are).
+TEST(ExperimentFiles, TwiceTheSamplesFileDoublesOnlyTheBaselinesIterations) {
+  const Registries registries = make_builtin_registries();
+  const auto once = plan_sweep(find_experiment_file("compare/LidarSpread"), SweepOptions{}, registries);
+  const auto twice =
+      plan_sweep(find_experiment_file("budget/LidarSpread_baselines_2x"), SweepOptions{}, registries);
+  ASSERT_EQ(twice.runs.size(), 18u);
+  size_t matched = 0;
+  for (const auto& run : twice.runs) {
+    EXPECT_NE(run.spec.algo_id, "dgppo");
+    EXPECT_EQ(run.spec.train.iterations, 1000);
+    for (const auto& base : once.runs) {
+      if (base.spec.algo_id != run.spec.algo_id || base.spec.algo_config != run.spec.algo_config ||
+          base.spec.train.seed != run.spec.train.seed) {
+        continue;
+      }
+      EXPECT_EQ(base.spec.train.iterations * 2, run.spec.train.iterations);
+      Json a = core::config_to_json(base.spec.train), b = core::config_to_json(run.spec.train);
+      a.erase("iterations");
+      b.erase("iterations");
+      EXPECT_EQ(a, b) << run.label;
+      EXPECT_EQ(base.spec.env_config, run.spec.env_config) << run.label;
+      ++matched;
+    }
+  }
+  EXPECT_EQ(matched, 18u);  // each run is a 1x run with twice the iterations
+}
+
 // `--set recipe.KEY=VALUE` on a sweep reaches every run, over a "recipe" axis too (the command line
 // wins over the sweep's values), while `--set algo.KEY` on a recipe key is refused.
 TEST(ExperimentFiles, RecipeOverridesReachEveryRunOfASweep) {

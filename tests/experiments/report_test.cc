@@ -90,6 +90,15 @@ class ReportTest : public ::testing::Test {
   fs::path dir_;
 };
 
+std::string build_report_error(const std::string& dir, const std::vector<std::string>& also) {
+  try {
+    build_report(dir, also);
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
 std::vector<std::vector<std::string>> read_csv(const std::string& file) {
   std::vector<std::vector<std::string>> table;
   std::istringstream in(core::read_file(file));
@@ -117,7 +126,7 @@ TEST_F(ReportTest, TableHasOneRowPerConfigurationWithMeanAndStdOverSeeds) {
   const auto report = build_report(dir_.string());
   ASSERT_EQ(report.groups.size(), 3u);
   ASSERT_EQ(report.skipped.size(), 1u);
-  write_report_files(report, dir_.string());
+  write_report_files(report, dir_.string(), {"smarl report fixture", "2026-12-18 01:00 UTC", "a CPU, 2 logical CPUs"});
   const auto csv = read_csv((dir_ / "report.csv").string());
   ASSERT_EQ(csv.size(), 4u);
   EXPECT_EQ(csv[0], (std::vector<std::string>{"config", "algo", "seeds", "unfinished", "reward_mean",
@@ -199,6 +208,43 @@ TEST_F(ReportTest, TableHasOneRowPerConfigurationWithMeanAndStdOverSeeds) {
   EXPECT_TRUE(json["groups"][0]["goal_rate"]["mean"].is_null());
 }
 
+TEST_F(ReportTest, ReportMdOpensWithItsOriginAndTheRunsWallTimeInAll) {
+  write_report_files(build_report(dir_.string()), dir_.string(),
+                     {"smarl report runs/x", "2026-12-18 01:00 UTC", "Some CPU, 2 logical CPUs"});
+  // Each run's last row: wall times 2, 3, 10 (cost_weight 0.5, seed 2 unfinished), 5, 6 and 7.
+  EXPECT_THAT(core::read_file((dir_ / "report.md").string()),
+              HasSubstr("Made with `smarl report runs/x` on 2026-12-18 01:00 UTC; machine: Some CPU, 2 logical "
+                        "CPUs. The 6 runs' wall time in all: 33 s (0.0 h)"));
+  const auto origin = report_origin_now("smarl report y");
+  EXPECT_EQ(origin.command, "smarl report y");
+  EXPECT_THAT(origin.made_at, ::testing::MatchesRegex("20[0-9][0-9]-[01][0-9]-[0-3][0-9] [0-2][0-9]:[0-5][0-9] UTC"));
+  EXPECT_THAT(origin.machine, ::testing::EndsWith(" logical CPUs"));
+}
+
+TEST_F(ReportTest, IncludedFoldersJoinTheTableAndAreNamedRelativeToTheReportFolder) {
+  const fs::path other = testing::fresh_test_dir("smarl_report_test_other");
+  const fs::path run = other / "informarl" / "seed3_c";
+  core::write_file_atomic((run / "resolved_config.json").string(),
+                          config({{"id", "informarl"}, {"cost_weight", 0.5}, {"lr", 3e-4}}, 3).dump());
+  core::write_file_atomic((run / "metrics.jsonl").string(),
+                          R"({"iteration": 2, "env_steps": 200, "wall_time": 4, "eval/reward": -16,)"
+                          R"( "eval/violation": 3, "eval/safe_rate": 0.25})" "\n");
+  // dir_/informarl is inside dir_ too: its runs count once.
+  const auto report = build_report(dir_.string(), {other.string(), (dir_ / "informarl").string()});
+  ASSERT_EQ(report.groups.size(), 3u);
+  const auto& half = report.groups[1];
+  ASSERT_EQ(half.label, "informarl cost_weight=0.5");
+  ASSERT_EQ(half.runs.size(), 4u);
+  EXPECT_DOUBLE_EQ(half.reward.mean, -13.0);  // -10, -12, -14, -16
+  EXPECT_EQ(report.groups[2].runs.size(), 2u);
+  write_report_files(report, dir_.string(), {"smarl report a --include b", "now", "here"});
+  const Json json = Json::parse(core::read_file((dir_ / "report.json").string()));
+  EXPECT_EQ(json["groups"][1]["runs"][3], "../" + other.filename().string() + "/informarl/seed3_c");
+  const auto missing = build_report_error(dir_.string(), {(dir_ / "nope").string()});
+  EXPECT_THAT(missing, HasSubstr("nope: not a folder"));
+  fs::remove_all(other);
+}
+
 TEST_F(ReportTest, LabelsNameOtherDifferingKeysByTheirPath) {
   const fs::path folder = dir_ / "dgppo" / "seed0_big";
   Json doc = config({{"id", "dgppo"}, {"alpha", 10.0}}, 0);
@@ -222,6 +268,11 @@ TEST_F(ReportTest, CliWritesTheTablesAndWarnsInOneLineWithoutPython) {
   EXPECT_TRUE(fs::exists(dir_ / "report.csv"));
   EXPECT_TRUE(fs::exists(dir_ / "report.md"));
   EXPECT_FALSE(fs::exists(dir_ / "curves.png"));
+  EXPECT_THAT(core::read_file((dir_ / "report.md").string()),
+              HasSubstr("Made with `smarl report " + dir_.string() + "` on 20"));
+  const auto bad_include = testing::run_smarl("report " + dir_.string() + " --include " + (dir_ / "nope").string());
+  EXPECT_EQ(bad_include.exit_code, 2) << bad_include.output;
+  EXPECT_THAT(bad_include.output, HasSubstr("--include"));
   const auto missing = testing::run_smarl("report " + (dir_ / "nope").string());
   EXPECT_EQ(missing.exit_code, 2);
   EXPECT_THAT(missing.output, HasSubstr("nope: not a folder"));

@@ -120,5 +120,25 @@ TEST(ReportVerdict, MarkdownStatesEveryEnvWithItsNumbers) {
   EXPECT_THAT(md, HasSubstr("| hcbfcrpo | 0.750 | 1 | 1.000 | 4 |"));
 }
 
+TEST(ReportVerdict, OfSeveralUnconstrainedRowsPerformanceIsJudgedAgainstTheCheapest) {
+  Report r;
+  // A 2x-budget sweep reported with the 1x one: task costs 0.5 (1x) and 0.375 (2x). DGPPO's 0.45
+  // beats the first and loses to the second by 0.075 > σ 0.05; neither counts as a baseline.
+  r.groups.push_back(group("dgppo", "E", {{"id", "dgppo"}}, 0.9, 0.0, -0.45, 0.05));
+  r.groups.push_back(group("informarl cost_weight=0.0", "E", {{"id", "informarl"}, {"cost_weight", 0.0}},
+                           0.1, 0.0, -0.5, 0.0));
+  r.groups.push_back(group("informarl cost_weight=0.0 train.iterations=1000", "E",
+                           {{"id", "informarl"}, {"cost_weight", 0.0}}, 0.2, 0.0, -0.375, kOneSeed));
+  r.groups.push_back(group("crpo train.iterations=1000", "E", {{"id", "crpo"}}, 0.8, 0.0, -0.6, 0.0));
+  const auto verdicts = judge_paper_claims(r);
+  ASSERT_EQ(verdicts.size(), 1u);
+  EXPECT_EQ(verdicts[0].performance.status, Claim::kFails);
+  EXPECT_EQ(verdicts[0].performance.detail,
+            "DGPPO task cost 0.450 ± 0.050 against informarl cost_weight=0.0 train.iterations=1000 "
+            "0.375 (one seed): higher by 0.075 > σ 0.050");
+  EXPECT_EQ(verdicts[0].safety.status, Claim::kHolds);
+  EXPECT_THAT(verdicts[0].safety.detail, HasSubstr("safest baseline, crpo train.iterations=1000, 0.800"));
+}
+
 }  // namespace
 }  // namespace smarl::experiments

@@ -1,8 +1,10 @@
-// smarl report DIR [--python PY] : the table of every algorithm configuration under DIR (mean ± std
+// smarl report DIR [--include OTHER]... [--python PY] : the table of every algorithm configuration under DIR (mean ± std
 // over seeds of the final evaluation) as report.md / report.csv / report.json, and the plots
 // curves.png and safety_vs_cost.png (experiments/report.h).
 #include <iostream>
 #include <memory>
+#include <string>
+#include <vector>
 
 #include "experiments/report.h"
 #include "tools/cli/command.h"
@@ -12,6 +14,7 @@ namespace smarl::cli {
 namespace {
 struct ReportCommandOptions {
   std::string dir;
+  std::vector<std::string> include;
   std::string python;
 };
 }  // namespace
@@ -21,11 +24,18 @@ Command add_report_command(CLI::App& root) {
   CLI::App* app = root.add_subcommand("report", "Table and plots over the runs under a folder");
   app->add_option("dir", options->dir, "Folder holding run folders (e.g. runs/<experiment>)")
       ->required();
+  app->add_option("--include", options->include,
+                  "Also the runs under this folder (repeatable; e.g. the 1x comparison beside a 2x "
+                  "sweep); the report is still written into DIR")
+      ->check(CLI::ExistingDirectory);
   app->add_option("--python", options->python,
                   "Python with matplotlib for the plots (default: /usr/bin/python3, else python3)");
   return {app, [options](Registries&) {
-            const auto report = experiments::build_report(options->dir);
-            experiments::write_report_files(report, options->dir);
+            const auto report = experiments::build_report(options->dir, options->include);
+            std::string command = "smarl report " + options->dir;
+            for (const auto& other : options->include) command += " --include " + other;
+            experiments::write_report_files(report, options->dir,
+                                            experiments::report_origin_now(command));
             size_t runs = 0;
             for (const auto& group : report.groups) runs += group.runs.size();
             for (const auto& skipped : report.skipped) {
