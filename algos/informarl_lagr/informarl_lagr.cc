@@ -29,13 +29,12 @@ torch::Tensor lagrange_ascent(const torch::Tensor& constraint_value, const torch
       .mean(torch::IntArrayRef{0, 1});
 }
 
-torch::Tensor lagrange_multiplier_step(const torch::Tensor& multipliers,
-                                       const torch::Tensor& constraint_value,
-                                       const torch::Tensor& ratio,
-                                       const torch::Tensor& constraint_advantage, double gamma,
+torch::Tensor lagrange_multiplier_step(const torch::Tensor& multipliers, const torch::Tensor& ascent,
                                        double lr) {
-  return torch::relu(multipliers +
-                     lr * lagrange_ascent(constraint_value, ratio, constraint_advantage, gamma));
+  SMARL_CHECK(multipliers.sizes() == ascent.sizes(),
+              "expected multipliers and ascent of one shape [N,H], got " << multipliers.sizes() << ", "
+                                                                           << ascent.sizes());
+  return torch::relu(multipliers + lr * ascent);
 }
 
 InformarlLagr::InformarlLagr(const InformarlLagrConfig& config, const AlgoContext& context)
@@ -75,7 +74,7 @@ core::MetricsRow InformarlLagr::update(const Rollout& rollout, int64_t, envs::Ve
       const auto ascent =
           lagrange_ascent(vh_t.index_select(0, index), ratio, a_h_mb, config_.common.gamma).detach();
       core_.average_over_ranks({ascent});
-      multipliers_ = torch::relu(multipliers_ + config_.lr_lagr * ascent);
+      multipliers_ = lagrange_multiplier_step(multipliers_, ascent, config_.lr_lagr);
     }
   }
   row.set("policy/lagr_mean", multipliers_.mean().item<double>());

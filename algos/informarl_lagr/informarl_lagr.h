@@ -24,11 +24,9 @@ torch::Tensor lagrangian_advantage(const torch::Tensor& normalized_cost_advantag
 torch::Tensor lagrange_ascent(const torch::Tensor& constraint_value, const torch::Tensor& ratio,
                               const torch::Tensor& constraint_advantage, double gamma);
 
-// λ ← max(0, λ + lr · lagrange_ascent(...)). multipliers [N,H] -> [N,H].
-torch::Tensor lagrange_multiplier_step(const torch::Tensor& multipliers,
-                                       const torch::Tensor& constraint_value,
-                                       const torch::Tensor& ratio,
-                                       const torch::Tensor& constraint_advantage, double gamma,
+// λ ← max(0, λ + lr · ascent), with ascent = lagrange_ascent(...) (averaged over the ranks).
+// multipliers [N,H], ascent [N,H] -> [N,H].
+torch::Tensor lagrange_multiplier_step(const torch::Tensor& multipliers, const torch::Tensor& ascent,
                                        double lr);
 
 class InformarlLagr : public OnPolicyAlgorithm {

@@ -7,12 +7,23 @@
 #include "algos/hcbfcrpo/hcbfcrpo.h"
 #include "algos/informarl/informarl.h"
 #include "algos/informarl_lagr/informarl_lagr.h"
+#include "tests/testing/counting_env.h"
 
 namespace smarl::algos {
 namespace {
 
 torch::Tensor t64(std::vector<double> values, std::vector<int64_t> shape) {
   return torch::tensor(values, torch::kFloat64).reshape(shape);
+}
+
+// Vh's output layer (the last two parameters) set to the constant c, so V_h ≡ c on every state.
+template <class Algo>
+void set_constraint_value_to(Algo& algo, double c, int64_t num_costs) {
+  auto params = algo.parameters();
+  torch::NoGradGuard no_grad;
+  ASSERT_EQ(params.back().sizes(), torch::IntArrayRef({num_costs}));  // out.bias
+  params[params.size() - 2].zero_();                                   // out.weight
+  params.back().fill_(c);
 }
 
 // 1 env, 2 steps, 2 agents, 2 costs. The penalty sums max(h, 0) over agents and components:
@@ -64,12 +75,39 @@ TEST(InformarlLagr, MultiplierStepIsProjectedGradientAscent) {
   const auto vh = t64({1, 3}, {1, 2, 1, 1});
   const auto ratio = t64({2, 0.5}, {1, 2, 1});
   const auto a_h = t64({0.3, -1}, {1, 2, 1, 1});
-  const auto up = lagrange_multiplier_step(t64({0.2}, {1, 1}), vh, ratio, a_h, 0.9, 0.5);
+  const auto ascent = lagrange_ascent(vh, ratio, a_h, 0.9);
+  EXPECT_NEAR(ascent[0][0].item<double>(), 0.25, 1e-12);
+  const auto up = lagrange_multiplier_step(t64({0.2}, {1, 1}), ascent, 0.5);
   EXPECT_NEAR(up[0][0].item<double>(), 0.325, 1e-12);
-  const auto down = lagrange_multiplier_step(t64({0.0}, {1, 1}), -vh, ratio, -a_h, 0.9, 0.5);
+  const auto down = lagrange_multiplier_step(t64({0.0}, {1, 1}), -ascent, 0.5);
   EXPECT_EQ(down[0][0].item<double>(), 0.0);  // 0 + 0.5·(−0.25) projected to 0
-  const auto small = lagrange_multiplier_step(t64({0.2}, {1, 1}), -vh, ratio, -a_h, 0.9, 0.5);
+  const auto small = lagrange_multiplier_step(t64({0.2}, {1, 1}), -ascent, 0.5);
   EXPECT_NEAR(small[0][0].item<double>(), 0.075, 1e-12);
+}
+
+// The multiplier step through InformarlLagr::update: with Vh's output layer set to the constant c
+// (weights 0, bias c) and lr_actor 0 (so the ratio is 1), the per-(env, agent, component)
+// normalised Â_h averages to 0 over time, and one minibatch step (2 envs × 8 steps, one epoch)
+// moves every λ by lr_lagr·(1 − γ)·c: 0.5 + 2·(1 − 0.99)·3 = 0.56; with c = −30 the step
+// 0.5 − 0.6 is projected to 0.
+TEST(InformarlLagr, UpdateMovesTheMultipliersByTheAscentOfItsConstraintValue) {
+  for (const double c : {3.0, -30.0}) {
+    testing::CountingEnv env(2, 2, 8);
+    InformarlLagrConfig config;
+    config.common.batch_size = 16;
+    config.common.epoch_ppo = 1;
+    config.common.use_rnn = false;
+    config.common.lr_actor = 0.0;
+    config.lagr_init = 0.5;
+    config.lr_lagr = 2.0;
+    InformarlLagr algo(config, AlgoContext{env.spec(), 10, 4, torch::kCPU, 2});
+    set_constraint_value_to(algo, c, env.spec().num_costs);
+    algo.update(algo.collect(env, {1, 2}), 0, env);
+    const double want = std::max(0.0, 0.5 + 2.0 * (1.0 - config.common.gamma) * c);
+    ASSERT_EQ(algo.multipliers().sizes(), torch::IntArrayRef({2, env.spec().num_costs}));
+    EXPECT_TRUE(torch::allclose(algo.multipliers(), torch::full_like(algo.multipliers(), want), 0, 1e-5))
+        << "c = " << c << ": " << algo.multipliers() << " want " << want;
+  }
 }
 
 // Two agents, two components; threshold 0.1. Agent 0's estimate [0.05, 0.3] exceeds it at c = 1,
@@ -94,6 +132,52 @@ TEST(Crpo, SwitchesPerAgentOnBothSidesOfTheThreshold) {
   EXPECT_TRUE(low.violated[1].item<bool>());
   EXPECT_NEAR(low.advantage[0][0][1].item<double>(), -0.2, 1e-12);
   EXPECT_NEAR(low.advantage[0][1][1].item<double>(), -0.6, 1e-12);
+}
+
+// CRPO's constraint estimate J and its branch through Crpo::update. With V_h ≡ c and λ = 1, the
+// dec-OCP target at t = 0 is the full-length backup (spec/algos.md §3.1), computed here from the
+// rollout's costs alone: G(T) = c, G(t) = max(h⁺_t, (1−γ)·h⁺_t + γ·G(t+1)) (one component), and
+// J(i) = mean over envs of G(0). The threshold (cost_limit + tolerance) is put between the two
+// agents' J, so exactly one agent takes the constraint step: violated_frac 0.5.
+TEST(Crpo, UpdateEstimatesTheConstraintFromTheFirstStepsTargetAndSwitchesPerAgent) {
+  testing::CountingEnv env(2, 2, 8);
+  CrpoConfig config;
+  config.common.batch_size = 16;
+  config.common.epoch_ppo = 1;
+  config.common.use_rnn = false;
+  config.common.gae_lambda = 1.0;
+  const AlgoContext context{env.spec(), 10, 4, torch::kCPU, 2};
+  const double c = 0.25, gamma = config.common.gamma;
+  Crpo collector(config, context);
+  const Rollout rollout = collector.collect(env, {1, 2});
+  const auto costs = rollout.costs.to(torch::kFloat64);  // [T,B,N,1]
+  std::vector<double> J(2, 0.0);
+  for (int64_t b = 0; b < 2; ++b) {
+    for (int64_t i = 0; i < 2; ++i) {
+      double g = c;
+      for (int64_t t = 7; t >= 0; --t) {
+        const double h = std::max(0.0, costs[t][b][i][0].item<double>());
+        g = std::max(h, (1 - gamma) * h + gamma * g);
+      }
+      J[i] += g / 2;
+    }
+  }
+  ASSERT_GT(std::abs(J[0] - J[1]), 1e-3) << "the agents' estimates must differ for the branch test";
+  config.cost_tolerance = 0.0;
+  config.cost_limit = (J[0] + J[1]) / 2;
+  Crpo algo(config, context);
+  set_constraint_value_to(algo, c, 1);
+  const auto row = algo.update(rollout, 0, env);
+  EXPECT_NEAR(row.get("crpo/constraint_max"), std::max(J[0], J[1]), 1e-5);
+  EXPECT_EQ(row.get("crpo/violated_frac"), 0.5);
+  // Above both estimates no agent is violated; below both, both are.
+  for (const auto& [limit, frac] : {std::pair{std::max(J[0], J[1]) + 0.01, 0.0},
+                                    std::pair{std::min(J[0], J[1]) - 0.01, 1.0}}) {
+    config.cost_limit = limit;
+    Crpo other(config, context);
+    set_constraint_value_to(other, c, 1);
+    EXPECT_EQ(other.update(rollout, 0, env).get("crpo/violated_frac"), frac) << "limit " << limit;
+  }
 }
 
 // HCBF-CRPO's barrier is h(x_0..x_T): the stored costs with the final state's cost appended.
