@@ -149,4 +149,26 @@ void write_png(const Frame& frame, const std::string& path) {
   }
 }
 
+Frame read_png(const std::string& path) {
+  cairo_surface_t* png = cairo_image_surface_create_from_png(path.c_str());
+  const cairo_status_t status = cairo_surface_status(png);
+  if (status != CAIRO_STATUS_SUCCESS) {
+    cairo_surface_destroy(png);
+    throw core::IoError("cannot read PNG '" + path + "': " + cairo_status_to_string(status));
+  }
+  // Composited over white, so that a transparent pixel reads as the page it would be shown on.
+  cairo_surface_t* surface = cairo_image_surface_create(
+      CAIRO_FORMAT_RGB24, cairo_image_surface_get_width(png), cairo_image_surface_get_height(png));
+  cairo_t* cr = cairo_create(surface);
+  cairo_set_source_rgb(cr, 1, 1, 1);
+  cairo_paint(cr);
+  cairo_set_source_surface(cr, png, 0, 0);
+  cairo_paint(cr);
+  cairo_destroy(cr);
+  Frame frame = frame_from_surface(surface);
+  cairo_surface_destroy(surface);
+  cairo_surface_destroy(png);
+  return frame;
+}
+
 }  // namespace smarl::envs

@@ -64,4 +64,8 @@ std::string unsafe_agents_text(const std::vector<int>& unsafe_agents);
 // Writes `frame` as a PNG file; throws core::IoError naming the path on failure.
 void write_png(const Frame& frame, const std::string& path);
 
+// Reads a PNG file (any colour type cairo reads), composited over white; throws core::IoError
+// naming the path when it cannot be read. Used to check pictures by their pixels.
+Frame read_png(const std::string& path);
+
 }  // namespace smarl::envs

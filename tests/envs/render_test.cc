@@ -3,6 +3,8 @@
 // MPESpread_frame.png) into the test's working directory, the build folder.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <cstdio>
 #include <fstream>
 #include <iterator>
@@ -51,6 +53,65 @@ TEST(Render, UnsafeAgentsAreRedAndSafeOnesBlue) {
   const Frame unsafe = env.render_frame(0);
   EXPECT_GT(count_pixels(unsafe, 0xff, 0x00, 0x00), 100);
   EXPECT_EQ(count_pixels(unsafe, 0x00, 0x68, 0xff), 0);
+}
+
+// The colour of the pixel that the world point (x, y) of an area-size arena maps to, by the
+// mapping render.h documents: [0, area]^2 onto the frame, y up, inside a border of 3% of the
+// frame's smaller side.
+std::array<int, 3> pixel_at(const Frame& f, float area, float x, float y) {
+  const double border = 0.03 * std::min(f.width, f.height);
+  const double scale = (std::min(f.width, f.height) - 2 * border) / area;
+  const int px = static_cast<int>(border + x * scale), py = static_cast<int>(f.height - border - y * scale);
+  const size_t at = 3 * (static_cast<size_t>(py) * f.width + px);
+  return {f.rgb[at], f.rgb[at + 1], f.rgb[at + 2]};
+}
+
+// Where each thing of a known LidarTarget scene must be drawn (arena 1.5, agent radius 0.05): the
+// agents at (0.5, 0.5) and (1.0, 1.0) (sampled 0.035 left and right of the centre, beside the
+// label), the goals at (0.3, 1.2) and (1.2, 0.3), the obstacle centred at (0.8, 0.2), and white
+// where nothing is (0.1, 0.1 and 1.45, 1.45; no LiDAR segment reaches that far). When the agents
+// overlap, the pixels of both are the unsafe red.
+TEST(Render, EachAgentGoalAndObstacleIsDrawnAtItsPlace) {
+  lidar::LidarConfig config;
+  config.num_agents = 2;
+  config.num_obstacles = 1;
+  lidar::LidarTarget env(config, EnvBuildOptions{1, 1});
+  lidar::LidarScene scene;
+  scene.agents = {0.5f, 0.5f, 0, 0, 1.0f, 1.0f, 0, 0};
+  scene.goals = scene.targets = {Eigen::Vector2f(0.3f, 1.2f), Eigen::Vector2f(1.2f, 0.3f)};
+  scene.obstacles = {Rectangle{Eigen::Vector2f(0.8f, 0.2f), 0.2f, 0.1f, 0.4f}};
+  env.set_scene(0, scene);
+  const Frame f = env.render_frame(0);
+  using Rgb = std::array<int, 3>;
+  const Rgb agent{0x00, 0x68, 0xff}, unsafe{0xff, 0x00, 0x00}, goal{0x2f, 0xdd, 0x00},
+      obstacle{0x8a, 0x00, 0x00}, white{0xff, 0xff, 0xff};
+  for (const float dx : {-0.035f, 0.035f}) {
+    EXPECT_EQ(pixel_at(f, 1.5f, 0.5f + dx, 0.5f), agent) << dx;
+    EXPECT_EQ(pixel_at(f, 1.5f, 1.0f + dx, 1.0f), agent) << dx;
+  }
+  EXPECT_EQ(pixel_at(f, 1.5f, 0.3f, 1.2f), goal);
+  EXPECT_EQ(pixel_at(f, 1.5f, 1.2f, 0.3f), goal);
+  EXPECT_EQ(pixel_at(f, 1.5f, 0.8f, 0.2f), obstacle);
+  EXPECT_EQ(pixel_at(f, 1.5f, 0.1f, 0.1f), white);
+  EXPECT_EQ(pixel_at(f, 1.5f, 1.45f, 1.45f), white);
+  // Just outside an agent's disc (radius 0.05) the background shows again.
+  EXPECT_EQ(pixel_at(f, 1.5f, 1.0f, 1.07f), white);
+  // The PNG of the frame reads back pixel for pixel.
+  const std::string png = ::testing::TempDir() + "/render_test_places.png";
+  write_png(f, png);
+  const Frame back = read_png(png);
+  EXPECT_EQ(back.width, f.width);
+  EXPECT_EQ(back.height, f.height);
+  EXPECT_TRUE(back.rgb == f.rgb);
+  std::remove(png.c_str());
+  EXPECT_THROW(read_png(png), core::IoError);
+
+  scene.agents = {0.5f, 0.5f, 0, 0, 0.53f, 0.5f, 0, 0};  // overlapping: both unsafe
+  env.set_scene(0, scene);
+  const Frame overlap = env.render_frame(0);
+  EXPECT_EQ(pixel_at(overlap, 1.5f, 0.46f, 0.5f), unsafe);  // agent 0 only
+  EXPECT_EQ(pixel_at(overlap, 1.5f, 0.57f, 0.5f), unsafe);  // agent 1 only
+  EXPECT_EQ(pixel_at(overlap, 1.5f, 1.0f, 1.0f), white);    // where agent 1 was
 }
 
 TEST(Render, WritesAPngFrameAndAnMp4OfLidarSpreadWithEightAgents) {

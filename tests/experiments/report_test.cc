@@ -2,6 +2,8 @@
 // mean and sample std of every table cell, and the plots (or the warning that they were skipped).
 #include "experiments/report.h"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -13,6 +15,7 @@
 
 #include "core/atomic_file.h"
 #include "core/config.h"
+#include "envs/render.h"
 #include "tests/experiments/smarl_process.h"
 #include "tests/testing/test_dir.h"
 
@@ -89,6 +92,18 @@ class ReportTest : public ::testing::Test {
 
   fs::path dir_;
 };
+
+// The (x, y) pixels of `f` that have exactly the colour `rgb`.
+std::vector<std::pair<int, int>> pixels_of(const envs::Frame& f, const std::array<int, 3>& rgb) {
+  std::vector<std::pair<int, int>> out;
+  for (int y = 0; y < f.height; ++y) {
+    for (int x = 0; x < f.width; ++x) {
+      const size_t at = 3 * (static_cast<size_t>(y) * f.width + x);
+      if (f.rgb[at] == rgb[0] && f.rgb[at + 1] == rgb[1] && f.rgb[at + 2] == rgb[2]) out.emplace_back(x, y);
+    }
+  }
+  return out;
+}
 
 std::string build_report_error(const std::string& dir, const std::vector<std::string>& also) {
   try {
@@ -286,9 +301,38 @@ TEST_F(ReportTest, CliDrawsThePlotsWithMatplotlib) {
   const auto out = testing::run_smarl("report " + dir_.string());
   EXPECT_EQ(out.exit_code, 0) << out.output;
   EXPECT_THAT(out.output, ::testing::Not(HasSubstr("warning")));
-  EXPECT_GT(fs::file_size(dir_ / "curves.png"), 10000u);
-  EXPECT_GT(fs::file_size(dir_ / "safety_vs_cost.png"), 10000u);
   EXPECT_THAT(core::read_file((dir_ / "report.md").string()), HasSubstr("![learning curves](curves.png)"));
+  // The pictures by their pixels. Rows in report order take tab20's colours 0, 1, 2: dgppo
+  // #1f77b4, informarl cost_weight=0.5 #aec7e8, informarl cost_weight=1.0 #ff7f0e.
+  const std::vector<std::array<int, 3>> colours = {{0x1f, 0x77, 0xb4}, {0xae, 0xc7, 0xe8}, {0xff, 0x7f, 0x0e}};
+  const envs::Frame curves = envs::read_png((dir_ / "curves.png").string());
+  for (size_t g = 0; g < colours.size(); ++g) {
+    EXPECT_GT(pixels_of(curves, colours[g]).size(), 200u) << "row " << g << " has no curve";
+  }
+  // safety_vs_cost: task cost (x) 5, 12 and 20.5, safe rate (y) 0.875, 0.75 and 1.0. Each row's
+  // leftmost pixels are its marker (or its error bar's left cap; the legend sits right of the
+  // axes): x increases with the task cost, and the image's y (down) falls as the safe rate rises.
+  const envs::Frame scatter = envs::read_png((dir_ / "safety_vs_cost.png").string());
+  std::vector<double> x(colours.size()), y(colours.size());
+  for (size_t g = 0; g < colours.size(); ++g) {
+    const auto pixels = pixels_of(scatter, colours[g]);
+    ASSERT_GT(pixels.size(), 20u) << "row " << g << " has no marker";
+    int left = scatter.width;
+    for (const auto& [px, py] : pixels) left = std::min(left, px);
+    double sum = 0;
+    int count = 0;
+    for (const auto& [px, py] : pixels) {
+      if (px > left + 12) continue;
+      sum += py;
+      ++count;
+    }
+    x[g] = left;
+    y[g] = sum / count;
+  }
+  EXPECT_LT(x[0], x[1]);
+  EXPECT_LT(x[1], x[2]);
+  EXPECT_LT(y[2], y[0]);  // safe rate 1.0 above 0.875
+  EXPECT_LT(y[0], y[1]);  // 0.875 above 0.75
 }
 
 }  // namespace
