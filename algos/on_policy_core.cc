@@ -14,9 +14,6 @@ namespace smarl::algos {
 namespace {
 torch::Tensor batch_major(const torch::Tensor& time_major) { return time_major.transpose(0, 1); }
 
-void save_generator(const torch::Generator& generator, const std::string& path) {
-  torch::save(generator.get_state(), path);
-}
 void load_generator(torch::Generator& generator, const std::string& path) {
   torch::Tensor state;
   torch::load(state, path);
@@ -53,6 +50,7 @@ OnPolicyCore::OnPolicyCore(const OnPolicyConfig& config, const AlgoContext& cont
       context_(context),
       action_generator_(core::make_torch_generator(
           core::derive_seed(context.seed, context.rank_purpose("actions")))),
+      action_base_(context.seed),
       minibatch_rng_(core::derive_seed(context.seed, "minibatch")) {
   if (context.num_envs > 0) check_batch_layout(context.num_envs, context.env.max_steps);
   // Network initialisation draws from LibTorch's default generator: seed it from the run.
@@ -125,6 +123,8 @@ class SingleThreadSection {
 Rollout OnPolicyCore::collect(envs::VecEnv& env, const std::vector<uint64_t>& seeds) {
   torch::NoGradGuard no_grad;
   SingleThreadSection single_thread;
+  action_generator_ = core::make_torch_generator(
+      core::derive_seed(action_base_, context_.rank_purpose("actions"), training_rollouts_++));
   auto policy = [this](const core::GraphBatch& graph, const torch::Tensor& state) {
     const auto out = actor_->sample(on_device(graph, device()), state, action_generator_);
     return PolicyStep{out.action, out.log_prob.to(torch::kCPU), out.rnn_state};
@@ -301,7 +301,9 @@ void OnPolicyCore::save(const std::string& dir) const {
   torch::save(vl_, dir + "/Vl.pt");
   torch::save(actor_optimizer_->adam(), dir + "/actor_optimizer.pt");
   torch::save(vl_optimizer_->adam(), dir + "/Vl_optimizer.pt");
-  save_generator(action_generator_, dir + "/action_generator.pt");
+  // Rank-independent: each rank resumes its own stream from it (see action_generator_).
+  core::write_file_atomic(dir + "/action_stream.json",
+                          core::Json{{"base", action_base_}, {"training_rollouts", training_rollouts_}}.dump());
   const auto& s = minibatch_rng_.state();
   core::write_file_atomic(dir + "/minibatch_rng.json",
                           core::Json{{"state", {s[0], s[1], s[2], s[3]}}}.dump());
@@ -309,20 +311,24 @@ void OnPolicyCore::save(const std::string& dir) const {
 
 void OnPolicyCore::load(const std::string& dir) {
   require_checkpoint_files(dir, {"actor.pt", "Vl.pt", "actor_optimizer.pt", "Vl_optimizer.pt",
-                                 "action_generator.pt", "minibatch_rng.json"});
+                                 "minibatch_rng.json"});
+  const bool stream_file = std::filesystem::exists(dir + "/action_stream.json");
+  if (!stream_file) require_checkpoint_files(dir, {"action_generator.pt"});
   try {
     torch::load(actor_, dir + "/actor.pt");
     torch::load(vl_, dir + "/Vl.pt");
     torch::load(actor_optimizer_->adam(), dir + "/actor_optimizer.pt");
     torch::load(vl_optimizer_->adam(), dir + "/Vl_optimizer.pt");
-    load_generator(action_generator_, dir + "/action_generator.pt");
-    if (context_.rank() > 0) {
-      // The checkpoint holds rank 0's stream; the other ranks derive theirs from it (so a resumed
-      // multi-rank run is deterministic, though not bitwise the uninterrupted one).
-      const uint64_t drawn =
-          at::check_generator<at::CPUGeneratorImpl>(action_generator_)->random64();
-      action_generator_ =
-          core::make_torch_generator(core::derive_seed(drawn, context_.rank_purpose("actions")));
+    if (stream_file) {
+      const auto stream = core::Json::parse(core::read_file(dir + "/action_stream.json"));
+      action_base_ = stream.at("base").get<uint64_t>();
+      training_rollouts_ = stream.at("training_rollouts").get<uint64_t>();
+    } else {
+      // A checkpoint from before action_stream.json holds rank 0's generator: every rank draws a
+      // new base from it (deterministic, though not the stream the run would have continued).
+      load_generator(action_generator_, dir + "/action_generator.pt");
+      action_base_ = at::check_generator<at::CPUGeneratorImpl>(action_generator_)->random64();
+      training_rollouts_ = 0;
     }
   } catch (const c10::Error& e) {
     throw checkpoint_load_error(dir, e);

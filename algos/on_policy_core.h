@@ -99,8 +99,14 @@ class OnPolicyCore {
   models::TanhGaussianPolicy actor_{nullptr};
   models::GlobalValueNet vl_{nullptr};
   std::unique_ptr<NetworkOptimizer> actor_optimizer_, vl_optimizer_;
-  torch::Generator action_generator_;  // stochastic actions of the training rollouts
-  core::Rng minibatch_rng_;            // env permutations of the epochs
+  // The stochastic actions of training rollout n (and the resampled entropy noise of the update
+  // after it) come from a generator seeded with derive_seed(action_base_, "actions[/rank<k>]", n):
+  // a pure function of the rollout's number, so every rank of a resumed run continues its own
+  // stream bitwise, with only (base, n) in the checkpoint (action_stream.json).
+  torch::Generator action_generator_;
+  uint64_t action_base_ = 0;       // the run's seed (or, resumed from an older checkpoint, drawn from it)
+  uint64_t training_rollouts_ = 0;  // collect() calls so far
+  core::Rng minibatch_rng_;         // env permutations of the epochs
 };
 
 // Throws CheckpointError naming the first of `files` missing from checkpoint folder `dir`.

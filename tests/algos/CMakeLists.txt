@@ -2,6 +2,7 @@ smarl_test_binary(smarl_algos_tests
   advantage_test.cc
   baselines_test.cc
   dec_ocp_gae_test.cc
+  data_parallel_update_test.cc
   dgppo_test.cc
   network_optimizer_test.cc
   ppo_learning_test.cc

@@ -23,6 +23,9 @@
 #include "experiments/local_ranks.h"
 #include "experiments/rank_sync.h"
 #include "experiments/run_folder.h"
+#include "experiments/trainer.h"
+#include "experiments/registries.h"
+#include "tests/experiments/checkpoint_parameters.h"
 #include "tests/experiments/smarl_process.h"
 #include "tests/testing/allowed_cpus.h"
 #include "tests/testing/local_ranks.h"
@@ -186,6 +189,10 @@ TEST_F(DataParallel, BothRanksResumeAKilledRunFromItsLastCheckpoint) {
   ASSERT_EQ(first0.exit_code, 0) << first0.output;
   ASSERT_EQ(first1.exit_code, 0) << first1.output;
   const std::string run = run_folders().at(0);
+  const auto registries = make_builtin_registries();
+  const auto uninterrupted_rows = core::read_jsonl_metrics(run + "/metrics.jsonl");
+  const auto uninterrupted_params = testing::checkpoint_parameters(checkpoint_dir(run, 3), registries,
+                                                                   load_run_spec(run, registries));
   // As if killed after checkpoint 2: the final checkpoint, row and done.json are lost.
   fs::remove_all(checkpoint_dir(run, 3));
   fs::remove(done_marker_path(run));
@@ -199,6 +206,26 @@ TEST_F(DataParallel, BothRanksResumeAKilledRunFromItsLastCheckpoint) {
   const auto rows = core::read_jsonl_metrics(run + "/metrics.jsonl");
   ASSERT_EQ(rows.size(), 4u);
   EXPECT_EQ(rows[3].get("env_steps"), 192.0);
+  // The resumed iteration is the uninterrupted one: every figure but the timings, and the networks,
+  // bit for bit.
+  // Rows 2 (the resumed iteration's rollout and update) and 3 (the final evaluation).
+  ASSERT_EQ(uninterrupted_rows.size(), 4u);
+  int compared = 0;
+  for (const size_t row : {2u, 3u}) {
+    for (const auto& [key, value] : uninterrupted_rows[row].items()) {
+      if (key.rfind("time/", 0) == 0 || key == "wall_time" || key == "compute/gflops") continue;
+      ASSERT_TRUE(rows[row].has(key)) << key;
+      EXPECT_EQ(rows[row].get(key), value) << key << " row " << row;
+      ++compared;
+    }
+  }
+  EXPECT_GT(compared, 40);
+  const auto resumed_params =
+      testing::checkpoint_parameters(checkpoint_dir(run, 3), registries, load_run_spec(run, registries));
+  ASSERT_EQ(resumed_params.size(), uninterrupted_params.size());
+  for (size_t i = 0; i < resumed_params.size(); ++i) {
+    EXPECT_TRUE(torch::equal(resumed_params[i], uninterrupted_params[i])) << "parameter " << i;
+  }
 }
 
 TEST_F(DataParallel, ARankWithAnotherConfigurationStopsEveryRankBeforeTraining) {
