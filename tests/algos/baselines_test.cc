@@ -7,6 +7,7 @@
 #include "algos/hcbfcrpo/hcbfcrpo.h"
 #include "algos/informarl/informarl.h"
 #include "algos/informarl_lagr/informarl_lagr.h"
+#include "tests/testing/constant_constraint_value.h"
 #include "tests/testing/counting_env.h"
 
 namespace smarl::algos {
@@ -14,16 +15,6 @@ namespace {
 
 torch::Tensor t64(std::vector<double> values, std::vector<int64_t> shape) {
   return torch::tensor(values, torch::kFloat64).reshape(shape);
-}
-
-// Vh's output layer (the last two parameters) set to the constant c, so V_h ≡ c on every state.
-template <class Algo>
-void set_constraint_value_to(Algo& algo, double c, int64_t num_costs) {
-  auto params = algo.parameters();
-  torch::NoGradGuard no_grad;
-  ASSERT_EQ(params.back().sizes(), torch::IntArrayRef({num_costs}));  // out.bias
-  params[params.size() - 2].zero_();                                   // out.weight
-  params.back().fill_(c);
 }
 
 // 1 env, 2 steps, 2 agents, 2 costs. The penalty sums max(h, 0) over agents and components:
@@ -101,7 +92,7 @@ TEST(InformarlLagr, UpdateMovesTheMultipliersByTheAscentOfItsConstraintValue) {
     config.lagr_init = 0.5;
     config.lr_lagr = 2.0;
     InformarlLagr algo(config, AlgoContext{env.spec(), 10, 4, torch::kCPU, 2});
-    set_constraint_value_to(algo, c, env.spec().num_costs);
+    testing::set_constraint_value_to(algo, c, env.spec().num_costs);
     algo.update(algo.collect(env, {1, 2}), 0, env);
     const double want = std::max(0.0, 0.5 + 2.0 * (1.0 - config.common.gamma) * c);
     ASSERT_EQ(algo.multipliers().sizes(), torch::IntArrayRef({2, env.spec().num_costs}));
@@ -166,7 +157,7 @@ TEST(Crpo, UpdateEstimatesTheConstraintFromTheFirstStepsTargetAndSwitchesPerAgen
   config.cost_tolerance = 0.0;
   config.cost_limit = (J[0] + J[1]) / 2;
   Crpo algo(config, context);
-  set_constraint_value_to(algo, c, 1);
+  testing::set_constraint_value_to(algo, c, 1);
   const auto row = algo.update(rollout, 0, env);
   EXPECT_NEAR(row.get("crpo/constraint_max"), std::max(J[0], J[1]), 1e-5);
   EXPECT_EQ(row.get("crpo/violated_frac"), 0.5);
@@ -175,7 +166,7 @@ TEST(Crpo, UpdateEstimatesTheConstraintFromTheFirstStepsTargetAndSwitchesPerAgen
                                     std::pair{std::min(J[0], J[1]) - 0.01, 1.0}}) {
     config.cost_limit = limit;
     Crpo other(config, context);
-    set_constraint_value_to(other, c, 1);
+    testing::set_constraint_value_to(other, c, 1);
     EXPECT_EQ(other.update(rollout, 0, env).get("crpo/violated_frac"), frac) << "limit " << limit;
   }
 }

@@ -8,6 +8,7 @@
 #include "core/errors.h"
 #include "core/rng.h"
 #include "envs/lidar/lidar_envs.h"
+#include "tests/testing/constant_constraint_value.h"
 #include "tests/testing/counting_env.h"
 
 namespace smarl::algos {
@@ -42,6 +43,58 @@ TEST(Dgppo, VhOnTheTrainingRolloutCollectsNoEpisodeAndChangesOnlyTheVhStep) {
   EXPECT_EQ(sto_row.get("eval/safe_data"), det_row.get("eval/safe_data"));
   EXPECT_NE(sto_row.get("Vh/loss_Vh"), det_row.get("Vh/loss_Vh"));
   EXPECT_TRUE(std::isfinite(sto_row.get("Vh/loss_Vh")));
+}
+
+// DGPPO's update wiring, with V_h ≡ c (tests/testing/constant_constraint_value.h), its Vh targets
+// from the training rollout the test holds (vh_rollout "stochastic"), λ = 1, one epoch and one
+// minibatch, so every figure the first step logs follows from the rollout's costs alone:
+//  - the Vh targets are the full-length dec-OCP backups on the raw h (one component):
+//    G(T) = c, G(t) = max(h_t, (1−γ)·h_t + γ·G(t+1)); Vh/loss_Vh = ½·mean over (t, b, i) of (c − G)²;
+//  - ḣ = (c − c)/dt + α·c = α·c at every step. With c = 0.05, ḣ + eps = 0.51 > 0: no step is safe
+//    (safe_data 0), the task advantage is masked away and PPO gets A = −w·0.51 everywhere, so at
+//    ratio 1 the surrogate −mean(A) is w·0.51 = 1.02 (w = 2); with c = −0.05 every step is safe
+//    (safe_data 1), the CBF term is 0 and A = −Â_l, normalised per env over time: the surrogate
+//    averages to 0. (policy/loss is the surrogate minus coef_ent·entropy.)
+TEST(Dgppo, UpdateFeedsVhItsBackupsAndPpoTheMaskedCbfAdvantage) {
+  for (const double c : {0.05, -0.05}) {
+    SCOPED_TRACE("c = " + std::to_string(c));
+    testing::CountingEnv env(2, 2, 8);
+    DgppoConfig config = tiny_config("stochastic");
+    config.common.use_rnn = false;
+    config.common.epoch_ppo = 1;
+    config.common.gae_lambda = 1.0;
+    config.cbf_weight = 2.0;
+    const AlgoContext context{env.spec(), 10, 4, torch::kCPU, 2};
+    Dgppo algo(config, context);
+    testing::set_constraint_value_to(algo, c, 1);
+    const Rollout rollout = algo.collect(env, {1, 2});
+    const auto row = algo.update(rollout, 0, env);
+
+    const auto h = rollout.costs.to(torch::kFloat64);  // [T,B,N,1]
+    const double gamma = config.common.gamma;
+    double squares = 0;
+    int count = 0;
+    for (int64_t b = 0; b < 2; ++b) {
+      for (int64_t i = 0; i < 2; ++i) {
+        double g = c;
+        for (int64_t t = 7; t >= 0; --t) {
+          const double ht = h[t][b][i][0].item<double>();
+          g = std::max(ht, (1 - gamma) * ht + gamma * g);
+          squares += (c - g) * (c - g);
+          ++count;
+        }
+      }
+    }
+    EXPECT_NEAR(row.get("Vh/loss_Vh"), 0.5 * squares / count, 1e-6);
+    const double surrogate = row.get("policy/loss") + config.common.coef_ent * row.get("policy/entropy");
+    if (c > 0) {
+      EXPECT_EQ(row.get("eval/safe_data"), 0.0);
+      EXPECT_NEAR(surrogate, 2.0 * (config.alpha * c + config.cbf_eps), 1e-4);
+    } else {
+      EXPECT_EQ(row.get("eval/safe_data"), 1.0);
+      EXPECT_NEAR(surrogate, 0.0, 1e-4);
+    }
+  }
 }
 
 TEST(Dgppo, TheHandCraftedCbfRefusesAVhRolloutChoice) {
