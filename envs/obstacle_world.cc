@@ -133,8 +133,13 @@ void ObstacleWorld::scan(const Eigen::Vector2f& origin, float range,
 }
 
 bool ObstacleWorld::inside_any(const Eigen::Vector2f& p) const {
-  for (const auto& r : impl_->rectangles) {
-    if (r.inside(p, 0.0f)) return true;
+  // Only the boxes whose broadphase AABB holds p can hold it: O(log M) per query instead of a
+  // scan of all M obstacles (which made a LiDAR step O(N·M), quadratic at a kept density).
+  const Impl& m = *impl_;
+  if (m.objects.empty()) return false;
+  m.query(p, 1e-6f);
+  for (int k : m.candidates) {
+    if (m.rectangles[k].inside(p, 0.0f)) return true;
   }
   return false;
 }

@@ -66,31 +66,40 @@ Json eval_env_config(const Json& trained, const EvalRunOptions& options) {
   return env;
 }
 
-EvalRunResult evaluate_run(const std::string& run_dir, const EvalRunOptions& options,
-                           const Registries& registries) {
+EvalSetup prepare_evaluation(const std::string& run_dir, const EvalRunOptions& options,
+                             const Registries& registries) {
   if (options.keep_density && options.agents <= 0) {
     throw core::ConfigError("--keep-density", "needs --agents (the agent count to scale to)");
   }
   const ExperimentSpec spec = load_run_spec(run_dir, registries);
   const auto last = latest_checkpoint(run_dir);
   if (!last) throw core::CheckpointError(run_dir + ": the run has no checkpoint");
-  EvalRunResult result;
-  result.checkpoint = options.checkpoint >= 0 ? options.checkpoint : *last;
-  const std::string checkpoint = intact_checkpoint_dir(run_dir, result.checkpoint);
-  result.env_config = eval_env_config(spec.env_config, options);
+  EvalSetup setup;
+  setup.checkpoint = options.checkpoint >= 0 ? options.checkpoint : *last;
+  const std::string checkpoint = intact_checkpoint_dir(run_dir, setup.checkpoint);
+  setup.env_config = eval_env_config(spec.env_config, options);
   const auto& env_entry = registries.envs.get(spec.env_id);
-  env_entry.validate(result.env_config, "env");
+  env_entry.validate(setup.env_config, "env");
   const int threads = resolve_threads(spec.train.num_threads);
   core::limit_blas_threads(1);  // the cores are LibTorch's and the env pool's (core/blas_threads.h)
-  auto env = env_entry.make(result.env_config, envs::EnvBuildOptions{options.episodes, threads});
-  result.num_agents = env->spec().num_agents;
-  const algos::AlgoContext context{env->spec(), spec.train.iterations,
+  setup.env = env_entry.make(setup.env_config, envs::EnvBuildOptions{options.episodes, threads});
+  const algos::AlgoContext context{setup.env->spec(), spec.train.iterations,
                                    static_cast<uint64_t>(spec.train.seed), torch::kCPU};
-  auto algorithm = registries.algos.get(spec.algo_id).make(spec.algo_config, context);
-  algorithm->load(checkpoint);
+  setup.algorithm = registries.algos.get(spec.algo_id).make(spec.algo_config, context);
+  setup.algorithm->load(checkpoint);
   torch::set_num_threads(1);
-  result.eval = evaluate_policy(
-      *algorithm, *env, EvalOptions{options.stochastic, options.seed, options.video_episodes});
+  return setup;
+}
+
+EvalRunResult evaluate_run(const std::string& run_dir, const EvalRunOptions& options,
+                           const Registries& registries) {
+  EvalSetup setup = prepare_evaluation(run_dir, options, registries);
+  EvalRunResult result;
+  result.checkpoint = setup.checkpoint;
+  result.env_config = setup.env_config;
+  result.num_agents = setup.env->spec().num_agents;
+  result.eval = evaluate_policy(*setup.algorithm, *setup.env,
+                                EvalOptions{options.stochastic, options.seed, options.video_episodes});
 
   core::MetricsRow row;
   result.eval.metrics.add_to(row, "");

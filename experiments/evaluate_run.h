@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -40,6 +41,18 @@ struct EvalRunResult {
 // The env config `options` makes of the trained one: agents, density scaling, obstacles, overrides
 // (in that order). Throws ConfigError for an override that does not apply.
 core::Json eval_env_config(const core::Json& trained, const EvalRunOptions& options);
+
+// What evaluate_run evaluates with: the run's algorithm loaded from the chosen checkpoint, and its
+// env at the options' agents, density and overrides with one env per episode (and the run's
+// thread count for the env pool; LibTorch set to one thread). Throws as evaluate_run does.
+struct EvalSetup {
+  int64_t checkpoint = 0;
+  core::Json env_config;
+  std::unique_ptr<envs::VecEnv> env;
+  std::unique_ptr<algos::Algorithm> algorithm;
+};
+EvalSetup prepare_evaluation(const std::string& run_dir, const EvalRunOptions& options,
+                             const Registries& registries);
 
 // Throws CheckpointError for a run without that checkpoint (naming the latest one), ConfigError
 // for an env the options make invalid.

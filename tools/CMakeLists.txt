@@ -5,6 +5,7 @@ add_executable(smarl
   cli/bench_command.cc
   cli/bench_deploy.cc
   cli/bench_env.cc
+  cli/bench_eval.cc
   cli/bench_models.cc
   cli/bench_train.cc
   cli/check_command.cc

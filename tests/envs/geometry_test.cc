@@ -39,6 +39,28 @@ TEST(ObstacleWorld, BeamHitsABoxFaceAtTheKnownDistance) {
   EXPECT_EQ(world.cast_ray({0.5f, 0.5f}, {0.0f, 0.5f}), kNoHit);
 }
 
+// inside_any asks the broadphase for the boxes near p: it must answer as a scan of every
+// rectangle does, on random rotated scenes, for points inside, outside and near the faces.
+TEST(ObstacleWorld, InsideAnyAgreesWithCheckingEveryRectangle) {
+  core::Rng rng(77);
+  int inside = 0, outside = 0;
+  for (int scene = 0; scene < 100; ++scene) {
+    const auto rectangles = random_rectangles(rng, 1 + scene % 12, 1.5f);
+    ObstacleWorld world;
+    world.set_obstacles(rectangles);
+    for (int probe = 0; probe < 200; ++probe) {
+      const Eigen::Vector2f p(uniform_float(rng, 0, 1.5f), uniform_float(rng, 0, 1.5f));
+      bool any = false;
+      for (const auto& r : rectangles) any = any || r.inside(p, 0.0f);
+      EXPECT_EQ(world.inside_any(p), any) << "scene " << scene << " p " << p.transpose();
+      (any ? inside : outside) += 1;
+    }
+  }
+  EXPECT_GT(inside, 500);
+  EXPECT_GT(outside, 500);
+  EXPECT_FALSE(ObstacleWorld().inside_any({0.5f, 0.5f}));  // no obstacles
+}
+
 TEST(ObstacleWorld, LidarScanAgreesWithAnalyticRayRectangleIntersection) {
   core::Rng rng(2024);
   const auto directions = lidar_directions(32);

@@ -52,6 +52,7 @@ Command add_bench_command(CLI::App& root, const std::vector<std::string>* plugin
       add_bench_bullet(*app),
       add_bench_models(*app),
       add_bench_deploy(*app),
+      add_bench_eval(*app),
       add_bench_train(*app, plugins),
   });
   return {app, [subcommands](Registries& registries) {

@@ -40,6 +40,8 @@ Command add_bench_bullet(CLI::App& bench);
 Command add_bench_models(CLI::App& bench);
 // smarl bench deploy (tools/cli/bench_deploy.cc), added by add_bench_command.
 Command add_bench_deploy(CLI::App& bench);
+// smarl bench eval (tools/cli/bench_eval.cc), added by add_bench_command.
+Command add_bench_eval(CLI::App& bench);
 // smarl bench train (tools/cli/bench_train.cc), added by add_bench_command.
 Command add_bench_train(CLI::App& bench, const std::vector<std::string>* plugins);
 
