@@ -14,6 +14,7 @@
 #include "core/errors.h"
 #include "experiments/run_folder.h"
 #include "experiments/trainer.h"
+#include "tests/experiments/smarl_process.h"
 
 namespace smarl::experiments {
 namespace {
@@ -24,7 +25,7 @@ namespace fs = std::filesystem;
 class EvaluateRun : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    // One folder per process: ctest runs each test of this suite in its own process, side by side.
+    // One folder per process (a test binary may run beside another one on this suite).
     root_ = new fs::path(fs::temp_directory_path() /
                          ("smarl_evaluate_run_test_" + std::to_string(::getpid())));
     fs::remove_all(*root_);
@@ -101,6 +102,36 @@ TEST_F(EvaluateRun, MoreAgentsKeepTheTrainedDensitiesOnRequest) {
   result = evaluate_run(*run_, plain, *registries_);
   EXPECT_DOUBLE_EQ(result.env_config["area_size"].get<double>(), 1.5);
   EXPECT_EQ(result.env_config["num_obstacles"], 1);
+}
+
+// `smarl bench eval` (tools/cli/bench_eval.cc): one row per N in increasing order, at the kept
+// densities (8 agents: area 3, 4 obstacles), with the time per agent-step consistent with its
+// seconds, a peak memory that never falls, and nothing written to the run folder.
+TEST_F(EvaluateRun, BenchEvalTimesEachAgentCountAndWritesNothing) {
+  const auto before = fs::exists(*run_ + "/eval") ? std::distance(fs::directory_iterator(*run_ + "/eval"),
+                                                                  fs::directory_iterator{})
+                                                  : 0;
+  const auto out = testing::run_smarl("bench eval " + *run_ + " --agents 8 --agents 2 --episodes 2");
+  ASSERT_EQ(out.exit_code, 0) << out.output;
+  const auto json = core::Json::parse(out.output.substr(out.output.find("{\n")));
+  const auto& rows = json.at("results");
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[0]["N"], 2);
+  EXPECT_EQ(rows[1]["N"], 8);
+  EXPECT_DOUBLE_EQ(rows[1]["env"]["area_size"].get<double>(), 3.0);
+  EXPECT_EQ(rows[1]["env"]["num_obstacles"], 4);
+  for (const auto& row : rows) {
+    const double agent_steps = 2.0 * 16 * row["N"].get<int>();  // episodes x steps x agents
+    EXPECT_NEAR(row["us_per_agent_step"].get<double>(), row["seconds"].get<double>() * 1e6 / agent_steps, 1e-6);
+    EXPECT_GT(row["seconds"].get<double>(), 0.0);
+    EXPECT_GE(row["safe_rate"].get<double>(), 0.0);
+  }
+  EXPECT_GE(rows[1]["peak_rss_mib"].get<double>(), rows[0]["peak_rss_mib"].get<double>());
+  EXPECT_GT(rows[0]["peak_rss_mib"].get<double>(), 50.0);  // LibTorch alone takes more
+  const auto after = fs::exists(*run_ + "/eval") ? std::distance(fs::directory_iterator(*run_ + "/eval"),
+                                                                 fs::directory_iterator{})
+                                                 : 0;
+  EXPECT_EQ(after, before);
 }
 
 TEST_F(EvaluateRun, BadRequestsFailNamingWhatIsWrong) {
