@@ -159,9 +159,9 @@ std::string verdict_markdown(const std::vector<EnvVerdict>& verdicts) {
   md << "\n## Verdict: the paper's claims\n\n"
      << "Safety holds when DGPPO's mean eval safe rate is at least the safest baseline's minus σ; "
         "performance holds when DGPPO's mean eval task cost (−reward) is at most the unconstrained "
-        "InforMARL row's (cost_weight 0) plus σ. σ is the larger sample std over seeds of the two "
+        "InforMARL row's (cost_weight 0; of several, the cheapest) plus σ. σ is the larger sample std over seeds of the two "
         "configurations compared (0 for one seed). Baselines: every configuration but DGPPO and "
-        "the unconstrained row. Ranks: 1 = safest, 1 = lowest task cost.\n";
+        "the unconstrained rows. Ranks: 1 = safest, 1 = lowest task cost.\n";
   for (const auto& v : verdicts) {
     md << "\n### " << v.env_id << "\n\n"
        << "- safety: **" << status_text(v.safety.status) << "** — " << v.safety.detail << "\n"
