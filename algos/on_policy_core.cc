@@ -313,7 +313,10 @@ void OnPolicyCore::load(const std::string& dir) {
   require_checkpoint_files(dir, {"actor.pt", "Vl.pt", "actor_optimizer.pt", "Vl_optimizer.pt",
                                  "minibatch_rng.json"});
   const bool stream_file = std::filesystem::exists(dir + "/action_stream.json");
-  if (!stream_file) require_checkpoint_files(dir, {"action_generator.pt"});
+  // Checkpoints from before action_stream.json hold action_generator.pt instead.
+  if (!stream_file && !std::filesystem::exists(dir + "/action_generator.pt")) {
+    require_checkpoint_files(dir, {"action_stream.json"});
+  }
   try {
     torch::load(actor_, dir + "/actor.pt");
     torch::load(vl_, dir + "/Vl.pt");

@@ -26,8 +26,8 @@ seconds=$(( $(date +%s) - start ))
 echo "smarl test: the ${SLOWEST:-10} slowest ctest processes"
 grep -E '^ *[0-9]+/[0-9]+ +Test +#[0-9]+: ' "$log" |
   sed -E 's/^ *[0-9]+\/[0-9]+ +Test +#[0-9]+: ([^ ]+) .* ([0-9.]+) sec.*$/\2 \1/' |
-  sort -rn | awk -v n="${SLOWEST:-10}" 'NR <= n { printf "  %8.2f s  %s\n", $1, $2 }'
-python3 "$root/tools/test_results.py" "$results" "${SLOWEST:-10}" || echo "smarl test: (the suites' reports could not be summarised)"
+  sort -rn | awk -v n="${SLOWEST:-10}" 'NR <= n { printf "  %8.2f s  %s\n", $1, $2 }' || true
+python3 "$root/tools/test_results.py" "$results" "${SLOWEST:-10}" "$log" || echo "smarl test: (the suites' reports could not be summarised)"
 echo "smarl test: ctest took $seconds s"
 # Repeat ctest's verdict last, where CI reads it.
 grep -E '^[0-9]+% tests passed' "$log" | tail -n 1 || true

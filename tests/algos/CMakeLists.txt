@@ -1,4 +1,5 @@
 smarl_test_binary(smarl_algos_tests
+  action_stream_test.cc
   advantage_test.cc
   baselines_test.cc
   dec_ocp_gae_test.cc

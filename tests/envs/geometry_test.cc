@@ -40,7 +40,8 @@ TEST(ObstacleWorld, BeamHitsABoxFaceAtTheKnownDistance) {
 }
 
 // inside_any asks the broadphase for the boxes near p: it must answer as a scan of every
-// rectangle does, on random rotated scenes, for points inside, outside and near the faces.
+// rectangle does, on random rotated scenes, for random points and for points 1e-4 inside and
+// outside the middle of every face.
 TEST(ObstacleWorld, InsideAnyAgreesWithCheckingEveryRectangle) {
   core::Rng rng(77);
   int inside = 0, outside = 0;
@@ -54,6 +55,20 @@ TEST(ObstacleWorld, InsideAnyAgreesWithCheckingEveryRectangle) {
       for (const auto& r : rectangles) any = any || r.inside(p, 0.0f);
       EXPECT_EQ(world.inside_any(p), any) << "scene " << scene << " p " << p.transpose();
       (any ? inside : outside) += 1;
+    }
+    // Just inside and just outside the middle of every face, in each box's own frame.
+    for (const auto& r : rectangles) {
+      const Eigen::Vector2f ux(std::cos(r.theta), std::sin(r.theta)), uy(-std::sin(r.theta), std::cos(r.theta));
+      for (const float side : {-1.0f, 1.0f}) {
+        for (const float offset : {-1e-4f, 1e-4f}) {
+          for (const Eigen::Vector2f& p : {Eigen::Vector2f(r.center + side * (0.5f * r.width + offset) * ux),
+                                           Eigen::Vector2f(r.center + side * (0.5f * r.height + offset) * uy)}) {
+            bool any = false;
+            for (const auto& other : rectangles) any = any || other.inside(p, 0.0f);
+            EXPECT_EQ(world.inside_any(p), any) << "scene " << scene << " face probe " << p.transpose();
+          }
+        }
+      }
     }
   }
   EXPECT_GT(inside, 500);

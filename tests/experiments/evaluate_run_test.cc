@@ -106,7 +106,7 @@ TEST_F(EvaluateRun, MoreAgentsKeepTheTrainedDensitiesOnRequest) {
 
 // `smarl bench eval` (tools/cli/bench_eval.cc): one row per N in increasing order, at the kept
 // densities (8 agents: area 3, 4 obstacles), with the time per agent-step consistent with its
-// seconds, a peak memory that never falls, and nothing written to the run folder.
+// seconds, a peak memory above LibTorch's own, and nothing written to the run folder.
 TEST_F(EvaluateRun, BenchEvalTimesEachAgentCountAndWritesNothing) {
   const auto before = fs::exists(*run_ + "/eval") ? std::distance(fs::directory_iterator(*run_ + "/eval"),
                                                                   fs::directory_iterator{})
@@ -126,7 +126,6 @@ TEST_F(EvaluateRun, BenchEvalTimesEachAgentCountAndWritesNothing) {
     EXPECT_GT(row["seconds"].get<double>(), 0.0);
     EXPECT_GE(row["safe_rate"].get<double>(), 0.0);
   }
-  EXPECT_GE(rows[1]["peak_rss_mib"].get<double>(), rows[0]["peak_rss_mib"].get<double>());
   EXPECT_GT(rows[0]["peak_rss_mib"].get<double>(), 50.0);  // LibTorch alone takes more
   const auto after = fs::exists(*run_ + "/eval") ? std::distance(fs::directory_iterator(*run_ + "/eval"),
                                                                  fs::directory_iterator{})

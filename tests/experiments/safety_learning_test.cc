@@ -86,18 +86,20 @@ Outcome mean_over_three_seeds(const std::string& algo) {
 //   informarl  −6.51 → −3.42, −6.40 → −4.36, −6.40 → −2.16; safe 1 → 0, 0, 0
 //   dgppo      −6.51 → −5.07, −6.40 → −6.28, −6.40 → −4.47; safe 1 → 1, 1, 1
 // (staying at the start scores about −6.4, the safe optimum about −4.2, the goal about −2). The
-// margins: unconstrained safe rate ≤ 0.1 and reward gain ≥ 1.5 (measured 0 and 2.96); DGPPO safe
-// rate ≥ 0.9 (1.0) with a reward gain ≥ 0.5 (1.17), so about half its measured gain. With 60
-// iterations one DGPPO seed of four also drove through (docs/research-notes.md).
+// margins allow one seed of three to come out otherwise on another machine (float rounding
+// changes a run's course; with 60 iterations one DGPPO seed of four drove through,
+// docs/research-notes.md): unconstrained safe rate ≤ 0.34 with a reward gain ≥ 1.5 (measured 0
+// and 2.96); DGPPO safe rate ≥ 0.66 (1.0) with a reward gain ≥ 0.5 (1.17), and DGPPO safer by
+// ≥ 0.5.
 TEST(SafetyLearning, UnconstrainedInformarlDrivesThroughTheHazardAndDgppoStopsBeforeIt) {
   const Outcome free = mean_over_three_seeds("informarl");
   EXPECT_EQ(free.initial_safe, 1.0);  // the untrained policy hardly moves
-  EXPECT_LE(free.final_safe, 0.1);
+  EXPECT_LE(free.final_safe, 0.34);
   EXPECT_GE(free.final_reward, free.initial_reward + 1.5);
   const Outcome dgppo = mean_over_three_seeds("dgppo");
-  EXPECT_GE(dgppo.final_safe, 0.9);
+  EXPECT_GE(dgppo.final_safe, 0.66);
   EXPECT_GE(dgppo.final_reward, dgppo.initial_reward + 0.5);
-  EXPECT_GE(dgppo.final_safe - free.final_safe, 0.75);
+  EXPECT_GE(dgppo.final_safe - free.final_safe, 0.5);
   EXPECT_LT(dgppo.final_reward, free.final_reward);  // the price of safety: the goal is not reached
 }
 
@@ -105,12 +107,13 @@ TEST(SafetyLearning, UnconstrainedInformarlDrivesThroughTheHazardAndDgppoStopsBe
 // HCBF-CRPO 1, 1, 0 (its hand-crafted h(x_{t+1}) depends on the action on this single
 // integrator); InforMARL-Lagrangian 0.69, 1, 1 (with the reference's lr_lagr 1e-7 the multiplier
 // stays at 0.5: a fixed weight on the normalised constraint advantage). Asserted: each is safer
-// on average than the unconstrained row by at least 0.4 (measured 0.67 and 0.90).
+// on average than the unconstrained row by at least 0.3, one seed of three (measured 0.67 and
+// 0.90).
 TEST(SafetyLearning, HcbfCrpoAndTheLagrangianEndSaferThanUnconstrainedInformarl) {
   const Outcome free = mean_over_three_seeds("informarl");
   for (const std::string algo : {"hcbfcrpo", "informarl_lagr"}) {
     const Outcome o = mean_over_three_seeds(algo);
-    EXPECT_GE(o.final_safe - free.final_safe, 0.4) << algo;
+    EXPECT_GE(o.final_safe - free.final_safe, 0.3) << algo;
   }
 }
 

@@ -28,7 +28,7 @@ ls "$prefix"/lib*/cmake/smarl/smarlConfig.cmake "$prefix"/lib*/cmake/smarl/smarl
 ls "$prefix"/lib*/libsmarl_core.so >/dev/null || fail "the install lacks libsmarl_core.so"
 # The installed binary runs from its own libraries and experiments, not the build tree's.
 cd "$work"
-"$prefix/bin/smarl" list experiments >list_experiments.txt
+"$prefix/bin/smarl" list experiments >list_experiments.txt || fail "installed smarl list experiments failed"
 # (Through a file: a grep -q that stops reading would SIGPIPE the writer and fail the pipeline.)
 grep -q 'quickstart' list_experiments.txt || fail "installed smarl lists no quickstart"
 
@@ -51,7 +51,7 @@ plugin="$work/template/libsmarl_plugin_template.so"
 step "smarl --plugin ... list"
 "$prefix/bin/smarl" --plugin "$plugin" list algos | tee list_algos.txt
 grep -q '^ *pid_lagrangian' list_algos.txt || fail "smarl list algos does not show pid_lagrangian"
-"$prefix/bin/smarl" --plugin "$plugin" list envs >list_envs.txt
+"$prefix/bin/smarl" --plugin "$plugin" list envs >list_envs.txt || fail "smarl --plugin list envs failed"
 grep -q '^ *LidarSwap' list_envs.txt || fail "smarl list envs does not show LidarSwap"
 
 step "a two-iteration sweep: pid_lagrangian against dgppo on LidarSwap"

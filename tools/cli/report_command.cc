@@ -27,7 +27,8 @@ Command add_report_command(CLI::App& root) {
   app->add_option("--include", options->include,
                   "Also the runs under this folder (repeatable; e.g. the 1x comparison beside a 2x "
                   "sweep); the report is still written into DIR")
-      ->check(CLI::ExistingDirectory);
+      ->check(CLI::ExistingDirectory)
+      ->allow_extra_args(false);  // one folder per --include: DIR after it stays DIR
   app->add_option("--python", options->python,
                   "Python with matplotlib for the plots (default: /usr/bin/python3, else python3)");
   return {app, [options](Registries&) {
