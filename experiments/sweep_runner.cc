@@ -62,8 +62,11 @@ std::string sweep_label(const Json& sweep, size_t index) {
   return label;
 }
 
-Json without_threads(Json doc) {
+// What a run trains with: its resolved config without the thread count (the sweep's budget) and
+// the description (prose: a corrected description does not make finished runs stale).
+Json training_configuration(Json doc) {
   if (doc.contains("train") && doc["train"].is_object()) doc["train"].erase("num_threads");
+  doc.erase("description");
   return doc;
 }
 
@@ -142,7 +145,7 @@ std::string mapped_run_dir(const SweepPlan& plan, const Json& state, const Sweep
   const std::string run_dir =
       (fs::path(plan.sweep_dir) / it->get<std::string>()).lexically_normal().string();
   if (!fs::is_regular_file(fs::path(run_dir) / "resolved_config.json")) return "";
-  if (without_threads(read_resolved_config(run_dir)) != without_threads(run.resolved)) {
+  if (training_configuration(read_resolved_config(run_dir)) != training_configuration(run.resolved)) {
     throw core::Error("sweep run #" + std::to_string(run.index) + " (" + run.label +
                       "): " + run_dir +
                       " was started with a different configuration (did the experiment file or "

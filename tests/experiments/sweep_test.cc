@@ -240,6 +240,16 @@ TEST_F(SweepTest, InterruptedSweepResumesWithoutRerunningFinishedRuns) {
   EXPECT_EQ(out.exit_code, 0) << out.output;
   EXPECT_THAT(out.output, HasSubstr("3 runs (3 finished, 0 to run), " + budget_text(1)));
 
+  // A corrected description changes nothing the runs train with: they stay finished.
+  core::write_file_atomic(file, [&] {
+    auto doc = core::read_json_file(file);
+    doc["description"] = "a corrected description";
+    return doc.dump(2);
+  }());
+  out = testing::run_smarl("sweep " + file);
+  EXPECT_EQ(out.exit_code, 0) << out.output;
+  EXPECT_THAT(out.output, HasSubstr("3 runs (3 finished, 0 to run)"));
+
   // A changed configuration does not silently resume the old runs.
   out = testing::run_smarl("sweep " + file + " --set train.eval_episodes=3");
   EXPECT_EQ(out.exit_code, 2);
