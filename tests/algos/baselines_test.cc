@@ -141,18 +141,9 @@ TEST(Crpo, UpdateEstimatesTheConstraintFromTheFirstStepsTargetAndSwitchesPerAgen
   const double c = 0.25, gamma = config.common.gamma;
   Crpo collector(config, context);
   const Rollout rollout = collector.collect(env, {1, 2});
-  const auto costs = rollout.costs.to(torch::kFloat64);  // [T,B,N,1]
-  std::vector<double> J(2, 0.0);
-  for (int64_t b = 0; b < 2; ++b) {
-    for (int64_t i = 0; i < 2; ++i) {
-      double g = c;
-      for (int64_t t = 7; t >= 0; --t) {
-        const double h = std::max(0.0, costs[t][b][i][0].item<double>());
-        g = std::max(h, (1 - gamma) * h + gamma * g);
-      }
-      J[i] += g / 2;
-    }
-  }
+  // J(i): the mean over the 2 envs of G(0) on the positive costs.
+  const auto first = testing::full_length_backups(torch::relu(rollout.costs), c, gamma)[0].mean(0);
+  const std::vector<double> J = {first[0].item<double>(), first[1].item<double>()};
   ASSERT_GT(std::abs(J[0] - J[1]), 1e-3) << "the agents' estimates must differ for the branch test";
   config.cost_tolerance = 0.0;
   config.cost_limit = (J[0] + J[1]) / 2;

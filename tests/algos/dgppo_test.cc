@@ -70,21 +70,9 @@ TEST(Dgppo, UpdateFeedsVhItsBackupsAndPpoTheMaskedCbfAdvantage) {
     const Rollout rollout = algo.collect(env, {1, 2});
     const auto row = algo.update(rollout, 0, env);
 
-    const auto h = rollout.costs.to(torch::kFloat64);  // [T,B,N,1]
-    const double gamma = config.common.gamma;
-    double squares = 0;
-    int count = 0;
-    for (int64_t b = 0; b < 2; ++b) {
-      for (int64_t i = 0; i < 2; ++i) {
-        double g = c;
-        for (int64_t t = 7; t >= 0; --t) {
-          const double ht = h[t][b][i][0].item<double>();
-          g = std::max(ht, (1 - gamma) * ht + gamma * g);
-          squares += (c - g) * (c - g);
-          ++count;
-        }
-      }
-    }
+    const auto g = testing::full_length_backups(rollout.costs, c, config.common.gamma);  // [T,B,N]
+    const double squares = (c - g).pow(2).sum().item<double>();
+    const auto count = static_cast<double>(g.numel());
     EXPECT_NEAR(row.get("Vh/loss_Vh"), 0.5 * squares / count, 1e-6);
     const double surrogate = row.get("policy/loss") + config.common.coef_ent * row.get("policy/entropy");
     if (c > 0) {

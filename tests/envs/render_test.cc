@@ -33,15 +33,26 @@ int count_pixels(const Frame& f, uint8_t r, uint8_t g, uint8_t b) {
   return count;
 }
 
-TEST(Render, UnsafeAgentsAreRedAndSafeOnesBlue) {
+lidar::LidarConfig two_agents_one_obstacle() {
   lidar::LidarConfig config;
   config.num_agents = 2;
   config.num_obstacles = 1;
-  lidar::LidarTarget env(config, EnvBuildOptions{1, 1});
+  return config;
+}
+
+// The LidarTarget scene the frame tests draw: agents at (0.5, 0.5) and (1.0, 1.0), their goals at
+// (0.3, 1.2) and (1.2, 0.3), one obstacle centred at (0.8, 0.2).
+lidar::LidarScene known_scene() {
   lidar::LidarScene scene;
   scene.agents = {0.5f, 0.5f, 0, 0, 1.0f, 1.0f, 0, 0};
   scene.goals = scene.targets = {Eigen::Vector2f(0.3f, 1.2f), Eigen::Vector2f(1.2f, 0.3f)};
   scene.obstacles = {Rectangle{Eigen::Vector2f(0.8f, 0.2f), 0.2f, 0.1f, 0.4f}};
+  return scene;
+}
+
+TEST(Render, UnsafeAgentsAreRedAndSafeOnesBlue) {
+  lidar::LidarTarget env(two_agents_one_obstacle(), EnvBuildOptions{1, 1});
+  lidar::LidarScene scene = known_scene();
   env.set_scene(0, scene);
   const Frame safe = env.render_frame(0);
   EXPECT_GT(count_pixels(safe, 0x00, 0x68, 0xff), 100);  // agents
@@ -72,14 +83,8 @@ std::array<int, 3> pixel_at(const Frame& f, float area, float x, float y) {
 // where nothing is (0.1, 0.1 and 1.45, 1.45; no LiDAR segment reaches that far). When the agents
 // overlap, the pixels of both are the unsafe red.
 TEST(Render, EachAgentGoalAndObstacleIsDrawnAtItsPlace) {
-  lidar::LidarConfig config;
-  config.num_agents = 2;
-  config.num_obstacles = 1;
-  lidar::LidarTarget env(config, EnvBuildOptions{1, 1});
-  lidar::LidarScene scene;
-  scene.agents = {0.5f, 0.5f, 0, 0, 1.0f, 1.0f, 0, 0};
-  scene.goals = scene.targets = {Eigen::Vector2f(0.3f, 1.2f), Eigen::Vector2f(1.2f, 0.3f)};
-  scene.obstacles = {Rectangle{Eigen::Vector2f(0.8f, 0.2f), 0.2f, 0.1f, 0.4f}};
+  lidar::LidarTarget env(two_agents_one_obstacle(), EnvBuildOptions{1, 1});
+  lidar::LidarScene scene = known_scene();
   env.set_scene(0, scene);
   const Frame f = env.render_frame(0);
   using Rgb = std::array<int, 3>;
