@@ -10,6 +10,7 @@ add_library(smarl_experiments
   rank_sync.cc
   registries.cc
   report.cc
+  run_archive.cc
   report_origin.cc
   report_verdict.cc
   checkpoint_manifest.cc

@@ -158,6 +158,40 @@ bool runnable(const std::string& program) {
   return false;
 }
 
+bool same_figure(double a, double b) { return a == b || (std::isnan(a) && std::isnan(b)); }
+
+// Whether two runs of one configuration and seed end with the same figures (one is a copy of the
+// other, e.g. its `smarl archive` copy).
+bool same_result(const RunSummary& a, const RunSummary& b) {
+  return a.finished == b.finished && same_figure(a.eval_iteration, b.eval_iteration) &&
+         same_figure(a.reward, b.reward) && same_figure(a.violation, b.violation) &&
+         same_figure(a.safe_rate, b.safe_rate) && same_figure(a.goal_rate, b.goal_rate) &&
+         same_figure(a.goal_rate_agent_radius, b.goal_rate_agent_radius) &&
+         same_figure(a.env_steps, b.env_steps) && same_figure(a.wall_time, b.wall_time);
+}
+
+// Adds `run` to its group, counting each seed once: of two runs of one seed the finished one (a rerun
+// still going is left out), else the further one, and of two copies the one found first. Two
+// finished runs of one seed with different results are an error: the report cannot tell which counts.
+void add_seed_run(ConfigGroup& group, RunSummary run, std::vector<Report::Duplicate>& duplicates) {
+  auto same_seed = std::find_if(group.runs.begin(), group.runs.end(),
+                                [&](const RunSummary& r) { return r.seed == run.seed; });
+  if (same_seed == group.runs.end()) {
+    group.runs.push_back(std::move(run));
+    return;
+  }
+  if (same_seed->finished && run.finished && !same_result(*same_seed, run)) {
+    throw core::Error("two finished runs of one configuration with seed " + std::to_string(run.seed) +
+                      " end with different results: " + same_seed->run_dir + " and " + run.run_dir +
+                      " (a report counts each seed once; move one of them away)");
+  }
+  const bool replace = (run.finished && !same_seed->finished) ||
+                       (!run.finished && !same_seed->finished && run.eval_iteration > same_seed->eval_iteration);
+  duplicates.push_back({replace ? same_seed->run_dir : run.run_dir, replace ? run.run_dir : same_seed->run_dir,
+                        run.seed});
+  if (replace) *same_seed = std::move(run);
+}
+
 }  // namespace
 
 SeedStat seed_stat(const std::vector<double>& values) {
@@ -174,22 +208,26 @@ SeedStat seed_stat(const std::vector<double>& values) {
 }
 
 Report build_report(const std::string& dir, const std::vector<std::string>& also) {
+  // Each folder's runs sorted, `dir`'s first: of two copies of one run the first found is kept.
   std::vector<fs::path> run_dirs;
   std::vector<std::string> roots{dir};
   roots.insert(roots.end(), also.begin(), also.end());
   for (const auto& root : roots) {
     if (!fs::is_directory(root)) throw core::IoError(root + ": not a folder");
+    std::vector<fs::path> found;
     for (auto it = fs::recursive_directory_iterator(root); it != fs::recursive_directory_iterator(); ++it) {
       if (!it->is_directory()) continue;
       if (fs::is_regular_file(it->path() / "resolved_config.json") &&
           fs::is_regular_file(it->path() / "metrics.jsonl")) {
-        run_dirs.push_back(fs::weakly_canonical(it->path()));
+        found.push_back(fs::weakly_canonical(it->path()));
         it.disable_recursion_pending();  // checkpoints, eval, videos
       }
     }
+    std::sort(found.begin(), found.end());
+    for (auto& path : found) {
+      if (std::find(run_dirs.begin(), run_dirs.end(), path) == run_dirs.end()) run_dirs.push_back(std::move(path));
+    }
   }
-  std::sort(run_dirs.begin(), run_dirs.end());
-  run_dirs.erase(std::unique(run_dirs.begin(), run_dirs.end()), run_dirs.end());
   Report report;
   std::vector<std::pair<Json, ConfigGroup>> groups;
   for (const auto& run_dir : run_dirs) {
@@ -205,7 +243,7 @@ Report build_report(const std::string& dir, const std::vector<std::string>& also
       it = std::prev(groups.end());
       it->second.algo_id = run->config.value("algo", Json::object()).value("id", std::string("?"));
     }
-    it->second.runs.push_back(std::move(*run));
+    add_seed_run(it->second, std::move(*run), report.duplicates);
   }
   if (groups.empty()) {
     throw core::Error(dir + (also.empty() ? "" : " (and the included folders)") + ": no run with an evaluation found (a run folder holds resolved_config.json "
@@ -298,6 +336,13 @@ void write_report_files(const Report& report, const std::string& dir, const Repo
   if (!report.skipped.empty()) {
     md << "\nSkipped (no evaluation row yet):\n\n";
     for (const auto& run_dir : report.skipped) md << "- `" << report_path(run_dir, dir) << "`\n";
+  }
+  if (!report.duplicates.empty()) {
+    md << "\nLeft out (another run of the configuration and seed counts, e.g. its archived copy):\n\n";
+    for (const auto& d : report.duplicates) {
+      md << "- `" << report_path(d.left_out, dir) << "` (seed " << d.seed << "; `"
+         << report_path(d.counted, dir) << "` counts)\n";
+    }
   }
   core::write_file_atomic(dir + "/report.md", md.str());
 

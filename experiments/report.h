@@ -50,11 +50,19 @@ struct ConfigGroup {
 struct Report {
   std::vector<ConfigGroup> groups;   // sorted by label
   std::vector<std::string> skipped;  // run folders without an evaluation row yet
+  // Runs left out because another run of their configuration and seed counts.
+  struct Duplicate {
+    std::string left_out, counted;  // run folders
+    int64_t seed = 0;
+  };
+  std::vector<Duplicate> duplicates;
 };
 
 // Finds and groups the runs under `dir` and under each of `also` (other sweeps' folders, e.g. the
-// 1x-budget comparison beside a 2x-budget sweep); throws core::Error when there is none. Run
-// folders are named relative to `dir` in the report. A folder under two of them counts once.
+// 1x-budget comparison beside a 2x-budget sweep, or an archive of smarl archive); throws core::Error
+// when there is none. Run folders are named relative to `dir` in the report. A folder under two of
+// them counts once, and so does a seed of a configuration (see Report::duplicates); two finished
+// runs of one seed with different results throw core::Error naming both.
 Report build_report(const std::string& dir, const std::vector<std::string>& also = {});
 
 // Writes <dir>/report.md (its origin, the table, the verdict on the paper's claims of report_verdict.h, and the

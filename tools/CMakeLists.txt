@@ -1,6 +1,7 @@
 add_executable(smarl
   smarl.cc
   bench/bench_runner.cc
+  cli/archive_command.cc
   cli/bench_bullet.cc
   cli/bench_command.cc
   cli/bench_deploy.cc

@@ -28,6 +28,7 @@ smarl_test_binary(smarl_experiments_tests
   ${CMAKE_SOURCE_DIR}/tools/plugin_template/pid_lagrangian.cc
   report_test.cc
   report_verdict_test.cc
+  run_archive_test.cc
   safety_learning_test.cc
   sweep_test.cc
   trainer_test.cc

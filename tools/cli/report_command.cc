@@ -42,6 +42,10 @@ Command add_report_command(CLI::App& root) {
             for (const auto& skipped : report.skipped) {
               std::cout << "note: " << skipped << " has no evaluation yet; left out\n";
             }
+            for (const auto& d : report.duplicates) {
+              std::cout << "note: " << d.left_out << ": seed " << d.seed << " again (" << d.counted
+                        << " counts); left out\n";
+            }
             std::cout << "report: " << report.groups.size() << " configurations, " << runs
                       << " runs\n"
                       << options->dir << "/report.md\n"
