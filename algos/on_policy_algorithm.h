@@ -26,6 +26,8 @@ class OnPolicyAlgorithm : public Algorithm {
     return core_.actor_description();
   }
   std::vector<torch::Tensor> parameters() const override { return core_.parameters(); }
+  // The policy network (for inspection and the update-wiring tests).
+  models::TanhGaussianPolicy& actor() { return core_.actor(); }
   void save(const std::string& dir) const override { core_.save(dir); }
   void load(const std::string& dir) override { core_.load(dir); }
 

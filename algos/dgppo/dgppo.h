@@ -27,6 +27,8 @@ class Dgppo : public OnPolicyAlgorithm {
   // off-by-one for stochastic rollouts; exactly s_T for post-step states).
   torch::Tensor barrier_values(const Rollout& rollout);
   double cbf_weight(int64_t iteration) const { return cbf_weight_.value(iteration); }
+  // The learned graph CBF Vh (for inspection and the update-wiring tests).
+  models::AgentValueNet& constraint_value_net() { return vh_; }
 
  private:
   // Vh's GRU carry [...,N,W] from actor states [...,N,L,C,W']: the stream that reads the graph.

@@ -1,5 +1,6 @@
-// DGPPO's Vh ablation: fitting Vh on the training rollout instead of a deterministic one collects
-// no extra episodes and changes only the Vh step of an update. The equivariant actor option.
+// DGPPO's update wiring checked by hand (Vh's targets and inputs, the mask and CBF term), its Vh
+// ablation (fitting Vh on the training rollout collects no extra episodes and changes only the Vh
+// step of an update), and the equivariant actor option.
 #include "algos/dgppo/dgppo.h"
 
 #include <gtest/gtest.h>
@@ -83,6 +84,116 @@ TEST(Dgppo, UpdateFeedsVhItsBackupsAndPpoTheMaskedCbfAdvantage) {
       EXPECT_NEAR(surrogate, 0.0, 1e-4);
     }
   }
+}
+
+// A CountingEnv whose episodes start from seed mod 16 (x_0 = (seed mod 16)/10 + i), so that the
+// deterministic rollout's derived 64-bit seeds give costs of the training rollout's size.
+class SmallSeedEnv : public testing::CountingEnv {
+ public:
+  using CountingEnv::CountingEnv;
+  core::GraphBatch reset(const std::vector<uint64_t>& seeds) override {
+    std::vector<uint64_t> small(seeds.size());
+    for (size_t b = 0; b < seeds.size(); ++b) small[b] = seeds[b] % 16;
+    return CountingEnv::reset(small);
+  }
+};
+
+// ½·mean over (t, b, i) of (prediction − G)², predictions [T,B,N,1] or a number, G [T,B,N].
+double half_mean_square(const torch::Tensor& prediction, const torch::Tensor& g) {
+  const auto p = prediction.dim() == 4 ? prediction.select(3, 0).to(torch::kFloat64) : prediction;
+  return 0.5 * (p - g).pow(2).mean().item<double>();
+}
+
+// With vh_rollout "deterministic" the Vh targets come from a rollout of its own: fresh episodes
+// from the seeds derive_seed(run seed, "det_rollout", n), one per env and counted over updates,
+// driven by the pre-update policy's deterministic action tanh(μ). The test replays that rollout
+// itself (the evaluation policy, stepped by hand) and, with V_h ≡ c and λ = 1, computes the
+// backups of its costs: the logged Vh loss is theirs, not the training rollout's.
+TEST(Dgppo, VhTargetsComeFromTheDeterministicRolloutOfThePreUpdatePolicy) {
+  const double c = 0.05;
+  SmallSeedEnv env(2, 2, 8);
+  DgppoConfig config = tiny_config("deterministic");
+  config.common.use_rnn = false;
+  config.common.epoch_ppo = 1;
+  config.common.gae_lambda = 1.0;
+  const AlgoContext context{env.spec(), 10, 4, torch::kCPU, 2};
+  Dgppo algo(config, context);
+  testing::set_constraint_value_to(algo, c, 1);
+  const Rollout rollout = algo.collect(env, {1, 2});
+
+  // The replay, before the update changes the policy.
+  SmallSeedEnv replay_env(2, 2, 8);
+  const std::vector<uint64_t> det_seeds = {core::derive_seed(4, "det_rollout", 0),
+                                           core::derive_seed(4, "det_rollout", 1)};
+  auto policy = algo.eval_policy(false, torch::Generator());
+  auto graph = replay_env.reset(det_seeds);
+  auto state = algo.initial_state(2, 2);
+  std::vector<torch::Tensor> costs;
+  for (int t = 0; t < 8; ++t) {
+    const auto step = policy(graph, state);
+    auto result = replay_env.step(step.action);
+    costs.push_back(result.cost);  // h(x_t), [B,N,1]
+    graph = result.graph;
+    state = step.rnn_state;
+  }
+  const auto det_costs = torch::stack(costs);  // [T,B,N,1]
+  ASSERT_GT((det_costs - rollout.costs).abs().max().item<double>(), 0.1);  // the two differ
+
+  const auto row = algo.update(rollout, 0, env);
+  const double gamma = config.common.gamma;
+  const auto det_g = testing::full_length_backups(det_costs, c, gamma);
+  const double expected = half_mean_square(torch::tensor(c, torch::kFloat64), det_g);
+  const double training = half_mean_square(torch::tensor(c, torch::kFloat64),
+                                           testing::full_length_backups(rollout.costs, c, gamma));
+  EXPECT_NEAR(row.get("Vh/loss_Vh"), expected, 1e-6 * std::max(1.0, expected));
+  EXPECT_GT(std::abs(expected - training), 1e-2);  // the check tells the two rollouts apart
+
+  // The next update's deterministic rollout starts from the next two derived seeds.
+  EXPECT_EQ(env.resets(), 2);
+}
+
+// With the actor's RNN on, Vh at x_t reads the actor's carry at t (layer 0, carry 0 of the state
+// the rollout stores; spec §1.7), and its bootstrap at x_T reads the actor's state update on x_T
+// from the state stored at T−1. The test feeds Vh those inputs itself and, with λ = 1 (the targets
+// depend on V_h only through V_h(x_T)), computes the loss the first Vh step must log. A carry of
+// zeros gives a clearly different loss, so a Vh fed no carry (or another step's) fails.
+TEST(Dgppo, VhReadsTheActorsCarryAtEveryStepAndAtTheBootstrap) {
+  testing::CountingEnv env(2, 2, 8);
+  DgppoConfig config = tiny_config("stochastic");
+  config.common.use_rnn = true;
+  config.common.epoch_ppo = 1;
+  config.common.gae_lambda = 1.0;
+  const AlgoContext context{env.spec(), 10, 4, torch::kCPU, 2};
+  Dgppo algo(config, context);
+  const Rollout rollout = algo.collect(env, {1, 2});
+  const int64_t T = rollout.steps, B = rollout.num_envs;
+
+  torch::Tensor predictions, zero_carry_predictions, g, zero_carry_g;
+  {
+    torch::NoGradGuard no_grad;
+    auto& vh = algo.constraint_value_net();
+    const auto carry_of = [](const torch::Tensor& state) {  // [...,N,L,C,W] -> [...,N,W]
+      return state.select(-3, 0).select(-2, 0);
+    };
+    const auto states = rollout.rnn_states;  // [T,B,N,L,C,W]
+    ASSERT_GT(carry_of(states[T - 1]).abs().max().item<double>(), 1e-3);  // the carry is not zero
+    const auto carries = carry_of(states).flatten(0, 1);  // [T·B,N,W]
+    predictions = vh->forward_with_carry(rollout.graphs, carries).value.view({T, B, 2, 1});
+    zero_carry_predictions =
+        vh->forward_with_carry(rollout.graphs, torch::zeros_like(carries)).value.view({T, B, 2, 1});
+    const auto final_state = algo.actor()->next_state(rollout.final_graph, states[T - 1]);
+    const auto final_value = vh->forward_with_carry(rollout.final_graph, carry_of(final_state)).value;
+    const auto zero_final =
+        vh->forward_with_carry(rollout.final_graph, torch::zeros_like(carry_of(final_state))).value;
+    g = testing::full_length_backups(rollout.costs, final_value.select(2, 0), config.common.gamma);
+    zero_carry_g = testing::full_length_backups(rollout.costs, zero_final.select(2, 0), config.common.gamma);
+  }
+  const double expected = half_mean_square(predictions, g);
+  const double without_carry = half_mean_square(zero_carry_predictions, zero_carry_g);
+  ASSERT_GT(std::abs(expected - without_carry), 1e-3 * expected);
+
+  const auto row = algo.update(rollout, 0, env);
+  EXPECT_NEAR(row.get("Vh/loss_Vh"), expected, 1e-5 * expected);
 }
 
 TEST(Dgppo, TheHandCraftedCbfRefusesAVhRolloutChoice) {
