@@ -11,6 +11,7 @@ add_library(smarl_experiments
   registries.cc
   report.cc
   run_archive.cc
+  scaling_study.cc
   report_origin.cc
   report_verdict.cc
   checkpoint_manifest.cc

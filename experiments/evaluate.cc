@@ -49,6 +49,19 @@ EvalResult evaluate_policy(algos::Algorithm& algorithm, envs::VecEnv& env,
     result.episode_safe_rates.push_back(safe[e].item<double>());
     result.episode_goal_rates.push_back(goal_rates[e].item<double>());
   }
+  if (options.idle_baseline) {
+    const auto idle = [&](const core::GraphBatch&, const torch::Tensor& state) {
+      return algos::PolicyStep{torch::zeros({episodes, env.spec().num_agents, env.spec().action_dim}),
+                               torch::Tensor(), state};
+    };
+    const auto still = algos::collect_rollout(env, eval_seeds(options.seed, episodes),
+                                              algorithm.initial_state(episodes, env.spec().num_agents),
+                                              idle, algos::CollectOptions{});
+    const auto idle_returns = still.rewards.sum(0).to(torch::kFloat64);  // [E]
+    for (int e = 0; e < episodes; ++e) result.episode_idle_rewards.push_back(idle_returns[e].item<double>());
+    const double idle_cost = -idle_returns.sum().item<double>();
+    if (idle_cost > 0) result.normalized_cost = -returns.sum().item<double>() / idle_cost;
+  }
   return result;
 }
 

@@ -91,6 +91,17 @@ EvalSetup prepare_evaluation(const std::string& run_dir, const EvalRunOptions& o
   return setup;
 }
 
+std::string eval_json_path(const std::string& run_dir, int64_t checkpoint, int num_agents,
+                           const EvalRunOptions& options) {
+  return run_dir + "/eval/ckpt" + std::to_string(checkpoint) + "_n" + std::to_string(num_agents) +
+         "_ep" + std::to_string(options.episodes) +
+         (options.obstacles >= 0 ? "_obs" + std::to_string(options.obstacles) : "") +
+         (options.keep_density ? "_density" : "") +
+         (options.env_overrides.empty() ? "" : "_set" + overrides_tag(options.env_overrides)) +
+         (options.stochastic ? "_stochastic" : "") + (options.seed == EvalRunOptions{}.seed ? "" : "_seed" + std::to_string(options.seed)) +
+         ".json";
+}
+
 EvalRunResult evaluate_run(const std::string& run_dir, const EvalRunOptions& options,
                            const Registries& registries) {
   EvalSetup setup = prepare_evaluation(run_dir, options, registries);
@@ -99,10 +110,12 @@ EvalRunResult evaluate_run(const std::string& run_dir, const EvalRunOptions& opt
   result.env_config = setup.env_config;
   result.num_agents = setup.env->spec().num_agents;
   result.eval = evaluate_policy(*setup.algorithm, *setup.env,
-                                EvalOptions{options.stochastic, options.seed, options.video_episodes});
+                                EvalOptions{options.stochastic, options.seed, options.video_episodes,
+                                            /*idle_baseline=*/true});
 
   core::MetricsRow row;
   result.eval.metrics.add_to(row, "");
+  if (std::isfinite(result.eval.normalized_cost)) row.set("normalized_cost", result.eval.normalized_cost);
   const Json doc = {{"run", run_dir},
                     {"checkpoint", result.checkpoint},
                     {"env", result.env_config},
@@ -113,15 +126,9 @@ EvalRunResult evaluate_run(const std::string& run_dir, const EvalRunOptions& opt
                     {"episode_rewards", result.eval.episode_rewards},
                     {"episode_max_h", result.eval.episode_max_h},
                     {"episode_safe_rates", result.eval.episode_safe_rates},
-                    {"episode_goal_rates", result.eval.episode_goal_rates}};
-  const std::string name =
-      "ckpt" + std::to_string(result.checkpoint) + "_n" + std::to_string(result.num_agents) +
-      "_ep" + std::to_string(options.episodes) +
-      (options.obstacles >= 0 ? "_obs" + std::to_string(options.obstacles) : "") +
-      (options.keep_density ? "_density" : "") +
-      (options.env_overrides.empty() ? "" : "_set" + overrides_tag(options.env_overrides)) +
-      (options.stochastic ? "_stochastic" : "") + ".json";
-  result.json_path = run_dir + "/eval/" + name;
+                    {"episode_goal_rates", result.eval.episode_goal_rates},
+                    {"episode_idle_rewards", result.eval.episode_idle_rewards}};
+  result.json_path = eval_json_path(run_dir, result.checkpoint, result.num_agents, options);
   core::write_file_atomic(result.json_path, doc.dump(2) + "\n");
   for (size_t v = 0; v < result.eval.videos.size(); ++v) {
     const std::string video = run_dir + "/videos/" + std::to_string(result.checkpoint) + "/n" +

@@ -54,6 +54,12 @@ struct EvalSetup {
 EvalSetup prepare_evaluation(const std::string& run_dir, const EvalRunOptions& options,
                              const Registries& registries);
 
+// The JSON file evaluate_run writes for checkpoint `checkpoint` at `num_agents` agents:
+// RUN/eval/ckpt<K>_n<N>_ep<E>[_obs<M>][_density][_set<h>][_stochastic][_seed<S>].json (the seed
+// only when it is not EvalRunOptions' default).
+std::string eval_json_path(const std::string& run_dir, int64_t checkpoint, int num_agents,
+                           const EvalRunOptions& options);
+
 // Throws CheckpointError for a run without that checkpoint (naming the latest one), ConfigError
 // for an env the options make invalid.
 EvalRunResult evaluate_run(const std::string& run_dir, const EvalRunOptions& options,

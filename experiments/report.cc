@@ -119,7 +119,7 @@ std::string format_number(double value, const char* format) {
   return buffer;
 }
 
-std::string csv_field(const std::string& text) {
+std::string quoted_csv_field(const std::string& text) {
   if (text.find_first_of(",\"\n") == std::string::npos) return text;
   std::string quoted = "\"";
   for (char c : text) quoted += c == '"' ? std::string("\"\"") : std::string(1, c);
@@ -283,7 +283,7 @@ void write_report_files(const Report& report, const std::string& dir, const Repo
          "safe_rate_std,goal_rate_mean,goal_rate_std,env_steps_mean,wall_time_mean_s,wall_time_total_s,"
          "goal_rate_agent_radius_mean,goal_rate_agent_radius_std\n";
   for (const auto& g : report.groups) {
-    csv << csv_field(g.label) << "," << csv_field(g.algo_id) << "," << g.runs.size() << ","
+    csv << quoted_csv_field(g.label) << "," << quoted_csv_field(g.algo_id) << "," << g.runs.size() << ","
         << g.unfinished;
     for (const SeedStat* stat : {&g.reward, &g.violation, &g.safe_rate, &g.goal_rate}) {
       csv << "," << format_number(stat->mean, kFull) << "," << format_number(stat->std, kFull);
@@ -383,12 +383,19 @@ std::string find_python(const std::string& python) {
   return "python3";
 }
 
+std::string csv_field(const std::string& text) { return quoted_csv_field(text); }
+
 PlotOutcome draw_report_plots(const std::string& dir, const std::string& python) {
-  const std::string script = core::data_path("tools/report_plots.py");
+  return run_plot_script("tools/report_plots.py", dir + "/report.json", python);
+}
+
+PlotOutcome run_plot_script(const std::string& relative_script, const std::string& json_file,
+                            const std::string& python) {
+  const std::string script = core::data_path(relative_script);
   if (!fs::is_regular_file(script)) return {PlotOutcome::kSkipped, script + " not found"};
   const std::string interpreter = find_python(python);
   if (!runnable(interpreter)) return {PlotOutcome::kSkipped, "no python: cannot run " + interpreter + " (pass --python)"};
-  const ChildExit exit = run_child(ChildSpec{{interpreter, script, dir + "/report.json"}, "", {}, {}});
+  const ChildExit exit = run_child(ChildSpec{{interpreter, script, json_file}, "", {}, {}});
   if (exit.exit_code == 0) return {PlotOutcome::kDrawn, ""};
   if (exit.exit_code == kExecFailed) {
     return {PlotOutcome::kSkipped, "no python: cannot run " + interpreter + " (pass --python)"};

@@ -91,4 +91,12 @@ struct PlotOutcome {
 // <dir>/safety_vs_cost.png. kSkipped when the python or its matplotlib or the script is missing.
 PlotOutcome draw_report_plots(const std::string& dir, const std::string& python);
 
+// Runs the plot script `relative_script` (found by core::data_path) on `json_file`, as
+// draw_report_plots does (the same python, the same outcomes).
+PlotOutcome run_plot_script(const std::string& relative_script, const std::string& json_file,
+                            const std::string& python);
+
+// `text` as one CSV field: quoted (with doubled quotes) when it holds a comma, quote or newline.
+std::string csv_field(const std::string& text);
+
 }  // namespace smarl::experiments

@@ -14,6 +14,7 @@ add_executable(smarl
   cli/export_command.cc
   cli/list_command.cc
   cli/report_command.cc
+  cli/scaling_command.cc
   cli/sweep_command.cc
   cli/train_command.cc
 )

@@ -2,6 +2,8 @@
 // state of a scripted CountingEnv episode.
 #include "experiments/episode_metrics.h"
 
+#include <cmath>
+
 #include <gtest/gtest.h>
 
 #include "core/errors.h"
@@ -122,6 +124,26 @@ TEST(EvaluatePolicy, GoalRateIsTheEnvsShareOnTheFinalState) {
   // The video observer still records x_0 .. x_T.
   ASSERT_EQ(eval.videos.size(), 1u);
   EXPECT_EQ(eval.videos[0].size(), 4u);
+}
+
+// The normalised cost divides the task cost by the same episodes' cost with every action 0.
+// T = 3, reward −Σ_i x_t(i) of the pre-step state, starts (0, 1) and (3, 4):
+//   a = −1: env 0 rewards −1, 1, 3 (Σ 3), env 1 −7, −5, −3 (Σ −15): task cost −3 + 15 = 12;
+//   a = 0:  env 0 −1 × 3 = −3, env 1 −7 × 3 = −21: idle cost 24  ->  12 / 24 = 0.5.
+TEST(EvaluatePolicy, NormalizedCostIsTheTaskCostOverTheIdleEpisodes) {
+  FixedStartCountingEnv env(2, 2, 3);
+  ConstantActionAlgorithm algorithm(-1.0f);
+  EvalOptions options{false, 7, 0};
+  const EvalResult plain = evaluate_policy(algorithm, env, options);
+  EXPECT_TRUE(std::isnan(plain.normalized_cost));
+  EXPECT_TRUE(plain.episode_idle_rewards.empty());
+  options.idle_baseline = true;
+  const EvalResult eval = evaluate_policy(algorithm, env, options);
+  EXPECT_EQ(eval.episode_rewards, (std::vector<double>{3.0, -15.0}));
+  EXPECT_EQ(eval.episode_idle_rewards, (std::vector<double>{-3.0, -21.0}));
+  EXPECT_DOUBLE_EQ(eval.normalized_cost, 0.5);
+  EXPECT_EQ(eval.episode_rewards, plain.episode_rewards);  // the idle pass changes nothing else
+  EXPECT_EQ(eval.episode_goal_rates, plain.episode_goal_rates);
 }
 
 }  // namespace

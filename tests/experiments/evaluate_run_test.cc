@@ -4,6 +4,7 @@
 
 #include <unistd.h>
 
+#include <cmath>
 #include <filesystem>
 #include <sstream>
 
@@ -13,6 +14,7 @@
 #include "core/atomic_file.h"
 #include "core/errors.h"
 #include "experiments/run_folder.h"
+#include "experiments/scaling_study.h"
 #include "experiments/trainer.h"
 #include "tests/experiments/smarl_process.h"
 
@@ -69,9 +71,18 @@ TEST_F(EvaluateRun, AsTrainedItReproducesTheTrainersFinalEvaluation) {
   // The trainer's evaluation rows carry eval/goal_rate too (done.json copies the final row's).
   ASSERT_TRUE(result.eval.metrics.goal_rate.has_value());
   EXPECT_EQ(*result.eval.metrics.goal_rate, done["eval/goal_rate"].get<double>());
-  EXPECT_EQ(result.json_path, *run_ + "/eval/ckpt1_n2_ep3.json");
+  EXPECT_EQ(result.json_path, *run_ + "/eval/ckpt1_n2_ep3_seed3.json");  // not the default seed
   const auto written = core::read_json_file(result.json_path);
   EXPECT_EQ(written["episode_rewards"].size(), 3u);
+  // The normalised cost: the task cost over the idle episodes' (the rewards are all negative here).
+  ASSERT_EQ(written["episode_idle_rewards"].size(), 3u);
+  double cost = 0, idle = 0;
+  for (int e = 0; e < 3; ++e) {
+    cost -= written["episode_rewards"][e].get<double>();
+    idle -= written["episode_idle_rewards"][e].get<double>();
+  }
+  EXPECT_NEAR(written["metrics"]["normalized_cost"].get<double>(), cost / idle, 1e-12);
+  EXPECT_DOUBLE_EQ(written["metrics"]["normalized_cost"].get<double>(), result.eval.normalized_cost);
   EXPECT_EQ(written["episode_goal_rates"].size(), 3u);
   EXPECT_EQ(written["metrics"]["goal_rate"].get<double>(), *result.eval.metrics.goal_rate);
   EXPECT_EQ(written["env"]["num_agents"], 2);
@@ -153,6 +164,59 @@ TEST_F(EvaluateRun, BadRequestsFailNamingWhatIsWrong) {
   } catch (const core::ConfigError& e) {
     EXPECT_EQ(e.path(), "env.bogus");
   }
+}
+
+// smarl scaling on the fixture's run: each count evaluated once as `smarl eval` would (same figures
+// as evaluate_run with the same options), read back on a second study, and the table, CSV and plot
+// written by the command.
+TEST_F(EvaluateRun, ScalingStudyEvaluatesEachCountOnceAndTabulatesIt) {
+  const std::string dir = (*root_ / "runs" / "gen").string();
+  ScalingOptions options;
+  options.agents = {2, 4};
+  options.episodes = 2;
+  std::vector<std::string> lines;
+  const auto study = run_scaling_study(dir, options, *registries_, [&](const std::string& line) {
+    lines.push_back(line);
+  });
+  EXPECT_EQ(study.evaluated + study.reused, 2);
+  EXPECT_EQ(lines.size(), static_cast<size_t>(study.evaluated));
+  ASSERT_EQ(study.rows.size(), 1u);
+  const auto& row = study.rows[0];
+  EXPECT_EQ(row.label, "dgppo");
+  EXPECT_EQ(row.env_id, "LidarSpread");
+  EXPECT_EQ(row.trained_agents, 2);
+  ASSERT_EQ(row.points.size(), 2u);
+  for (int c = 0; c < 2; ++c) {
+    EvalRunOptions eval;
+    eval.episodes = 2;
+    eval.agents = options.agents[c];
+    eval.keep_density = true;
+    const auto direct = evaluate_run(*run_, eval, *registries_);
+    const auto& point = row.points[c];
+    EXPECT_EQ(point.agents, options.agents[c]);
+    EXPECT_EQ(point.seeds, 1);
+    EXPECT_DOUBLE_EQ(point.safe_rate.mean, direct.eval.metrics.safe_rate);
+    EXPECT_DOUBLE_EQ(point.normalized_cost.mean, direct.eval.normalized_cost);
+    EXPECT_DOUBLE_EQ(point.reward.mean, direct.eval.metrics.reward);
+    EXPECT_TRUE(std::isnan(point.safe_rate.std));  // one seed
+  }
+  EXPECT_EQ(row.points[0].area_size, "1.5");
+  EXPECT_EQ(row.points[1].area_size, "2.121");  // 1.5 * sqrt(2)
+  EXPECT_EQ(row.points[1].num_obstacles, "2");
+
+  const auto again = run_scaling_study(dir, options, *registries_, [](const std::string&) {});
+  EXPECT_EQ(again.evaluated, 0);
+  EXPECT_EQ(again.reused, 2);
+  EXPECT_DOUBLE_EQ(again.rows[0].points[1].normalized_cost.mean, row.points[1].normalized_cost.mean);
+
+  const auto out = testing::run_smarl("scaling " + dir + " --agents 2 4 --episodes 2");
+  ASSERT_EQ(out.exit_code, 0) << out.output;
+  EXPECT_THAT(out.output, HasSubstr("scaling: 1 configurations, 0 evaluations run, 2 read back"));
+  const std::string csv = core::read_file(dir + "/scaling.csv");
+  EXPECT_THAT(csv, HasSubstr("\ndgppo,dgppo,LidarSpread,2,4,2.121,2,1,"));
+  EXPECT_THAT(core::read_file(dir + "/scaling.md"),
+              HasSubstr("| agents | area | obstacles | safe rate | normalised cost | reward | goal rate |"));
+  EXPECT_GT(fs::file_size(dir + "/scaling.png"), 10000u);  // Debian's python3-matplotlib is a dependency
 }
 
 }  // namespace

@@ -23,7 +23,7 @@ struct EvalCommandOptions {
   std::vector<std::string> overrides;
   bool video = false;
   int video_episodes = 3;
-  int64_t seed = 1234;
+  int64_t seed = static_cast<int64_t>(experiments::EvalRunOptions{}.seed);
 };
 
 void print_result(const std::string& env_id, const experiments::EvalRunResult& r, int episodes,
@@ -35,6 +35,8 @@ void print_result(const std::string& env_id, const experiments::EvalRunResult& r
   std::printf("reward: %.4f, min/max reward: %.4f/%.4f\n", m.reward, m.reward_min, m.reward_max);
   std::printf("max_h: %.4f, min/max max_h: %.4f/%.4f\n", m.max_h, m.max_h_min, m.max_h_max);
   std::printf("violation: %.4f\n", m.violation);
+  std::printf("normalized cost: %.4f (task cost / the same episodes' with every action 0)\n",
+              r.eval.normalized_cost);
   std::printf("safe rate: %.2f%% +- %.2f%%\n", 100 * m.safe_rate, 100 * m.safe_rate_std);
   if (m.goal_rate) std::printf("goal rate: %.2f%%\n", 100 * *m.goal_rate);
   if (m.goal_rate_agent_radius) {
@@ -101,13 +103,15 @@ Command add_eval_command(CLI::App& root) {
               std::fflush(stdout);
             }
             if (results.size() > 1) {
-              std::printf("\n%8s %10s %10s %10s %10s %10s %10s %12s\n", "agents", "area_size",
-                          "obstacles", "reward", "max_h", "safe_rate", "goal_rate", "goal_r_agent");
+              std::printf("\n%8s %10s %10s %10s %10s %10s %10s %10s %12s\n", "agents", "area_size",
+                          "obstacles", "reward", "norm_cost", "max_h", "safe_rate", "goal_rate",
+                          "goal_r_agent");
               for (const auto& r : results) {
                 const auto& m = r.eval.metrics;
-                std::printf("%8d %10s %10s %10.4f %10.4f %10.4f %10.4f %12.4f\n", r.num_agents,
+                std::printf("%8d %10s %10s %10.4f %10.4f %10.4f %10.4f %10.4f %12.4f\n", r.num_agents,
                             env_value(r.env_config, "area_size").c_str(),
-                            env_value(r.env_config, "num_obstacles").c_str(), m.reward, m.max_h,
+                            env_value(r.env_config, "num_obstacles").c_str(), m.reward,
+                            r.eval.normalized_cost, m.max_h,
                             m.safe_rate, m.goal_rate.value_or(std::nan("")),
                             m.goal_rate_agent_radius.value_or(std::nan("")));
               }

@@ -29,6 +29,7 @@ endforeach()
 install(DIRECTORY ${CMAKE_SOURCE_DIR}/experiments/ DESTINATION ${CMAKE_INSTALL_DATADIR}/smarl/experiments
         FILES_MATCHING PATTERN "*.json" PATTERN "results" EXCLUDE)
 install(FILES ${CMAKE_SOURCE_DIR}/tools/report_plots.py ${CMAKE_SOURCE_DIR}/tools/plot.py
+              ${CMAKE_SOURCE_DIR}/tools/scaling_plot.py
         DESTINATION ${CMAKE_INSTALL_DATADIR}/smarl/tools)
 install(DIRECTORY ${CMAKE_SOURCE_DIR}/tools/plugin_template/
         DESTINATION ${CMAKE_INSTALL_DATADIR}/smarl/plugin_template)

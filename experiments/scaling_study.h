@@ -1,0 +1,65 @@
+// `smarl scaling DIR --agents N...` (the paper's scalability study, docs/experiments.md): every
+// finished run under DIR, grouped into configurations as `smarl report` groups them, evaluated
+// with `smarl eval` at each agent count at the trained agent and obstacle densities, and the table
+// of safe rate, normalised cost (EvalResult::normalized_cost), reward and goal rate against the
+// agent count, as mean ± sample std over seeds: DIR/scaling.md, scaling.csv, scaling.json and the
+// plot scaling.png (tools/scaling_plot.py).
+//
+// An evaluation already on disk (RUN/eval/<the name evaluate_run gives it>, with a normalised cost)
+// is read back instead of run again, so a study that was stopped resumes where it was.
+#pragma once
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "experiments/registries.h"
+#include "experiments/report.h"
+#include "experiments/report_origin.h"
+
+namespace smarl::experiments {
+
+struct ScalingOptions {
+  std::vector<int> agents;   // the agent counts, e.g. 8, 16, ..., 512
+  int episodes = 32;         // per run and count
+  bool keep_density = true;  // scale the arena and obstacles with N (EvalRunOptions::keep_density)
+};
+
+struct ScalingPoint {
+  int agents = 0;
+  std::string area_size, num_obstacles;  // as the env config has them ("-" where it has none)
+  SeedStat safe_rate, normalized_cost, reward, goal_rate;
+  int seeds = 0;
+};
+
+struct ScalingRow {
+  std::string label;   // the report's label of the configuration
+  std::string env_id;
+  int trained_agents = 0;
+  std::vector<std::string> runs;      // run folders, by seed
+  std::vector<ScalingPoint> points;   // in the order of ScalingOptions::agents
+};
+
+struct ScalingStudy {
+  std::vector<ScalingRow> rows;
+  std::vector<std::string> skipped;  // run folders without a final checkpoint (unfinished, archived)
+  int evaluated = 0, reused = 0;     // evaluations run now / read back
+};
+
+// `progress` gets one line before each evaluation it runs. Throws core::Error when DIR has no
+// finished run, or for an agent count an env refuses (its ConfigError).
+ScalingStudy run_scaling_study(const std::string& dir, const ScalingOptions& options,
+                               const Registries& registries,
+                               const std::function<void(const std::string&)>& progress);
+
+// DIR/scaling.md (origin, one table per configuration, the runs), DIR/scaling.csv (config, algo,
+// env, trained_agents, agents, area_size, num_obstacles, seeds, safe_rate_mean, safe_rate_std,
+// normalized_cost_mean, normalized_cost_std, reward_mean, reward_std, goal_rate_mean,
+// goal_rate_std) and DIR/scaling.json (the same, read by tools/scaling_plot.py).
+void write_scaling_files(const ScalingStudy& study, const std::string& dir, const ReportOrigin& origin);
+
+// tools/scaling_plot.py DIR/scaling.json -> DIR/scaling.png: safe rate and normalised cost against
+// the agent count (log scale), one line per configuration with a ± std band.
+PlotOutcome draw_scaling_plot(const std::string& dir, const std::string& python);
+
+}  // namespace smarl::experiments
