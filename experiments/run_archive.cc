@@ -17,11 +17,22 @@ namespace {
 
 constexpr const char* kFiles[] = {"resolved_config.json", "done.json", "metrics.jsonl"};
 
+// An evaluation row, as smarl report finds one (experiments/report.cc, summarize_run).
 bool carries_evaluation(const core::Json& row) {
+  return row.contains("eval/reward") || row.contains("eval/violation") || row.contains("eval/safe_rate");
+}
+
+// What the report and its plots read of a row: where it is (iteration, env steps, wall time) and
+// its eval/* figures; the training statistics are dropped.
+core::Json reported_part(const core::Json& row) {
+  core::Json kept = core::Json::object();
   for (const auto& item : row.items()) {
-    if (item.key().rfind("eval/", 0) == 0) return true;
+    const std::string& key = item.key();
+    if (key == "iteration" || key == "env_steps" || key == "wall_time" || key.rfind("eval/", 0) == 0) {
+      kept[key] = item.value();
+    }
   }
-  return false;
+  return kept;
 }
 
 // Every run folder under `dir` (resolved_config.json and metrics.jsonl), sorted.
@@ -69,8 +80,8 @@ std::vector<std::string> archived_metrics_lines(const std::string& metrics_jsonl
                         ": not a JSON object: the file is damaged");
     }
     last_kept = carries_evaluation(row);
-    if (last_kept) kept.push_back(line);
-    last = line;
+    last = reported_part(row).dump();
+    if (last_kept) kept.push_back(last);
   }
   if (!last.empty() && !last_kept) kept.push_back(last);
   return kept;

@@ -4,8 +4,10 @@
 //
 // An archived run is DEST/<the run's path under DIR>/ holding
 //   resolved_config.json, done.json   copied byte for byte
-//   metrics.jsonl                     the run's rows that carry an eval/* figure (its evaluations,
-//                                     the curves' points) and its last row (env steps, wall time)
+//   metrics.jsonl                     the run's evaluation rows (eval/reward, eval/violation or
+//                                     eval/safe_rate: the final figures and the curves' points) and
+//                                     its last row (env steps, wall time), each with only iteration,
+//                                     env_steps, wall_time and its eval/* keys
 // and no checkpoint: it cannot be resumed or evaluated again, only reported. `smarl report DEST`
 // reads it as it reads the run.
 #pragma once
@@ -26,7 +28,7 @@ struct ArchiveOutcome {
 // that run is overwritten). Files are written atomically, resolved_config.json last.
 ArchiveOutcome archive_runs(const std::string& dir, const std::string& dest);
 
-// The rows of a metrics.jsonl that the archive keeps (see above), as lines. Throws core::Error
+// The rows of a metrics.jsonl that the archive keeps (see above), reduced, as JSON lines. Throws core::Error
 // "<file>:LINE: ..." on a line that is not a JSON object.
 std::vector<std::string> archived_metrics_lines(const std::string& metrics_jsonl);
 

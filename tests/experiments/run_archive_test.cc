@@ -83,21 +83,25 @@ TEST_F(RunArchiveTest, KeepsTheConfigDoneAndTheEvaluationRowsOfFinishedRunsOnly)
   for (const auto& entry : fs::directory_iterator(kept)) files.push_back(entry.path().filename().string());
   std::sort(files.begin(), files.end());
   EXPECT_THAT(files, ElementsAre("done.json", "metrics.jsonl", "resolved_config.json"));
-  // Rows 0 and 4 of the five (the ones with eval/* figures), unchanged.
+  // Rows 0 and 4 of the five (the evaluations), without the training statistics.
   std::istringstream source(core::read_file((run / "metrics.jsonl").string()));
-  std::vector<std::string> lines;
-  for (std::string line; std::getline(source, line);) lines.push_back(line);
-  ASSERT_EQ(lines.size(), 5u);
-  EXPECT_EQ(core::read_file((kept / "metrics.jsonl").string()), lines[0] + "\n" + lines[4] + "\n");
+  std::vector<Json> rows;
+  for (std::string line; std::getline(source, line);) rows.push_back(Json::parse(line));
+  ASSERT_EQ(rows.size(), 5u);
+  for (int r : {0, 4}) rows[r].erase("policy/loss");
+  EXPECT_EQ(core::read_file((kept / "metrics.jsonl").string()), rows[0].dump() + "\n" + rows[4].dump() + "\n");
+  EXPECT_EQ(rows[4]["eval/reward"], -5.0);
 }
 
 TEST_F(RunArchiveTest, TheLastRowIsKeptWhenItHasNoEvaluation) {
   const fs::path file = root_ / "metrics.jsonl";
+  // Row 1 has an eval/ key that is a training statistic (DGPPO's eval/safe_data), not an evaluation.
   core::write_file_atomic(file.string(),
-                          "{\"iteration\": 0, \"eval/reward\": -2}\n{\"iteration\": 1}\n\n{\"iteration\": 2, "
-                          "\"env_steps\": 20}\n");
+                          "{\"iteration\": 0, \"eval/reward\": -2, \"policy/loss\": 1}\n"
+                          "{\"iteration\": 1, \"eval/safe_data\": 0.5}\n\n"
+                          "{\"iteration\": 2, \"env_steps\": 20, \"Vl/loss\": 3}\n");
   EXPECT_THAT(archived_metrics_lines(file.string()),
-              ElementsAre("{\"iteration\": 0, \"eval/reward\": -2}", "{\"iteration\": 2, \"env_steps\": 20}"));
+              ElementsAre("{\"eval/reward\":-2,\"iteration\":0}", "{\"env_steps\":20,\"iteration\":2}"));
   core::write_file_atomic(file.string(), "{\"iteration\": 0}\n[1, 2]\n");
   try {
     archived_metrics_lines(file.string());
