@@ -123,7 +123,8 @@ std::vector<std::string> list_experiments() {
   for (const auto& entry : fs::recursive_directory_iterator(root)) {
     if (!entry.is_regular_file() || entry.path().extension() != ".json") continue;
     const fs::path relative = fs::relative(entry.path(), root);
-    if (*relative.begin() == "base") continue;
+    // base/ holds the files others extend; results/ the committed reports and archived runs.
+    if (*relative.begin() == "base" || *relative.begin() == "results") continue;
     names.push_back(relative.parent_path().empty()
                         ? relative.stem().string()
                         : (relative.parent_path() / relative.stem()).string());

@@ -164,6 +164,8 @@ TEST(ExperimentFiles, ShippedExperimentsValidateAndEveryEnvHasAComparison) {
   const Registries registries = make_builtin_registries();
   const auto names = list_experiments();
   for (const auto& name : names) {
+    // experiments/results holds reports and archived runs (their done.json, resolved_config.json).
+    EXPECT_NE(name.rfind("results/", 0), 0u) << name;
     EXPECT_NO_THROW(load_experiment(find_experiment_file(name), {}, registries)) << name;
     // Every run of every file also builds (batch layout, RNN chunks), as `smarl check` checks.
     EXPECT_NO_THROW(plan_sweep(find_experiment_file(name), SweepOptions{}, registries)) << name;
