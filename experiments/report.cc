@@ -17,6 +17,7 @@
 #include "core/errors.h"
 #include "core/metrics.h"
 #include "experiments/child_process.h"
+#include "experiments/experiment_spec.h"
 #include "experiments/report_verdict.h"
 #include "experiments/run_folder.h"
 
@@ -55,10 +56,17 @@ double number_or_nan(const core::MetricsRow& row, const char* key) {
   return row.has(key) ? row.get(key) : kNaN;
 }
 
-std::optional<RunSummary> summarize_run(const fs::path& dir) {
+std::optional<RunSummary> summarize_run(const fs::path& dir, const Registries* registries) {
   RunSummary run;
   run.run_dir = dir.string();
   run.config = read_resolved_config(run.run_dir);
+  if (registries) {
+    try {
+      run.config = parse_experiment(run.config, *registries).resolved();
+    } catch (const core::Error&) {
+      // A key this build no longer has (or an id it does not register): grouped as written.
+    }
+  }
   run.seed = run.config.value("train", Json::object()).value("seed", int64_t{0});
   run.finished = run_finished(run.run_dir);
   const auto rows = core::read_jsonl_metrics((dir / "metrics.jsonl").string());
@@ -207,7 +215,8 @@ SeedStat seed_stat(const std::vector<double>& values) {
   return stat;
 }
 
-Report build_report(const std::string& dir, const std::vector<std::string>& also) {
+Report build_report(const std::string& dir, const std::vector<std::string>& also,
+                    const Registries* registries) {
   // Each folder's runs sorted, `dir`'s first: of two copies of one run the first found is kept.
   std::vector<fs::path> run_dirs;
   std::vector<std::string> roots{dir};
@@ -231,7 +240,7 @@ Report build_report(const std::string& dir, const std::vector<std::string>& also
   Report report;
   std::vector<std::pair<Json, ConfigGroup>> groups;
   for (const auto& run_dir : run_dirs) {
-    auto run = summarize_run(run_dir);
+    auto run = summarize_run(run_dir, registries);
     if (!run) {
       report.skipped.push_back(run_dir.string());
       continue;

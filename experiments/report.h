@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "core/config.h"
+#include "experiments/registries.h"
 #include "experiments/report_origin.h"
 
 namespace smarl::experiments {
@@ -63,7 +64,13 @@ struct Report {
 // when there is none. Run folders are named relative to `dir` in the report. A folder under two of
 // them counts once, and so does a seed of a configuration (see Report::duplicates); two finished
 // runs of one seed with different results throw core::Error naming both.
-Report build_report(const std::string& dir, const std::vector<std::string>& also = {});
+//
+// With `registries`, each run's resolved config is first resolved again by this build
+// (parse_experiment), so that a run written before a key with a default existed (an archived run
+// of an earlier session) groups with today's runs of the same configuration; a config this build
+// cannot parse is grouped as written.
+Report build_report(const std::string& dir, const std::vector<std::string>& also = {},
+                    const Registries* registries = nullptr);
 
 // Writes <dir>/report.md (its origin, the table, the verdict on the paper's claims of report_verdict.h, and the
 // runs of each row), <dir>/report.csv (columns config, algo,

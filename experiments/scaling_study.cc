@@ -92,7 +92,7 @@ ScalingStudy run_scaling_study(const std::string& dir, const ScalingOptions& opt
                                const Registries& registries,
                                const std::function<void(const std::string&)>& progress) {
   if (options.agents.empty()) throw core::ConfigError("--agents", "give at least one agent count");
-  const Report report = build_report(dir);
+  const Report report = build_report(dir, {}, &registries);
   ScalingStudy study;
   int total = 0, done = 0;
   for (const auto& group : report.groups) {

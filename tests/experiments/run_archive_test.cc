@@ -11,6 +11,8 @@
 
 #include "core/atomic_file.h"
 #include "core/config.h"
+#include "experiments/experiment_spec.h"
+#include "experiments/registries.h"
 #include "experiments/report.h"
 #include "tests/experiments/smarl_process.h"
 #include "tests/testing/test_dir.h"
@@ -192,6 +194,30 @@ TEST_F(RunArchiveTest, TwoFinishedRunsOfOneSeedWithDifferentResultsAreAnError) {
   const Report report = build_report(runs_.string(), {dest_.string()});
   EXPECT_DOUBLE_EQ(report.groups[0].reward.mean, -6.0);
   EXPECT_EQ(report.groups[0].unfinished, 0);
+}
+
+// A run of an earlier build whose resolved config lacks a key that now has a default (here DGPPO's
+// cbf_eps at its default) is the same configuration: with the registries the report resolves each
+// config again and groups both seeds; as written they are two rows.
+TEST_F(RunArchiveTest, ARunFromBeforeADefaultedKeyGroupsWithTodaysRuns) {
+  const Registries registries = make_builtin_registries();
+  for (const std::string name : {"dgppo/seed0_a", "dgppo/seed1_a"}) {
+    const int seed = name == "dgppo/seed0_a" ? 0 : 1;
+    Json resolved = parse_experiment(config("dgppo", seed), registries).resolved();
+    if (seed == 1) {
+      ASSERT_TRUE(resolved["algo"].contains("cbf_eps"));
+      resolved["algo"].erase("cbf_eps");
+    }
+    core::write_file_atomic((runs_ / name / "resolved_config.json").string(), resolved.dump(2));
+  }
+  fs::remove_all(runs_ / "informarl");
+  EXPECT_EQ(build_report(runs_.string()).groups.size(), 2u);
+  const Report report = build_report(runs_.string(), {}, &registries);
+  ASSERT_EQ(report.groups.size(), 1u);
+  EXPECT_EQ(report.groups[0].runs.size(), 2u);
+  EXPECT_DOUBLE_EQ(report.groups[0].reward.mean, -6.0);
+  EXPECT_EQ(report.groups[0].runs[1].config["algo"]["cbf_eps"],
+            report.groups[0].runs[0].config["algo"]["cbf_eps"]);  // filled in with the default
 }
 
 // The command line: what it prints, and exit 2 with the named run when a run changed.

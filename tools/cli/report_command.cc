@@ -31,8 +31,8 @@ Command add_report_command(CLI::App& root) {
       ->allow_extra_args(false);  // one folder per --include: DIR after it stays DIR
   app->add_option("--python", options->python,
                   "Python with matplotlib for the plots (default: /usr/bin/python3, else python3)");
-  return {app, [options](Registries&) {
-            const auto report = experiments::build_report(options->dir, options->include);
+  return {app, [options](Registries& registries) {
+            const auto report = experiments::build_report(options->dir, options->include, &registries);
             std::string command = "smarl report " + options->dir;
             for (const auto& other : options->include) command += " --include " + other;
             experiments::write_report_files(report, options->dir,
