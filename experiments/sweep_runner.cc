@@ -145,7 +145,15 @@ std::string mapped_run_dir(const SweepPlan& plan, const Json& state, const Sweep
   const std::string run_dir =
       (fs::path(plan.sweep_dir) / it->get<std::string>()).lexically_normal().string();
   if (!fs::is_regular_file(fs::path(run_dir) / "resolved_config.json")) return "";
-  if (training_configuration(read_resolved_config(run_dir)) != training_configuration(run.resolved)) {
+  Json started = read_resolved_config(run_dir);
+  if (plan.registries) {
+    try {
+      started = parse_experiment(started, *plan.registries).resolved();
+    } catch (const core::Error&) {
+      // A key this build no longer has: compared as written (and so a different configuration).
+    }
+  }
+  if (training_configuration(started) != training_configuration(run.resolved)) {
     throw core::Error("sweep run #" + std::to_string(run.index) + " (" + run.label +
                       "): " + run_dir +
                       " was started with a different configuration (did the experiment file or "
@@ -162,6 +170,7 @@ SweepPlan plan_sweep(const std::string& file, const SweepOptions& options,
   if (options.jobs < 1)
     throw core::ConfigError("--jobs", std::to_string(options.jobs) + " must be at least 1");
   SweepPlan plan;
+  plan.registries = &registries;
   try {
     Json doc = core::read_json_with_extends(file);
     for (const auto& assignment : options.overrides) core::apply_override(doc, assignment);

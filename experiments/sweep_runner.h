@@ -66,6 +66,10 @@ struct SweepPlan {
   int jobs = 1;             // min(SweepOptions::jobs, number of runs)
   int threads_per_run = 1;  // max(1, cores / jobs)
   std::vector<SweepRun> runs;
+  // The registries plan_sweep parsed with (they must outlive the plan): a finished run's
+  // resolved_config.json is resolved again with them before it is compared, so that a run written
+  // before a key with a default existed still counts as the same configuration.
+  const Registries* registries = nullptr;
 };
 
 // Reads the experiment file (extends, --set), validates every expansion, builds each one's

@@ -250,6 +250,18 @@ TEST_F(SweepTest, InterruptedSweepResumesWithoutRerunningFinishedRuns) {
   EXPECT_EQ(out.exit_code, 0) << out.output;
   EXPECT_THAT(out.output, HasSubstr("3 runs (3 finished, 0 to run)"));
 
+  // A run written by an earlier smarl, before a key with a default existed (here DGPPO's cbf_eps,
+  // at its default), is still the same configuration: it stays finished.
+  core::write_file_atomic(runs[0] + "/resolved_config.json", [&] {
+    auto doc = read_resolved_config(runs[0]);
+    EXPECT_TRUE(doc["algo"].contains("cbf_eps"));
+    doc["algo"].erase("cbf_eps");
+    return doc.dump(2);
+  }());
+  out = testing::run_smarl("sweep " + file);
+  EXPECT_EQ(out.exit_code, 0) << out.output;
+  EXPECT_THAT(out.output, HasSubstr("3 runs (3 finished, 0 to run)"));
+
   // A changed configuration does not silently resume the old runs.
   out = testing::run_smarl("sweep " + file + " --set train.eval_episodes=3");
   EXPECT_EQ(out.exit_code, 2);
