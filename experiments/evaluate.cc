@@ -30,7 +30,7 @@ EvalResult evaluate_policy(algos::Algorithm& algorithm, envs::VecEnv& env,
   };
   const auto policy = algorithm.eval_policy(
       options.stochastic, core::make_torch_generator(core::derive_seed(options.seed, "eval_actions")));
-  const auto rollout =
+  auto rollout =
       algos::collect_rollout(env, eval_seeds(options.seed, episodes),
                              algorithm.initial_state(episodes, env.spec().num_agents), policy, collect);
   const auto rewards = rollout.rewards.transpose(0, 1);  // [E,T]
@@ -50,6 +50,7 @@ EvalResult evaluate_policy(algos::Algorithm& algorithm, envs::VecEnv& env,
     result.episode_goal_rates.push_back(goal_rates[e].item<double>());
   }
   if (options.idle_baseline) {
+    rollout = algos::Rollout{};  // its graphs (T·E·N·K rows) are not needed by the idle pass
     const auto idle = [&](const core::GraphBatch&, const torch::Tensor& state) {
       return algos::PolicyStep{torch::zeros({episodes, env.spec().num_agents, env.spec().action_dim}),
                                torch::Tensor(), state};

@@ -42,7 +42,8 @@ struct EvalResult {
 std::vector<uint64_t> eval_seeds(uint64_t root, int episodes);
 
 // One episode per env of `env` (its num_envs() is the number of episodes). metrics.goal_rate is
-// the mean of episode_goal_rates: env.goal_rate() read on the final state x_T.
+// the mean of episode_goal_rates: env.goal_rate() read on the final state x_T. The env is left in
+// the final state of the policy's episodes, or with idle_baseline of the idle episodes.
 EvalResult evaluate_policy(algos::Algorithm& algorithm, envs::VecEnv& env,
                            const EvalOptions& options);
 

@@ -115,8 +115,8 @@ EvalRunResult evaluate_run(const std::string& run_dir, const EvalRunOptions& opt
 
   core::MetricsRow row;
   result.eval.metrics.add_to(row, "");
-  if (std::isfinite(result.eval.normalized_cost)) row.set("normalized_cost", result.eval.normalized_cost);
-  const Json doc = {{"run", run_dir},
+
+  Json doc = {{"run", run_dir},
                     {"checkpoint", result.checkpoint},
                     {"env", result.env_config},
                     {"episodes", options.episodes},
@@ -128,6 +128,10 @@ EvalRunResult evaluate_run(const std::string& run_dir, const EvalRunOptions& opt
                     {"episode_safe_rates", result.eval.episode_safe_rates},
                     {"episode_goal_rates", result.eval.episode_goal_rates},
                     {"episode_idle_rewards", result.eval.episode_idle_rewards}};
+  // Always present (null where the idle episodes cost nothing), so a reader can tell an
+  // evaluation from before the figure existed.
+  doc["metrics"]["normalized_cost"] =
+      std::isfinite(result.eval.normalized_cost) ? Json(result.eval.normalized_cost) : Json(nullptr);
   result.json_path = eval_json_path(run_dir, result.checkpoint, result.num_agents, options);
   core::write_file_atomic(result.json_path, doc.dump(2) + "\n");
   for (size_t v = 0; v < result.eval.videos.size(); ++v) {

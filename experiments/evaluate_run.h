@@ -34,7 +34,7 @@ struct EvalRunResult {
   core::Json env_config;     // the env the policy was evaluated in
   int num_agents = 0;
   EvalResult eval;
-  std::string json_path;     // RUN/eval/ckpt<K>_n<N>_ep<E>[_obs<M>][_density][_set<h>][_stochastic].json
+  std::string json_path;     // RUN/eval/<eval_json_path's name>
   std::vector<std::string> video_paths;
 };
 

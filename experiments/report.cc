@@ -179,8 +179,8 @@ bool same_result(const RunSummary& a, const RunSummary& b) {
 }
 
 // Adds `run` to its group, counting each seed once: of two runs of one seed the finished one (a rerun
-// still going is left out), else the further one, and of two copies the one found first. Two
-// finished runs of one seed with different results are an error: the report cannot tell which counts.
+// still going is left out), else the further one, else the one found first (of two copies, or of two
+// finished runs with different results, e.g. on another device: then marked different_result).
 void add_seed_run(ConfigGroup& group, RunSummary run, std::vector<Report::Duplicate>& duplicates) {
   auto same_seed = std::find_if(group.runs.begin(), group.runs.end(),
                                 [&](const RunSummary& r) { return r.seed == run.seed; });
@@ -188,15 +188,11 @@ void add_seed_run(ConfigGroup& group, RunSummary run, std::vector<Report::Duplic
     group.runs.push_back(std::move(run));
     return;
   }
-  if (same_seed->finished && run.finished && !same_result(*same_seed, run)) {
-    throw core::Error("two finished runs of one configuration with seed " + std::to_string(run.seed) +
-                      " end with different results: " + same_seed->run_dir + " and " + run.run_dir +
-                      " (a report counts each seed once; move one of them away)");
-  }
+  const bool different = same_seed->finished && run.finished && !same_result(*same_seed, run);
   const bool replace = (run.finished && !same_seed->finished) ||
                        (!run.finished && !same_seed->finished && run.eval_iteration > same_seed->eval_iteration);
   duplicates.push_back({replace ? same_seed->run_dir : run.run_dir, replace ? run.run_dir : same_seed->run_dir,
-                        run.seed});
+                        run.seed, different});
   if (replace) *same_seed = std::move(run);
 }
 
@@ -350,7 +346,8 @@ void write_report_files(const Report& report, const std::string& dir, const Repo
     md << "\nLeft out (another run of the configuration and seed counts, e.g. its archived copy):\n\n";
     for (const auto& d : report.duplicates) {
       md << "- `" << report_path(d.left_out, dir) << "` (seed " << d.seed << "; `"
-         << report_path(d.counted, dir) << "` counts)\n";
+         << report_path(d.counted, dir) << "` counts"
+         << (d.different_result ? "; **its final figures differ**" : "") << ")\n";
     }
   }
   core::write_file_atomic(dir + "/report.md", md.str());

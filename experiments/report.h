@@ -55,6 +55,7 @@ struct Report {
   struct Duplicate {
     std::string left_out, counted;  // run folders
     int64_t seed = 0;
+    bool different_result = false;  // both finished, with different final figures
   };
   std::vector<Duplicate> duplicates;
 };
@@ -62,8 +63,8 @@ struct Report {
 // Finds and groups the runs under `dir` and under each of `also` (other sweeps' folders, e.g. the
 // 1x-budget comparison beside a 2x-budget sweep, or an archive of smarl archive); throws core::Error
 // when there is none. Run folders are named relative to `dir` in the report. A folder under two of
-// them counts once, and so does a seed of a configuration (see Report::duplicates); two finished
-// runs of one seed with different results throw core::Error naming both.
+// them counts once, and so does a seed of a configuration (see Report::duplicates; of two finished
+// runs of one seed with different results the first found counts, and the other is marked).
 //
 // With `registries`, each run's resolved config is first resolved again by this build
 // (parse_experiment), so that a run written before a key with a default existed (an archived run

@@ -22,13 +22,15 @@ bool carries_evaluation(const core::Json& row) {
   return row.contains("eval/reward") || row.contains("eval/violation") || row.contains("eval/safe_rate");
 }
 
-// What the report and its plots read of a row: where it is (iteration, env steps, wall time) and
-// its eval/* figures; the training statistics are dropped.
+// What the report and its plots read of a row: where it is (iteration, env steps, the env steps
+// trained on before its evaluation, which the curves' x axis is, wall time) and its eval/* figures;
+// the training statistics are dropped.
 core::Json reported_part(const core::Json& row) {
   core::Json kept = core::Json::object();
   for (const auto& item : row.items()) {
     const std::string& key = item.key();
-    if (key == "iteration" || key == "env_steps" || key == "wall_time" || key.rfind("eval/", 0) == 0) {
+    if (key == "iteration" || key == "env_steps" || key == "trained_env_steps" || key == "wall_time" ||
+        key.rfind("eval/", 0) == 0) {
       kept[key] = item.value();
     }
   }

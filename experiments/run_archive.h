@@ -7,7 +7,7 @@
 //   metrics.jsonl                     the run's evaluation rows (eval/reward, eval/violation or
 //                                     eval/safe_rate: the final figures and the curves' points) and
 //                                     its last row (env steps, wall time), each with only iteration,
-//                                     env_steps, wall_time and its eval/* keys
+//                                     env_steps, trained_env_steps, wall_time and its eval/* keys
 // and no checkpoint: it cannot be resumed or evaluated again, only reported. `smarl report DEST`
 // reads it as it reads the run.
 #pragma once

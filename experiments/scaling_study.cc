@@ -1,5 +1,6 @@
 #include "experiments/scaling_study.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <optional>
@@ -9,6 +10,7 @@
 #include "core/errors.h"
 #include "experiments/evaluate_run.h"
 #include "experiments/run_folder.h"
+#include "experiments/trainer.h"
 
 namespace smarl::experiments {
 
@@ -51,12 +53,18 @@ CountFigures figures_of(const Json& doc) {
   return f;
 }
 
-// The saved evaluation when it is there, whole and has a normalised cost (older ones do not).
-std::optional<CountFigures> saved_figures(const std::string& file) {
+// The saved evaluation when it is there, whole, of this checkpoint, episode count and env, and has
+// the normalised cost (older ones do not).
+std::optional<CountFigures> saved_figures(const std::string& file, int64_t checkpoint, int episodes,
+                                          const Json& env) {
   if (!fs::is_regular_file(file)) return std::nullopt;
   try {
     const Json doc = Json::parse(core::read_file(file));
     if (!doc.contains("metrics") || !doc["metrics"].contains("normalized_cost")) return std::nullopt;
+    if (doc.value("checkpoint", int64_t{-1}) != checkpoint || doc.value("episodes", -1) != episodes ||
+        doc.value("env", Json()) != env || doc.value("stochastic", true)) {
+      return std::nullopt;
+    }
     return figures_of(doc);
   } catch (const std::exception&) {
     return std::nullopt;  // torn or foreign: evaluated again (and rewritten atomically)
@@ -92,16 +100,21 @@ ScalingStudy run_scaling_study(const std::string& dir, const ScalingOptions& opt
                                const Registries& registries,
                                const std::function<void(const std::string&)>& progress) {
   if (options.agents.empty()) throw core::ConfigError("--agents", "give at least one agent count");
+  std::vector<int> counts = options.agents;  // increasing, each once
+  std::sort(counts.begin(), counts.end());
+  counts.erase(std::unique(counts.begin(), counts.end()), counts.end());
   const Report report = build_report(dir, {}, &registries);
   ScalingStudy study;
   int total = 0, done = 0;
   for (const auto& group : report.groups) {
-    for (const auto& run : group.runs) total += run.finished ? static_cast<int>(options.agents.size()) : 0;
+    for (const auto& run : group.runs) {
+      if (run.finished && latest_checkpoint(run.run_dir)) total += static_cast<int>(counts.size());
+    }
   }
   for (const auto& group : report.groups) {
     ScalingRow row;
     row.label = group.label;
-    std::vector<std::vector<CountFigures>> per_count(options.agents.size());
+    std::vector<std::vector<CountFigures>> per_count(counts.size());
     for (const auto& run : group.runs) {
       const auto checkpoint = latest_checkpoint(run.run_dir);
       if (!run.finished || !checkpoint) {
@@ -111,21 +124,23 @@ ScalingStudy run_scaling_study(const std::string& dir, const ScalingOptions& opt
       row.runs.push_back(run.run_dir);
       row.env_id = run.config.value("env", Json::object()).value("id", std::string("?"));
       row.trained_agents = run.config.value("env", Json::object()).value("num_agents", 0);
-      for (size_t c = 0; c < options.agents.size(); ++c) {
+      const Json trained_env = load_run_spec(run.run_dir, registries).env_config;
+      for (size_t c = 0; c < counts.size(); ++c) {
         EvalRunOptions eval;
         eval.checkpoint = *checkpoint;
         eval.episodes = options.episodes;
-        eval.agents = options.agents[c];
+        eval.agents = counts[c];
         eval.keep_density = options.keep_density;
         ++done;
-        const std::string file = eval_json_path(run.run_dir, *checkpoint, options.agents[c], eval);
-        if (auto saved = saved_figures(file)) {
+        const Json env = eval_env_config(trained_env, eval);
+        const std::string file = eval_json_path(run.run_dir, *checkpoint, env.value("num_agents", counts[c]), eval);
+        if (auto saved = saved_figures(file, *checkpoint, options.episodes, env)) {
           per_count[c].push_back(*saved);
           ++study.reused;
           continue;
         }
         progress("scaling " + std::to_string(done) + "/" + std::to_string(total) + ": " + group.label +
-                 " seed " + std::to_string(run.seed) + " at " + std::to_string(options.agents[c]) +
+                 " seed " + std::to_string(run.seed) + " at " + std::to_string(counts[c]) +
                  " agents (" + std::to_string(options.episodes) + " episodes)");
         const EvalRunResult result = evaluate_run(run.run_dir, eval, registries);
         per_count[c].push_back(figures_of(Json::parse(core::read_file(result.json_path))));
@@ -133,9 +148,9 @@ ScalingStudy run_scaling_study(const std::string& dir, const ScalingOptions& opt
       }
     }
     if (row.runs.empty()) continue;
-    for (size_t c = 0; c < options.agents.size(); ++c) {
+    for (size_t c = 0; c < counts.size(); ++c) {
       ScalingPoint point;
-      point.agents = options.agents[c];
+      point.agents = counts[c];
       point.seeds = static_cast<int>(per_count[c].size());
       point.area_size = per_count[c].front().area_size;
       point.num_obstacles = per_count[c].front().num_obstacles;

@@ -5,8 +5,9 @@
 // agent count, as mean ± sample std over seeds: DIR/scaling.md, scaling.csv, scaling.json and the
 // plot scaling.png (tools/scaling_plot.py).
 //
-// An evaluation already on disk (RUN/eval/<the name evaluate_run gives it>, with a normalised cost)
-// is read back instead of run again, so a study that was stopped resumes where it was.
+// An evaluation already on disk (RUN/eval/<the name evaluate_run gives it>) of the same checkpoint,
+// episode count and env config, with a normalised cost, is read back instead of run again, so a
+// study that was stopped resumes where it was.
 #pragma once
 
 #include <functional>
@@ -20,7 +21,7 @@
 namespace smarl::experiments {
 
 struct ScalingOptions {
-  std::vector<int> agents;   // the agent counts, e.g. 8, 16, ..., 512
+  std::vector<int> agents;   // the agent counts, e.g. 8, 16, ..., 512 (tabulated sorted, each once)
   int episodes = 32;         // per run and count
   bool keep_density = true;  // scale the arena and obstacles with N (EvalRunOptions::keep_density)
 };
@@ -37,7 +38,7 @@ struct ScalingRow {
   std::string env_id;
   int trained_agents = 0;
   std::vector<std::string> runs;      // run folders, by seed
-  std::vector<ScalingPoint> points;   // in the order of ScalingOptions::agents
+  std::vector<ScalingPoint> points;   // by increasing agent count
 };
 
 struct ScalingStudy {

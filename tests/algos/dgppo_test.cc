@@ -148,7 +148,7 @@ TEST(Dgppo, VhTargetsComeFromTheDeterministicRolloutOfThePreUpdatePolicy) {
   EXPECT_NEAR(row.get("Vh/loss_Vh"), expected, 1e-6 * std::max(1.0, expected));
   EXPECT_GT(std::abs(expected - training), 1e-2);  // the check tells the two rollouts apart
 
-  // The next update's deterministic rollout starts from the next two derived seeds.
+  // One reset for the deterministic rollout (its episodes), beside the training rollout's.
   EXPECT_EQ(env.resets(), 2);
 }
 

@@ -142,8 +142,10 @@ TEST(EvaluatePolicy, NormalizedCostIsTheTaskCostOverTheIdleEpisodes) {
   EXPECT_EQ(eval.episode_rewards, (std::vector<double>{3.0, -15.0}));
   EXPECT_EQ(eval.episode_idle_rewards, (std::vector<double>{-3.0, -21.0}));
   EXPECT_DOUBLE_EQ(eval.normalized_cost, 0.5);
-  EXPECT_EQ(eval.episode_rewards, plain.episode_rewards);  // the idle pass changes nothing else
-  EXPECT_EQ(eval.episode_goal_rates, plain.episode_goal_rates);
+  EXPECT_EQ(eval.episode_goal_rates, plain.episode_goal_rates);  // read before the idle pass
+  // The env is left where the idle episodes end: at the starts (0, 1) and (3, 4), goal rates 1/2
+  // and 0 (the policy's episodes end at goal rates 0 and 1/2).
+  EXPECT_TRUE(torch::equal(env.goal_rate(envs::GoalRadius::kReward), torch::tensor({0.5, 0.0}, torch::kFloat64)));
 }
 
 }  // namespace

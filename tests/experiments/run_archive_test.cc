@@ -53,7 +53,8 @@ class RunArchiveTest : public ::testing::Test {
     core::write_file_atomic((folder / "resolved_config.json").string(), config(algo, seed).dump(2) + "\n");
     std::ostringstream rows;
     for (int it = 0; it <= (done ? 4 : 3); ++it) {
-      Json row = {{"iteration", it}, {"env_steps", 100 * it}, {"wall_time", 1.5 * it}, {"policy/loss", 0.1 * it}};
+      Json row = {{"iteration", it}, {"env_steps", 100 * (it + 1)}, {"trained_env_steps", 100 * it},
+                  {"wall_time", 1.5 * it}, {"policy/loss", 0.1 * it}};
       if (it == 0 || it == 4) {
         row["eval/reward"] = it == 0 ? -9.0 : reward;
         row["eval/safe_rate"] = it == 0 ? 0.0 : safe;
@@ -176,18 +177,22 @@ TEST_F(RunArchiveTest, ARunBothArchivedAndLiveCountsOnce) {
   EXPECT_EQ(both.duplicates.size(), 3u);
 }
 
-TEST_F(RunArchiveTest, TwoFinishedRunsOfOneSeedWithDifferentResultsAreAnError) {
+TEST_F(RunArchiveTest, OfTwoDifferentResultsOfOneSeedTheFirstFoundCountsAndTheOtherIsMarked) {
   archive_runs(runs_.string(), dest_.string());
   fs::remove_all(runs_ / "dgppo" / "seed0_a");
   write_run("dgppo/seed0_b", "dgppo", 0, -5.5, 0.75, true);  // seed 0 again, another result
-  try {
-    build_report(runs_.string(), {dest_.string()});
-    FAIL() << "two different results of one seed were both counted";
-  } catch (const core::Error& e) {
-    EXPECT_THAT(e.what(), HasSubstr("seed 0"));
-    EXPECT_THAT(e.what(), HasSubstr("dgppo/seed0_a"));
-    EXPECT_THAT(e.what(), HasSubstr("dgppo/seed0_b"));
+  const Report differing = build_report(runs_.string(), {dest_.string()});
+  ASSERT_EQ(differing.groups[0].runs.size(), 2u);  // seeds 0 and 1, each once
+  EXPECT_DOUBLE_EQ(differing.groups[0].reward.mean, -6.25);  // the report folder's seed 0 (-5.5) and -7
+  int marked = 0;
+  for (const auto& d : differing.duplicates) {
+    if (!d.different_result) continue;
+    ++marked;
+    EXPECT_THAT(d.left_out, HasSubstr("archive/dgppo/seed0_a"));
+    EXPECT_THAT(d.counted, HasSubstr("runs/dgppo/seed0_b"));
+    EXPECT_EQ(d.seed, 0);
   }
+  EXPECT_EQ(marked, 1);
   // A finished run is kept over an unfinished one of the same seed (a rerun still going).
   fs::remove_all(runs_ / "dgppo" / "seed0_b");
   write_run("dgppo/seed0_c", "dgppo", 0, -1.0, 1.0, false);

@@ -35,8 +35,12 @@ void print_result(const std::string& env_id, const experiments::EvalRunResult& r
   std::printf("reward: %.4f, min/max reward: %.4f/%.4f\n", m.reward, m.reward_min, m.reward_max);
   std::printf("max_h: %.4f, min/max max_h: %.4f/%.4f\n", m.max_h, m.max_h_min, m.max_h_max);
   std::printf("violation: %.4f\n", m.violation);
-  std::printf("normalized cost: %.4f (task cost / the same episodes' with every action 0)\n",
-              r.eval.normalized_cost);
+  if (std::isfinite(r.eval.normalized_cost)) {
+    std::printf("normalized cost: %.4f (task cost / the same episodes' with every action 0)\n",
+                r.eval.normalized_cost);
+  } else {
+    std::printf("normalized cost: n/a (the episodes cost nothing with every action 0)\n");
+  }
   std::printf("safe rate: %.2f%% +- %.2f%%\n", 100 * m.safe_rate, 100 * m.safe_rate_std);
   if (m.goal_rate) std::printf("goal rate: %.2f%%\n", 100 * *m.goal_rate);
   if (m.goal_rate_agent_radius) {

@@ -43,8 +43,14 @@ Command add_report_command(CLI::App& root) {
               std::cout << "note: " << skipped << " has no evaluation yet; left out\n";
             }
             for (const auto& d : report.duplicates) {
-              std::cout << "note: " << d.left_out << ": seed " << d.seed << " again (" << d.counted
-                        << " counts); left out\n";
+              if (d.different_result) {
+                std::cerr << "smarl: warning: " << d.left_out << ": seed " << d.seed
+                          << " again with different final figures; " << d.counted
+                          << " counts, this one is left out\n";
+              } else {
+                std::cout << "note: " << d.left_out << ": seed " << d.seed << " again (" << d.counted
+                          << " counts); left out\n";
+              }
             }
             std::cout << "report: " << report.groups.size() << " configurations, " << runs
                       << " runs\n"
