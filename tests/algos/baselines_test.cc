@@ -177,5 +177,36 @@ TEST(Hcbfcrpo, BarrierIsTheHandCraftedCostWithTheFinalState) {
   EXPECT_EQ(h[0][2][0][1].item<double>(), -1.0);
 }
 
+// HCBF-CRPO's update wiring: its CBF term is the hand-crafted h of the rollout (its costs and the
+// final state's) in DGPPO's advantage. CountingEnv episodes started at x ≥ 10 keep h = x − 0.5 ≥ 1.5
+// for all 8 steps (|a| ≤ 1), so ḣ = (h_{t+1} − h_t)/dt + α·h_t ≥ −1/0.1 + 10·1.5 = 5 > 0 everywhere:
+// no step is safe (safe_data 0), the cost advantage is masked away and at ratio 1 PPO's surrogate is
+// w·mean over (t, b, i) of (ḣ + eps), computed here from the rollout's h alone.
+TEST(Hcbfcrpo, UpdateFeedsPpoTheCbfTermOfTheHandCraftedBarrier) {
+  testing::CountingEnv env(2, 2, 8);
+  DgppoConfig config;
+  config.common.batch_size = 16;  // 2 envs x T 8: one minibatch
+  config.common.rnn_step = 4;
+  config.common.use_rnn = false;
+  config.common.epoch_ppo = 1;
+  config.cbf_weight = 2.0;
+  Hcbfcrpo algo(config, AlgoContext{env.spec(), 10, 4, torch::kCPU, 2});
+  const Rollout rollout = algo.collect(env, {100, 120});  // x_0 = 10, 11 and 12, 13
+  const auto h = torch::cat({rollout.costs, rollout.final_costs.unsqueeze(0)}).to(torch::kFloat64);  // [T+1,B,N,1]
+  const double dt = env.spec().dt;
+  const auto h_dot = (h.narrow(0, 1, 8) - h.narrow(0, 0, 8)) / dt + config.alpha * h.narrow(0, 0, 8);
+  ASSERT_GT(h_dot.min().item<double>(), 0.0);
+  const double expected = config.cbf_weight * (h_dot + config.cbf_eps).mean().item<double>();
+  const auto row = algo.update(rollout, 0, env);
+  EXPECT_EQ(row.get("eval/safe_data"), 0.0);
+  const double surrogate = row.get("policy/loss") + config.common.coef_ent * row.get("policy/entropy");
+  EXPECT_NEAR(surrogate, expected, 1e-4 * expected);
+  // Without the final state (h_T = h_{T-1}) the last step's term would differ: the check tells.
+  auto h_no_final = h.clone();
+  h_no_final[8].copy_(h[7]);
+  const auto stale = (h_no_final.narrow(0, 1, 8) - h_no_final.narrow(0, 0, 8)) / dt + config.alpha * h_no_final.narrow(0, 0, 8);
+  EXPECT_GT(std::abs(config.cbf_weight * (stale + config.cbf_eps).mean().item<double>() - expected), 1e-2);
+}
+
 }  // namespace
 }  // namespace smarl::algos
