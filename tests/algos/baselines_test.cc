@@ -49,6 +49,47 @@ TEST(Informarl, LambdaReturnMatchesTheDecOcpGaeStageCostPart) {
 
 // λ = [[1, 3], [0, 2]]; Â_h(t=0) = [[0.4, -0.2], [1.0, 0.5]], Â_l(0) = 0.6:
 //   agent 0: −0.6 − (1·0.4 + 3·(−0.2))/2 = −0.6 + 0.1 = −0.5; agent 1: −0.6 − (0 + 1.0)/2 = −1.1.
+// InforMARL's update (the Penalty baseline) through the production path, with V_l ≡ c (its value
+// network's output layer: the last two parameters): Vl's targets are the λ-returns of the penalised
+// stage cost l_t = −r_t + β·Σ_i max(h_t(i), 0), Q(T−1) = l_{T−1} + γc and
+// Q(t) = l_t + γ((1−λ)c + λQ(t+1)), computed here from the rollout; the logged Vl loss is
+// ½·mean (c − Q)² and the logged target range is Q's. β = 0 gives other targets: the check tells.
+TEST(Informarl, UpdateFitsVlToTheLambdaReturnsOfThePenalisedStageCost) {
+  const double c = 0.25, beta = 0.5;
+  testing::CountingEnv env(2, 2, 8);
+  InformarlConfig config;
+  config.common.batch_size = 16;  // one minibatch
+  config.common.epoch_ppo = 1;
+  config.common.use_rnn = false;
+  config.cost_weight = beta;
+  Informarl algo(config, AlgoContext{env.spec(), 10, 4, torch::kCPU, 2});
+  testing::set_constraint_value_to(algo, c, 1);  // Vl's out layer
+  const Rollout rollout = algo.collect(env, {1, 2});  // x_0 = 0.1, 1.1 and 0.2, 1.2: h of both signs
+  const auto rewards = rollout.rewards.to(torch::kFloat64);             // [T,B]
+  const auto positive = torch::relu(rollout.costs.to(torch::kFloat64)).sum({2, 3});  // [T,B]
+  ASSERT_GT(positive.sum().item<double>(), 0.1);
+  const double gamma = config.common.gamma, lambda = config.common.gae_lambda;
+  auto targets = [&](double weight) {
+    const auto stage = -rewards + weight * positive;
+    auto q = torch::empty_like(stage);
+    for (int64_t b = 0; b < 2; ++b) {
+      double next = stage[7][b].item<double>() + gamma * c;
+      q[7][b] = next;
+      for (int64_t t = 6; t >= 0; --t) {
+        next = stage[t][b].item<double>() + gamma * ((1 - lambda) * c + lambda * next);
+        q[t][b] = next;
+      }
+    }
+    return q;
+  };
+  const auto q = targets(beta);
+  const auto row = algo.update(rollout, 0, env);
+  EXPECT_NEAR(row.get("Vl/loss"), 0.5 * (c - q).pow(2).mean().item<double>(), 1e-5);
+  EXPECT_NEAR(row.get("Vl/max_target"), q.max().item<double>(), 1e-5);
+  EXPECT_NEAR(row.get("Vl/min_target"), q.min().item<double>(), 1e-5);
+  EXPECT_GT((targets(0.0) - q).abs().max().item<double>(), 0.1);
+}
+
 TEST(InformarlLagr, AdvantageSubtractsMeanOfWeightedConstraintAdvantages) {
   const auto a_l = t64({0.6}, {1, 1});
   const auto a_h = t64({0.4, -0.2, 1.0, 0.5}, {1, 1, 2, 2});
