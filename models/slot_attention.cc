@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <type_traits>
 #include <vector>
 
 #include <ATen/Parallel.h>
@@ -24,10 +25,12 @@ struct Sizes {
   int64_t C() const { return F + E + 1; }
 };
 
-// <a, b> over n values with eight partial sums, so that the compiler keeps them in vector
-// registers (a single running sum is one long chain of dependent additions).
-template <typename T>
-inline T dot(const T* a, const T* b, int64_t n) {
+// <a, b> over n values (kN when it is a compile-time width, > 0) with eight partial sums, so
+// that the compiler keeps them in vector registers (a single running sum is one long chain of
+// dependent additions).
+template <int64_t kN = 0, typename T>
+inline T dot(const T* __restrict a, const T* __restrict b, int64_t n) {
+  if (kN > 0) n = kN;
   T partial[8] = {};
   int64_t i = 0;
   for (; i + 8 <= n; i += 8) {
@@ -39,44 +42,70 @@ inline T dot(const T* a, const T* b, int64_t n) {
          ((partial[2] + partial[6]) + (partial[3] + partial[7])) + rest;
 }
 
-template <typename T>
+// y += a x over n values. The rows never overlap; __restrict says so, which lets the compiler
+// vectorise (without it every store may alias the next load).
+template <int64_t kN = 0, typename T>
+inline void add_scaled(T a, const T* __restrict x, T* __restrict y, int64_t n) {
+  if (kN > 0) n = kN;
+  for (int64_t i = 0; i < n; ++i) y[i] += a * x[i];
+}
+
+// y += a x + b z over n values (the sum a x + b z first, as one expression).
+template <int64_t kN = 0, typename T>
+inline void add_scaled_pair(T a, const T* __restrict x, T b, const T* __restrict z, T* __restrict y,
+                            int64_t n) {
+  if (kN > 0) n = kN;
+  for (int64_t i = 0; i < n; ++i) y[i] += a * x[i] + b * z[i];
+}
+
+// The indices of r's real slots, in increasing order, written without a branch per slot; the loops
+// below then run over real slots only. With masks of unpredictable pattern (bench models' random
+// ones at density 0.7) a test per slot in every loop mispredicted on about one slot in three.
+// Returns their number.
+inline int64_t real_slots(const bool* mask, int64_t K, int64_t* slots) {
+  int64_t n = 0;
+  for (int64_t k = 0; k < K; ++k) {
+    slots[n] = k;
+    n += mask[k] ? 1 : 0;
+  }
+  return n;
+}
+
+template <typename T, int64_t kF, int64_t kE>
 void attend_rows(const T* q, const T* x, const T* e, const bool* mask, T* alpha, T* pooled,
                  const Sizes& s, int64_t begin, int64_t end) {
-  const int64_t H = s.H, K = s.K, F = s.F, E = s.E, C = s.C();
+  const int64_t H = s.H, K = s.K, F = kF > 0 ? kF : s.F, E = kE > 0 ? kE : s.E, C = F + E + 1;
+  std::vector<int64_t> slots(K);
+  std::vector<T> weight(K);
   for (int64_t r = begin; r < end; ++r) {
     const T* xr = x + r * K * F;
     const T* er = e + r * K * E;
-    const bool* mr = mask + r * K;
+    const int64_t n = real_slots(mask + r * K, K, slots.data());
+    std::fill(alpha + r * H * K, alpha + (r + 1) * H * K, T(0));
+    std::fill(pooled + r * H * C, pooled + (r + 1) * H * C, T(0));
+    if (n == 0) continue;
     for (int64_t h = 0; h < H; ++h) {
       const T* qh = q + (r * H + h) * F;
       T* ah = alpha + (r * H + h) * K;
       T* ph = pooled + (r * H + h) * C;
-      std::fill(ph, ph + C, T(0));
-      bool any = false;
       T top = -std::numeric_limits<T>::infinity();
-      for (int64_t k = 0; k < K; ++k) {
-        ah[k] = T(0);
-        if (!mr[k]) continue;
-        const T logit = dot(qh, xr + k * F, F);
-        ah[k] = logit;
-        top = any ? std::max(top, logit) : logit;
-        any = true;
+      for (int64_t j = 0; j < n; ++j) {
+        weight[j] = dot<kF>(qh, xr + slots[j] * F, F);
+        top = std::max(top, weight[j]);
       }
-      if (!any) continue;
       T sum = T(0);
-      for (int64_t k = 0; k < K; ++k) {
-        if (!mr[k]) continue;
-        ah[k] = std::exp(ah[k] - top);
-        sum += ah[k];
+      for (int64_t j = 0; j < n; ++j) {
+        weight[j] = std::exp(weight[j] - top);
+        sum += weight[j];
       }
-      for (int64_t k = 0; k < K; ++k) {
-        if (!mr[k]) continue;
-        const T a = ah[k] / sum;
+      for (int64_t j = 0; j < n; ++j) {
+        const int64_t k = slots[j];
+        const T a = weight[j] / sum;
         ah[k] = a;
         const T* xk = xr + k * F;
         const T* ek = er + k * E;
-        for (int64_t f = 0; f < F; ++f) ph[f] += a * xk[f];
-        for (int64_t j = 0; j < E; ++j) ph[F + j] += a * ek[j];
+        add_scaled<kF>(a, xk, ph, F);
+        add_scaled<kE>(a, ek, ph + F, E);
         ph[F + E] += a;
       }
     }
@@ -86,16 +115,17 @@ void attend_rows(const T* q, const T* x, const T* e, const bool* mask, T* alpha,
 // With g = ∂L/∂pooled: ∂L/∂α_k = <g, [x_k | e_k | 1]>; the softmax takes it to
 // ∂L/∂logit_k = α_k (∂L/∂α_k − Σ_j α_j ∂L/∂α_j); then ∂L/∂q_h = Σ_k ∂L/∂logit_k x_k,
 // ∂L/∂x_k = Σ_h (α_{h,k} g_h[0:F] + ∂L/∂logit_{h,k} q_h), ∂L/∂e_k = Σ_h α_{h,k} g_h[F:F+E].
-template <typename T>
+template <typename T, int64_t kF, int64_t kE>
 void attend_rows_backward(const T* grad, const T* q, const T* x, const T* e, const bool* mask,
                           const T* alpha, T* grad_q, T* grad_x, T* grad_e, const Sizes& s,
                           int64_t begin, int64_t end) {
-  const int64_t H = s.H, K = s.K, F = s.F, E = s.E, C = s.C();
+  const int64_t H = s.H, K = s.K, F = kF > 0 ? kF : s.F, E = kE > 0 ? kE : s.E, C = F + E + 1;
+  std::vector<int64_t> slots(K);
   std::vector<T> grad_logit(K);
   for (int64_t r = begin; r < end; ++r) {
     const T* xr = x + r * K * F;
     const T* er = e + r * K * E;
-    const bool* mr = mask + r * K;
+    const int64_t n = real_slots(mask + r * K, K, slots.data());
     T* gxr = grad_x + r * K * F;
     std::fill(gxr, gxr + K * F, T(0));
     T* ger = grad_e ? grad_e + r * K * E : nullptr;
@@ -107,32 +137,37 @@ void attend_rows_backward(const T* grad, const T* q, const T* x, const T* e, con
       T* gqh = grad_q + (r * H + h) * F;
       std::fill(gqh, gqh + F, T(0));
       T weighted = T(0);
-      for (int64_t k = 0; k < K; ++k) {
-        grad_logit[k] = T(0);
-        if (!mr[k]) continue;
-        const T* xk = xr + k * F;
-        const T* ek = er + k * E;
-        const T g_alpha = dot(gh, xk, F) + dot(gh + F, ek, E) + gh[F + E];
-        grad_logit[k] = g_alpha;
+      for (int64_t j = 0; j < n; ++j) {
+        const int64_t k = slots[j];
+        const T g_alpha = dot<kF>(gh, xr + k * F, F) + dot<kE>(gh + F, er + k * E, E) + gh[F + E];
+        grad_logit[j] = g_alpha;
         weighted += ah[k] * g_alpha;
       }
-      for (int64_t k = 0; k < K; ++k) {
-        if (!mr[k]) continue;
+      for (int64_t j = 0; j < n; ++j) {
+        const int64_t k = slots[j];
         const T a = ah[k];
-        const T gl = a * (grad_logit[k] - weighted);
+        const T gl = a * (grad_logit[j] - weighted);
         const T* xk = xr + k * F;
-        T* gxk = gxr + k * F;
-        for (int64_t f = 0; f < F; ++f) {
-          gqh[f] += gl * xk[f];
-          gxk[f] += a * gh[f] + gl * qh[f];
-        }
-        if (ger) {
-          T* gek = ger + k * E;
-          for (int64_t j = 0; j < E; ++j) gek[j] += a * gh[F + j];
-        }
+        add_scaled<kF>(gl, xk, gqh, F);
+        add_scaled_pair<kF>(a, gh, gl, qh, gxr + k * F, F);
+        if (ger) add_scaled<kE>(a, gh + F, ger + k * E, E);
       }
     }
   }
+}
+
+// Calls fn(kF, kE) with the row widths as compile-time constants (std::integral_constant) where
+// they are the common ones (F = 7, the Lidar and MPE node features, or 32, the GNN's message
+// width; E = 4), so that the loops over a row unroll; any other width passes 0, 0 and the kernel
+// reads the widths at run time.
+template <typename Fn>
+void with_row_widths(const Sizes& s, Fn&& fn) {
+  using std::integral_constant;
+  if (s.E == 4 && s.F == 7)
+    return fn(integral_constant<int64_t, 7>{}, integral_constant<int64_t, 4>{});
+  if (s.E == 4 && s.F == 32)
+    return fn(integral_constant<int64_t, 32>{}, integral_constant<int64_t, 4>{});
+  fn(integral_constant<int64_t, 0>{}, integral_constant<int64_t, 0>{});
 }
 
 Sizes sizes_of(const torch::Tensor& q, const torch::Tensor& x, const torch::Tensor& e) {
@@ -156,7 +191,10 @@ class SlotAttentionFunction : public torch::autograd::Function<SlotAttentionFunc
       const bool* mp = m.data_ptr<bool>();
       scalar_t *ap = alpha.data_ptr<scalar_t>(), *pp = pooled.data_ptr<scalar_t>();
       at::parallel_for(0, R, kGrain, [&](int64_t begin, int64_t end) {
-        attend_rows(qp, xp, ep, mp, ap, pp, s, begin, end);
+        with_row_widths(s, [&](auto kF, auto kE) {
+          attend_rows<scalar_t, decltype(kF)::value, decltype(kE)::value>(qp, xp, ep, mp, ap, pp, s,
+                                                                          begin, end);
+        });
       });
     });
     ctx->save_for_backward({q, x, e, m, alpha});
@@ -182,7 +220,10 @@ class SlotAttentionFunction : public torch::autograd::Function<SlotAttentionFunc
       scalar_t *gqp = grad_q.data_ptr<scalar_t>(), *gxp = grad_x.data_ptr<scalar_t>();
       scalar_t* gep = want_e ? grad_e.data_ptr<scalar_t>() : nullptr;
       at::parallel_for(0, R, kGrain, [&](int64_t begin, int64_t end) {
-        attend_rows_backward(gp, qp, xp, ep, mp, ap, gqp, gxp, gep, s, begin, end);
+        with_row_widths(s, [&](auto kF, auto kE) {
+          attend_rows_backward<scalar_t, decltype(kF)::value, decltype(kE)::value>(
+              gp, qp, xp, ep, mp, ap, gqp, gxp, gep, s, begin, end);
+        });
       });
     });
     return {grad_q, grad_x, grad_e, torch::Tensor()};

@@ -145,6 +145,7 @@ TEST_F(Cli, OutOfRangeFlagsExitTwoNamingTheFlag) {
       {"bench models --batch 0", "--batch"},
       {"bench models --density 1.5", "--density"},
       {"bench models --threads -1", "--threads"},
+      {"bench models --network critic", "--network"},
       {"bench matmul --sizes 0", "--sizes"},
       {"bench bullet --agents 0", "--agents"},
       {"eval some_run --checkpoint -3", "--checkpoint"},
@@ -154,6 +155,43 @@ TEST_F(Cli, OutOfRangeFlagsExitTwoNamingTheFlag) {
     EXPECT_EQ(out.exit_code, 2) << args << "\n" << out.output;
     EXPECT_THAT(out.output, HasSubstr(flag)) << args;
   }
+}
+
+// bench models --network: only the named network's two cases (forward, forward+backward).
+TEST_F(Cli, BenchModelsNetworkKeepsOnlyThatNetworksCases) {
+  const auto out = run_smarl("bench models --network Vl --batch 8 --threads 1 --min-time 0.01");
+  ASSERT_EQ(out.exit_code, 0) << out.output;
+  const auto rows = core::Json::parse(out.output.substr(out.output.find('{'))).at("results");
+  ASSERT_EQ(rows.size(), 2u);
+  const char* modes[2] = {"forward", "forward_backward"};
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_EQ(rows[i].at("network").get<std::string>(), "Vl");
+    EXPECT_EQ(rows[i].at("mode").get<std::string>(), modes[i]);
+    EXPECT_EQ(rows[i].at("batch").get<int>(), 8);
+  }
+  EXPECT_TRUE(core::Json::parse(out.output.substr(out.output.find('{'))).at("profiles").empty());
+}
+
+// bench models --profile: per network the op table of four forward+backward passes. Vl has two
+// GraphTransformer layers, so its slot attention's backward node runs 2 x 4 = 8 times.
+TEST_F(Cli, BenchModelsProfileCountsEachNetworksOps) {
+  const auto out =
+      run_smarl("bench models --network Vl --batch 8 --threads 1 --min-time 0.01 --profile 1000");
+  ASSERT_EQ(out.exit_code, 0) << out.output;
+  const auto profiles = core::Json::parse(out.output.substr(out.output.find('{'))).at("profiles");
+  ASSERT_EQ(profiles.size(), 1u);
+  EXPECT_EQ(profiles[0].at("network").get<std::string>(), "Vl");
+  EXPECT_EQ(profiles[0].at("passes").get<int>(), 4);
+  int64_t slot_attention_backward = -1;
+  double previous = 1e30;
+  for (const auto& op : profiles[0].at("op_profile").at("ops")) {
+    EXPECT_LE(op.at("self_s").get<double>(), previous);  // sorted by self time
+    previous = op.at("self_s").get<double>();
+    if (op.at("name").get<std::string>().find("SlotAttentionFunction") != std::string::npos) {
+      slot_attention_backward = op.at("calls").get<int64_t>();
+    }
+  }
+  EXPECT_EQ(slot_attention_backward, 8);
 }
 
 // bench bullet: the bare world with Bullet's default (GJK) and with the analytic sphere-box pairs.

@@ -43,32 +43,40 @@ TEST(SlotAttention, HandComputedReceiver) {
   EXPECT_NEAR(out.pooled[0][0][2].item<double>(), 1.0, 1e-15);                        // Σ α
 }
 
+// Every row width the kernel compiles separately (F = 7 and 32 with E = 4) and one it reads at
+// run time (F = 13, E = 3), in both floating types.
 TEST(SlotAttention, EqualsTheUnfusedFormWithItsGradients) {
-  for (const auto dtype : {torch::kFloat64, torch::kFloat32}) {
-    torch::manual_seed(11);
-    const Inputs in = random_inputs(37, 3, 14, 7, 4, dtype);
-    const double tolerance = dtype == torch::kFloat64 ? 1e-12 : 2e-5;
-    const auto weights = torch::randn({37, 3, 7 + 4 + 1}, torch::TensorOptions().dtype(dtype));
-    std::vector<torch::Tensor> grads[2];
-    torch::Tensor pooled[2], alpha[2];
-    for (int fused = 0; fused < 2; ++fused) {
-      auto q = in.q.clone().requires_grad_(true), x = in.x.clone().requires_grad_(true),
-           e = in.e.clone().requires_grad_(true);
-      const auto out =
-          fused ? slot_attention(q, x, e, in.mask) : slot_attention_unfused(q, x, e, in.mask);
-      (out.pooled * weights).sum().backward();
-      pooled[fused] = out.pooled.detach();
-      alpha[fused] = out.alpha;
-      grads[fused] = {q.grad(), x.grad(), e.grad()};
+  const std::pair<int64_t, int64_t> widths[] = {{7, 4}, {32, 4}, {13, 3}};
+  for (const auto& [F, E] : widths) {
+    for (const auto dtype : {torch::kFloat64, torch::kFloat32}) {
+      SCOPED_TRACE("F " + std::to_string(F) + ", E " + std::to_string(E));
+      torch::manual_seed(11);
+      const Inputs in = random_inputs(37, 3, 14, F, E, dtype);
+      const double tolerance = dtype == torch::kFloat64 ? 1e-12 : 2e-5;
+      const auto weights = torch::randn({37, 3, F + E + 1}, torch::TensorOptions().dtype(dtype));
+      std::vector<torch::Tensor> grads[2];
+      torch::Tensor pooled[2], alpha[2];
+      for (int fused = 0; fused < 2; ++fused) {
+        auto q = in.q.clone().requires_grad_(true), x = in.x.clone().requires_grad_(true),
+             e = in.e.clone().requires_grad_(true);
+        const auto out =
+            fused ? slot_attention(q, x, e, in.mask) : slot_attention_unfused(q, x, e, in.mask);
+        (out.pooled * weights).sum().backward();
+        pooled[fused] = out.pooled.detach();
+        alpha[fused] = out.alpha;
+        grads[fused] = {q.grad(), x.grad(), e.grad()};
+      }
+      EXPECT_LT(max_abs_diff(pooled[1], pooled[0]), tolerance);
+      EXPECT_LT(max_abs_diff(alpha[1], alpha[0]), tolerance);
+      for (int i = 0; i < 3; ++i) {
+        EXPECT_LT(max_abs_diff(grads[1][i], grads[0][i]), tolerance) << i;
+      }
+      // The receiver without a real slot: nothing pooled, nothing flows back.
+      EXPECT_EQ(pooled[1][1].abs().sum().item<double>(), 0.0);
+      EXPECT_EQ(grads[1][0][1].abs().sum().item<double>(), 0.0);
+      EXPECT_EQ(grads[1][1][1].abs().sum().item<double>(), 0.0);
+      EXPECT_FALSE(alpha[1].requires_grad());
     }
-    EXPECT_LT(max_abs_diff(pooled[1], pooled[0]), tolerance);
-    EXPECT_LT(max_abs_diff(alpha[1], alpha[0]), tolerance);
-    for (int i = 0; i < 3; ++i) EXPECT_LT(max_abs_diff(grads[1][i], grads[0][i]), tolerance) << i;
-    // The receiver without a real slot: nothing pooled, nothing flows back.
-    EXPECT_EQ(pooled[1][1].abs().sum().item<double>(), 0.0);
-    EXPECT_EQ(grads[1][0][1].abs().sum().item<double>(), 0.0);
-    EXPECT_EQ(grads[1][1][1].abs().sum().item<double>(), 0.0);
-    EXPECT_FALSE(alpha[1].requires_grad());
   }
 }
 

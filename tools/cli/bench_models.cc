@@ -2,12 +2,17 @@
 // random LidarSpread-shaped graphs (spec/algos.md §5: V 31, N 3, F 7, E 4; dense slots K = 3 agents
 // + 3 goals + 8 own LiDAR hits = 14), with the GFLOP/s this implies and the machine's measured
 // matrix-multiply GFLOP/s beside it. Forward+backward is counted as 3x the forward FLOPs.
+// --network keeps only the named networks; --profile N adds, per network and batch, the N costliest
+// ops of four profiled forward+backward passes (experiments/op_profile.h), so one network's
+// profile can be read without the others'.
+#include <algorithm>
 #include <iostream>
 #include <memory>
 
 #include <torch/torch.h>
 
 #include "core/blas_threads.h"
+#include "experiments/op_profile.h"
 #include "models/agent_value_net.h"
 #include "models/global_value_net.h"
 #include "models/policy.h"
@@ -23,7 +28,11 @@ struct ModelsOptions {
   int threads = 0;  // 0: LibTorch's default
   double min_time_s = 2.0;
   double density = 0.7;  // fraction of real slots
+  std::vector<std::string> networks;  // empty: all three
+  int profile_top = 0;                // > 0: each network's costliest ops of a forward+backward
 };
+
+constexpr int kProfiledPasses = 4;
 
 // B graphs with the LidarSpread slot layout: slots 0-2 the agents, 3-5 the goals, 6-13 agent i's
 // own hit nodes 6 + 8i .. 13 + 8i; node 30 is the pad node. Features are random normals.
@@ -67,6 +76,13 @@ Command add_bench_models(CLI::App& bench) {
       ->check(CLI::Range(0.0, 3600.0));
   app->add_option("--density", options->density, "Fraction of real neighbour slots")
       ->check(CLI::Range(0.0, 1.0));
+  app->add_option("--network", options->networks,
+                  "Only these networks (repeatable; default all), e.g. to profile one")
+      ->check(CLI::IsMember({"actor", "Vl", "Vh"}));
+  app->add_option("--profile", options->profile_top,
+                  "Add each network's N costliest ops by self time over 4 forward+backward "
+                  "passes at each batch (LibTorch's profiler; 0: none)")
+      ->check(CLI::Range(0, 1000));
   return {
       app, [options](Registries&) {
         if (options->threads > 0) torch::set_num_threads(options->threads);
@@ -78,6 +94,7 @@ Command add_bench_models(CLI::App& bench) {
         models::AgentValueNet vh(models::AgentValueConfig{}, dims, 2);
         const core::GraphShape shape{1, 31, 3, 14, 7, 4};
         nlohmann::json rows = nlohmann::json::array();
+        nlohmann::json profiles = nlohmann::json::array();
         for (int batch : options->batches) {
           const auto graph = lidar_spread_graphs(batch, options->density);
           const auto actor_state = actor->initial_state(batch, 3);
@@ -100,6 +117,24 @@ Command add_bench_models(CLI::App& bench) {
           for (const auto& net : networks) net.forward().backward();
           std::vector<bench::BenchCase> cases;
           for (const auto& net : networks) {
+            if (!options->networks.empty() &&
+                std::find(options->networks.begin(), options->networks.end(), net.name) ==
+                    options->networks.end()) {
+              continue;
+            }
+            if (options->profile_top > 0) {
+              experiments::OpProfile profile;
+              profile.start();
+              for (int pass = 0; pass < kProfiledPasses; ++pass) {
+                net.module->zero_grad();
+                net.forward().backward();
+              }
+              profile.stop();
+              profiles.push_back({{"network", net.name},
+                                  {"batch", batch},
+                                  {"passes", kProfiledPasses},
+                                  {"op_profile", profile.table(options->profile_top)}});
+            }
             for (const bool backward : {false, true}) {
               const std::string mode = backward ? "forward_backward" : "forward";
               cases.push_back({"models/" + net.name + "/" + mode + "/B=" + std::to_string(batch),
@@ -138,7 +173,8 @@ Command add_bench_models(CLI::App& bench) {
                                     {"graph", {{"V", 31}, {"N", 3}, {"K", 14}, {"F", 7}, {"E", 4}}},
                                     {"threads", torch::get_num_threads()},
                                     {"matmul_gflops", matmul},
-                                    {"results", rows}}
+                                    {"results", rows},
+                                    {"profiles", profiles}}
                          .dump(2)
                   << "\n";
         return 0;
