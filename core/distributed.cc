@@ -1,5 +1,7 @@
 #include "core/distributed.h"
 
+#include "core/timer.h"
+
 #include <torch/csrc/distributed/c10d/FileStore.hpp>
 #include <torch/csrc/distributed/c10d/ProcessGroupGloo.hpp>
 #include <torch/csrc/distributed/c10d/TCPStore.hpp>
@@ -7,6 +9,7 @@
 #include <cstdlib>
 
 #include "core/errors.h"
+#include "core/timer.h"
 
 namespace smarl::core {
 
@@ -156,8 +159,24 @@ void Communicator::wait(const c10::intrusive_ptr<::c10d::Work>& work, const char
   }
 }
 
+namespace {
+
+// Adds the seconds of its scope to a counter (also when a collective throws).
+class AddSeconds {
+ public:
+  explicit AddSeconds(double& total) : total_(total) {}
+  ~AddSeconds() { total_ += clock_.seconds(); }
+
+ private:
+  double& total_;
+  Stopwatch clock_;
+};
+
+}  // namespace
+
 void Communicator::average(const std::vector<torch::Tensor>& tensors) {
   if (world_size_ == 1 || tensors.empty()) return;
+  const AddSeconds timed(seconds_in_collectives_);
   torch::NoGradGuard no_grad;
   std::vector<torch::Tensor> flat;
   flat.reserve(tensors.size());
@@ -175,6 +194,7 @@ void Communicator::average(const std::vector<torch::Tensor>& tensors) {
 
 void Communicator::broadcast(const std::vector<torch::Tensor>& tensors, int root) {
   if (world_size_ == 1 || tensors.empty()) return;
+  const AddSeconds timed(seconds_in_collectives_);
   torch::NoGradGuard no_grad;
   for (const auto& t : tensors) {
     std::vector<torch::Tensor> one = {t.detach().contiguous()};
@@ -187,6 +207,7 @@ void Communicator::broadcast(const std::vector<torch::Tensor>& tensors, int root
 
 void Communicator::barrier() {
   if (world_size_ == 1) return;
+  const AddSeconds timed(seconds_in_collectives_);
   wait(group_->process_group->barrier(), "barrier");
 }
 

@@ -66,6 +66,11 @@ class Communicator {
   void broadcast(const std::vector<torch::Tensor>& tensors, int root = 0);
   void barrier();
 
+  // Wall seconds this rank has spent in average, broadcast and barrier since it joined: the
+  // copies, the transfers and the wait for the slowest rank (what data-parallel training pays on
+  // top of one process).
+  double seconds_in_collectives() const { return seconds_in_collectives_; }
+
  private:
   struct Group;
   Communicator(std::unique_ptr<Group> group, int rank, int world_size);
@@ -73,6 +78,7 @@ class Communicator {
   std::unique_ptr<Group> group_;
   int rank_ = 0;
   int world_size_ = 1;
+  double seconds_in_collectives_ = 0.0;
 };
 
 }  // namespace smarl::core

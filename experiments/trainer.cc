@@ -255,6 +255,7 @@ TrainResult train(const ExperimentSpec& spec, const Registries& registries,
       const bool profiled = !options.profile_ops_file.empty() && it > start;
       if (profiled) op_profile.start();
       const double flop_before = models::counted_flop();
+      const double collectives_before = ranks ? ranks->seconds_in_collectives() : 0.0;
       const core::Stopwatch collect_clock;
       const auto rollout = algorithm->collect(*train_env, seeds);
       const double collect_s = collect_clock.seconds();
@@ -273,6 +274,9 @@ TrainResult train(const ExperimentSpec& spec, const Registries& registries,
       const auto update = algorithm->update(rollout, it, *train_env);
       const double update_s = update_clock.seconds();
       row.set("time/collect", collect_s).set("time/update", update_s);
+      // This iteration's seconds in collectives (the gradient averages and broadcasts of the
+      // update, the rollout figures' mean), waiting for the other ranks included.
+      if (ranks) row.set("time/collectives", ranks->seconds_in_collectives() - collectives_before);
       if (profiled) op_profile.stop();
       // The networks' work this iteration (models/flop_counter.h) and its rate over the loop.
       const double gflop = (models::counted_flop() - flop_before) * 1e-9;

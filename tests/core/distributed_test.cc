@@ -1,7 +1,9 @@
 // Launch variables (torchrun, Slurm, Open MPI) and the Gloo all-reduce / broadcast of two ranks.
 #include "core/distributed.h"
 
+#include <chrono>
 #include <map>
+#include <thread>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -93,6 +95,24 @@ TEST(Communicator, AveragesAndBroadcastsInPlaceOnEveryRank) {
     ranks->broadcast({c}, 1);
     EXPECT_TRUE(torch::equal(c, torch::full({2}, 11.0f)));
     ranks->barrier();
+  });
+}
+
+// The seconds in collectives count the wait for a slower rank: rank 1 arrives 0.3 s late, so
+// rank 0's all-reduce takes at least that long; nothing is counted before the first collective.
+TEST(Communicator, CountsTheSecondsSpentWaitingInCollectives) {
+  testing::run_local_ranks("collective_seconds", 2, [](std::shared_ptr<Communicator> ranks) {
+    EXPECT_EQ(ranks->seconds_in_collectives(), 0.0);
+    if (ranks->rank() == 1) std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    auto a = torch::ones({4});
+    ranks->average({a});
+    if (ranks->rank() == 0) {
+      EXPECT_GE(ranks->seconds_in_collectives(), 0.3);
+    }
+    EXPECT_GT(ranks->seconds_in_collectives(), 0.0);
+    const double before = ranks->seconds_in_collectives();
+    ranks->barrier();
+    EXPECT_GT(ranks->seconds_in_collectives(), before);
   });
 }
 

@@ -450,6 +450,12 @@ TEST_F(DataParallel, BenchTrainReportsEachCasesLoopThroughputAndLeavesNoRunBehin
     }
     EXPECT_LE(parts, row.at("mean_update_s").get<double>());
     EXPECT_FALSE(phase.contains("time/eval"));
+    // Two ranks log the seconds in their collectives, within the iteration; one rank has none.
+    EXPECT_EQ(phase.contains("time/collectives"), i == 1);
+    if (i == 1) {
+      EXPECT_GT(phase.at("time/collectives").get<double>(), 0.0);
+      EXPECT_LT(phase.at("time/collectives").get<double>(), iteration_s);
+    }
     EXPECT_DOUBLE_EQ(
         row.at("env_steps_per_s_ratio").get<double>(),
         row.at("env_steps_per_s").get<double>() / rows[0].at("env_steps_per_s").get<double>());
