@@ -33,7 +33,8 @@ OptimizerStepInfo NetworkOptimizer::step() {
     // One all-reduce of [which parameters have a gradient, every gradient (zeros where none)]:
     // a parameter no rank has a gradient for stays without one (Adam skips it, as in one
     // process); the others get the mean over the ranks.
-    auto defined = torch::zeros({static_cast<int64_t>(parameters_.size())}, torch::kFloat64);
+    // Float32 like the gradients, so that the all-reduce runs in float32 (core/distributed.h).
+    auto defined = torch::zeros({static_cast<int64_t>(parameters_.size())}, torch::kFloat32);
     std::vector<torch::Tensor> buffers = {defined};
     for (size_t i = 0; i < parameters_.size(); ++i) {
       auto& p = parameters_[i];
@@ -46,7 +47,9 @@ OptimizerStepInfo NetworkOptimizer::step() {
     }
     config_.communicator->average(buffers);
     for (size_t i = 0; i < parameters_.size(); ++i) {
-      if (defined[static_cast<int64_t>(i)].item<double>() == 0.0) parameters_[i].mutable_grad() = torch::Tensor();
+      if (defined[static_cast<int64_t>(i)].item<float>() == 0.0f) {
+        parameters_[i].mutable_grad() = torch::Tensor();
+      }
     }
   }
   OptimizerStepInfo info;

@@ -58,9 +58,13 @@ class Communicator {
   int rank() const { return rank_; }
   int world_size() const { return world_size_; }
 
-  // In place: every tensor becomes its mean over the ranks (one flat all-reduce of float64 sums,
-  // so the result is the same on every rank and independent of the tensors' dtypes). A failed
-  // collective (a rank died, the timeout passed) is a core::Error naming this rank.
+  // In place: every tensor becomes its mean over the ranks, the same bits on every rank (up to 16
+  // ranks one flat all-gather, then every rank adds the buffers in rank order; beyond, one ring
+  // all-reduce, whose sums are each formed once and sent to all). The sums are float32 when every
+  // tensor is float32 (half the bytes of float64), float64 otherwise. With two ranks both give the
+  // same float32 means: a + b is rounded once either way and halving is exact (short of
+  // subnormals). A failed collective (a rank died, the timeout passed) is a core::Error naming
+  // this rank.
   void average(const std::vector<torch::Tensor>& tensors);
   // In place: every rank's tensors become rank `root`'s.
   void broadcast(const std::vector<torch::Tensor>& tensors, int root = 0);

@@ -98,17 +98,54 @@ TEST(Communicator, AveragesAndBroadcastsInPlaceOnEveryRank) {
   });
 }
 
+// Up to 16 ranks the mean is an all-gather and a sum in rank order, beyond it Gloo's ring
+// all-reduce: both give every rank the exact mean of values whose sums are exact (rank r holds
+// r and 2r in float32, 3r in float64: the means are 8, 16 and 24 at 17 ranks, 1, 2, 3 at 3).
+TEST(Communicator, AveragesExactlyWithFewAndManyRanks) {
+  for (const int world : {3, 17}) {
+    SCOPED_TRACE(world);
+    testing::run_local_ranks("average_" + std::to_string(world), world,
+                             [world](std::shared_ptr<Communicator> ranks) {
+                               const float r = static_cast<float>(ranks->rank());
+                               auto a = torch::tensor({r, 2 * r});
+                               auto b = torch::tensor({3.0 * r}, torch::kFloat64);
+                               ranks->average({a});
+                               ranks->average({a.clone(), b});
+                               const float mean = 0.5f * static_cast<float>(world - 1);
+                               EXPECT_TRUE(torch::equal(a, torch::tensor({mean, 2 * mean})));
+                               EXPECT_EQ(b.item<double>(), 3.0 * mean);
+                             });
+  }
+}
+
+// Float32 tensors are averaged in float32 sums: with two ranks the same bits as the mean of the
+// exact (float64) sum rounded to float32, for values of every magnitude.
+TEST(Communicator, Float32AverageOfTwoRanksIsTheCorrectlyRoundedMean) {
+  torch::manual_seed(3);
+  const auto magnitudes = torch::pow(10.0, torch::linspace(-30, 30, 4096)).to(torch::kFloat32);
+  const torch::Tensor values[2] = {torch::randn({4096}) * magnitudes,
+                                   torch::randn({4096}) * magnitudes};
+  const auto expected =
+      ((values[0].to(torch::kFloat64) + values[1].to(torch::kFloat64)) / 2.0).to(torch::kFloat32);
+  testing::run_local_ranks("float32_average", 2, [&](std::shared_ptr<Communicator> ranks) {
+    auto mine = values[ranks->rank()].clone();
+    ranks->average({mine});
+    EXPECT_TRUE(torch::equal(mine, expected));
+  });
+}
+
 // The seconds in collectives count the wait for a slower rank: rank 1 arrives 0.3 s late, so
-// rank 0's all-reduce takes at least that long; nothing is counted before the first collective.
+// rank 0's average takes about that long and rank 1's much less; nothing is counted before the
+// first collective.
 TEST(Communicator, CountsTheSecondsSpentWaitingInCollectives) {
   testing::run_local_ranks("collective_seconds", 2, [](std::shared_ptr<Communicator> ranks) {
     EXPECT_EQ(ranks->seconds_in_collectives(), 0.0);
     if (ranks->rank() == 1) std::this_thread::sleep_for(std::chrono::milliseconds(300));
     auto a = torch::ones({4});
     ranks->average({a});
-    if (ranks->rank() == 0) {
-      EXPECT_GE(ranks->seconds_in_collectives(), 0.3);
-    }
+    // (0.2: the ranks leave connect() a few milliseconds apart.)
+    if (ranks->rank() == 0) EXPECT_GE(ranks->seconds_in_collectives(), 0.2);
+    if (ranks->rank() == 1) EXPECT_LT(ranks->seconds_in_collectives(), 0.2);
     EXPECT_GT(ranks->seconds_in_collectives(), 0.0);
     const double before = ranks->seconds_in_collectives();
     ranks->barrier();
