@@ -1,5 +1,7 @@
 #include "experiments/episode_metrics.h"
 
+#include <algorithm>
+
 #include "core/errors.h"
 
 namespace smarl::experiments {
@@ -25,6 +27,11 @@ EpisodeMetrics compute_episode_metrics(const torch::Tensor& rewards_in,
   m.violation = step_cost.sum(1).mean().item<double>();
   const auto agent_max = costs.amax({1, 3});  // [E,N] max over t and c
   m.unsafe_frac = agent_max.ge(1e-6).to(torch::kFloat64).mean().item<double>();
+  const auto component_unsafe =
+      costs.amax(1).ge(1e-6).to(torch::kFloat64).mean(torch::IntArrayRef{0, 1});  // [H]
+  for (int64_t c = 0; c < costs.size(3); ++c) {
+    m.unsafe_frac_by_cost.push_back(component_unsafe[c].item<double>());
+  }
   const auto episode_max = costs.amax({1, 2, 3});  // [E]
   m.max_h = episode_max.mean().item<double>();
   m.max_h_min = episode_max.min().item<double>();
@@ -49,6 +56,19 @@ void EpisodeMetrics::add_to(core::MetricsRow& row, const std::string& prefix) co
       .set(prefix + "safe_rate_std", safe_rate_std);
   if (goal_rate) row.set(prefix + "goal_rate", *goal_rate);
   if (goal_rate_agent_radius) row.set(prefix + "goal_rate_agent_radius", *goal_rate_agent_radius);
+  if (cost_names.empty()) return;
+  SMARL_CHECK(
+      cost_names.size() == unsafe_frac_by_cost.size(),
+      cost_names.size() << " cost names for " << unsafe_frac_by_cost.size() << " cost components");
+  for (size_t c = 0; c < cost_names.size(); ++c) {
+    row.set(prefix + unsafe_frac_key(cost_names[c]), unsafe_frac_by_cost[c]);
+  }
+}
+
+std::string unsafe_frac_key(const std::string& cost_name) {
+  std::string key = "unsafe_frac_" + cost_name;
+  std::replace(key.begin(), key.end(), ' ', '_');
+  return key;
 }
 
 }  // namespace smarl::experiments

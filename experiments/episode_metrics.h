@@ -3,6 +3,8 @@
 #pragma once
 
 #include <optional>
+#include <string>
+#include <vector>
 
 #include <torch/torch.h>
 
@@ -29,12 +31,23 @@ struct EpisodeMetrics {
   // (compute_episode_metrics, e.g. the trainer's rollout/ figures).
   std::optional<double> goal_rate;               // within dist2goal (GoalRadius::kReward)
   std::optional<double> goal_rate_agent_radius;  // within the agent radius (GoalRadius::kAgent)
+  // Per cost component c (the env's cost_names): mean over (episode, agent) of
+  // [max_t h_c >= 1e-6], i.e. unsafe_frac of that constraint alone, which says which constraint
+  // the unsafe agents broke. Named only where the names are known (cost_names, set by
+  // evaluate_policy).
+  std::vector<double> unsafe_frac_by_cost;  // [H]
+  std::vector<std::string> cost_names;      // [H] or empty
   int64_t episodes = 0;
 
   // "eval/reward", "eval/violation", "eval/max_h", "eval/safe_rate", ... (prefix + name; the
-  // names are defined in docs/glossary.md); "goal_rate", "goal_rate_agent_radius" only when set.
+  // names are defined in docs/glossary.md); "goal_rate", "goal_rate_agent_radius" only when set;
+  // "unsafe_frac_<cost name>" (spaces as underscores, e.g. unsafe_frac_agent_collisions) when
+  // cost_names is.
   void add_to(core::MetricsRow& row, const std::string& prefix) const;
 };
+
+// "unsafe_frac_" + the cost name with spaces as underscores.
+std::string unsafe_frac_key(const std::string& cost_name);
 
 // rewards [E,T], costs [E,T,N,H] (E episodes, time-major or not: only the axes' meaning matters,
 // so pass time as dim 1). Leaves goal_rate unset.

@@ -36,6 +36,7 @@ EvalResult evaluate_policy(algos::Algorithm& algorithm, envs::VecEnv& env,
   const auto rewards = rollout.rewards.transpose(0, 1);  // [E,T]
   const auto costs = rollout.costs.transpose(0, 1);      // [E,T,N,H]
   result.metrics = compute_episode_metrics(rewards, costs);
+  result.metrics.cost_names = env.spec().cost_names;
   SMARL_CHECK(goal_rates.defined() && goal_rates.dim() == 1 && goal_rates.size(0) == episodes,
               env.spec().id << ": goal_rate() must be [" << episodes << "] at the final step");
   result.metrics.goal_rate = goal_rates.mean().item<double>();

@@ -59,6 +59,17 @@ TEST(EpisodeMetrics, HandComputed) {
   // Rewards and costs alone say nothing about the goals.
   EXPECT_FALSE(m.goal_rate.has_value());
   EXPECT_FALSE(row.has("eval/goal_rate"));
+  // Per constraint: only component 1 is ever >= 1e-6, for (e1, agent 1) of 4 (episode, agent).
+  EXPECT_EQ(m.unsafe_frac_by_cost, (std::vector<double>{0.0, 0.25}));
+  EXPECT_FALSE(row.has("eval/unsafe_frac_agent_collisions"));  // no names, no keys
+  auto named = m;
+  named.cost_names = {"agent collisions", "sector collisions"};
+  core::MetricsRow named_row;
+  named.add_to(named_row, "eval/");
+  EXPECT_EQ(named_row.get("eval/unsafe_frac_agent_collisions"), 0.0);
+  EXPECT_EQ(named_row.get("eval/unsafe_frac_sector_collisions"), 0.25);
+  named.cost_names = {"agent collisions"};
+  EXPECT_THROW(named.add_to(named_row, "eval/"), std::exception);
 }
 
 // CountingEnv (goal x = 0, radius 0.5) started from fixed positions whatever the seeds: env b's
@@ -121,6 +132,11 @@ TEST(EvaluatePolicy, GoalRateIsTheEnvsShareOnTheFinalState) {
   eval.metrics.add_to(row, "eval/");
   EXPECT_DOUBLE_EQ(row.get("eval/goal_rate"), 0.25);
   EXPECT_DOUBLE_EQ(row.get("eval/goal_rate_agent_radius"), 0.5);
+  // Cost x - 0.5 of the pre-step states x_0..x_2: only env 0's agent 0 (max x 0) stays below;
+  // the env's one cost name keys the per-constraint share, here unsafe_frac itself.
+  EXPECT_EQ(eval.metrics.cost_names, (std::vector<std::string>{"position"}));
+  EXPECT_DOUBLE_EQ(row.get("eval/unsafe_frac_position"), 0.75);
+  EXPECT_DOUBLE_EQ(row.get("eval/unsafe_frac"), 0.75);
   // The video observer still records x_0 .. x_T.
   ASSERT_EQ(eval.videos.size(), 1u);
   EXPECT_EQ(eval.videos[0].size(), 4u);

@@ -42,6 +42,14 @@ void print_result(const std::string& env_id, const experiments::EvalRunResult& r
     std::printf("normalized cost: n/a (the episodes cost nothing with every action 0)\n");
   }
   std::printf("safe rate: %.2f%% +- %.2f%%\n", 100 * m.safe_rate, 100 * m.safe_rate_std);
+  if (!m.cost_names.empty()) {
+    std::printf("unsafe agents by constraint:");
+    for (size_t c = 0; c < m.cost_names.size(); ++c) {
+      std::printf("%s %s %.2f%%", c ? "," : "", m.cost_names[c].c_str(),
+                  100 * m.unsafe_frac_by_cost[c]);
+    }
+    std::printf("\n");
+  }
   if (m.goal_rate) std::printf("goal rate: %.2f%%\n", 100 * *m.goal_rate);
   if (m.goal_rate_agent_radius) {
     std::printf("goal rate, agent radius: %.2f%%\n", 100 * *m.goal_rate_agent_radius);
