@@ -60,11 +60,13 @@ class Communicator {
 
   // In place: every tensor becomes its mean over the ranks, the same bits on every rank (up to 16
   // ranks one flat all-gather, then every rank adds the buffers in rank order; beyond, one ring
-  // all-reduce, whose sums are each formed once and sent to all). The sums are float32 when every
-  // tensor is float32 (half the bytes of float64), float64 otherwise. With two ranks both give the
-  // same float32 means: a + b is rounded once either way and halving is exact (short of
-  // subnormals). A failed collective (a rank died, the timeout passed) is a core::Error naming
-  // this rank.
+  // all-reduce, whose sums are each formed once and sent to all). Every rank must pass the same
+  // shapes and dtypes. The sums are float32 when every tensor is float32 (half the bytes of
+  // float64), float64 otherwise. With two ranks the float32 means are those of the float64 sums:
+  // rounding a + b to float64 and then to float32 gives the float32 rounding of a + b (53 >= 2·24
+  // + 2 bits), and halving is exact, short of subnormals and of sums beyond float32's range. With
+  // more ranks they may differ from float64 sums in the last bits, the same on every rank. A
+  // failed collective (a rank died, the timeout passed) is a core::Error naming this rank.
   void average(const std::vector<torch::Tensor>& tensors);
   // In place: every rank's tensors become rank `root`'s.
   void broadcast(const std::vector<torch::Tensor>& tensors, int root = 0);

@@ -36,6 +36,9 @@ EvalResult evaluate_policy(algos::Algorithm& algorithm, envs::VecEnv& env,
   const auto rewards = rollout.rewards.transpose(0, 1);  // [E,T]
   const auto costs = rollout.costs.transpose(0, 1);      // [E,T,N,H]
   result.metrics = compute_episode_metrics(rewards, costs);
+  SMARL_CHECK(env.spec().cost_names.size() == static_cast<size_t>(costs.size(3)),
+              env.spec().id << " names " << env.spec().cost_names.size() << " costs but has "
+                            << costs.size(3));
   result.metrics.cost_names = env.spec().cost_names;
   SMARL_CHECK(goal_rates.defined() && goal_rates.dim() == 1 && goal_rates.size(0) == episodes,
               env.spec().id << ": goal_rate() must be [" << episodes << "] at the final step");

@@ -138,19 +138,20 @@ TEST(Communicator, Float32AverageOfTwoRanksIsTheCorrectlyRoundedMean) {
 // rank 0's average takes about that long and rank 1's much less; nothing is counted before the
 // first collective.
 TEST(Communicator, CountsTheSecondsSpentWaitingInCollectives) {
-  testing::run_local_ranks("collective_seconds", 2, [](std::shared_ptr<Communicator> ranks) {
+  double waited[2] = {0.0, 0.0};
+  testing::run_local_ranks("collective_seconds", 2, [&](std::shared_ptr<Communicator> ranks) {
     EXPECT_EQ(ranks->seconds_in_collectives(), 0.0);
     if (ranks->rank() == 1) std::this_thread::sleep_for(std::chrono::milliseconds(300));
     auto a = torch::ones({4});
     ranks->average({a});
-    // (0.2: the ranks leave connect() a few milliseconds apart.)
-    if (ranks->rank() == 0) EXPECT_GE(ranks->seconds_in_collectives(), 0.2);
-    if (ranks->rank() == 1) EXPECT_LT(ranks->seconds_in_collectives(), 0.2);
-    EXPECT_GT(ranks->seconds_in_collectives(), 0.0);
+    waited[ranks->rank()] = ranks->seconds_in_collectives();
     const double before = ranks->seconds_in_collectives();
     ranks->barrier();
     EXPECT_GT(ranks->seconds_in_collectives(), before);
   });
+  // (0.2, not 0.3: the ranks leave connect() a few milliseconds apart.)
+  EXPECT_GT(waited[0] - waited[1], 0.2);
+  EXPECT_GT(waited[1], 0.0);
 }
 
 }  // namespace

@@ -80,6 +80,28 @@ TEST(SlotAttention, EqualsTheUnfusedFormWithItsGradients) {
   }
 }
 
+// Receivers are independent and each chunk of the parallel loop has its own scratch: 400 rows
+// (over three chunks of 128) on two threads give the same bits as on one, forward and backward.
+TEST(SlotAttention, SameBitsOnOneAndTwoThreads) {
+  torch::manual_seed(5);
+  const Inputs in = random_inputs(400, 3, 14, 32, 4, torch::kFloat32);
+  const auto weights = torch::randn({400, 3, 32 + 4 + 1});
+  const int threads_before = torch::get_num_threads();
+  std::vector<torch::Tensor> results[2];
+  for (int threads = 1; threads <= 2; ++threads) {
+    torch::set_num_threads(threads);
+    auto q = in.q.clone().requires_grad_(true), x = in.x.clone().requires_grad_(true),
+         e = in.e.clone().requires_grad_(true);
+    const auto out = slot_attention(q, x, e, in.mask);
+    (out.pooled * weights).sum().backward();
+    results[threads - 1] = {out.pooled.detach(), out.alpha, q.grad(), x.grad(), e.grad()};
+  }
+  torch::set_num_threads(threads_before);
+  for (size_t i = 0; i < results[0].size(); ++i) {
+    EXPECT_TRUE(torch::equal(results[0][i], results[1][i])) << i;
+  }
+}
+
 TEST(SlotAttention, GradientsMatchFiniteDifferences) {
   torch::manual_seed(12);
   const Inputs in = random_inputs(4, 2, 5, 3, 2, torch::kFloat64);

@@ -101,7 +101,7 @@ Command add_bench_models(CLI::App& bench) {
           const auto actions = torch::rand({batch, 3, 2}) * 1.8 - 0.9;
           const auto vl_state = vl->initial_state(batch);
           const auto carry = torch::randn({batch, 3, 64}) * 0.3;
-          const std::vector<Network> networks = {
+          std::vector<Network> networks = {
               {"actor", actor->macs(shape), actor.ptr(),
                [&] {
                  const auto out = actor->evaluate(graph, actor_state, actions);
@@ -112,16 +112,20 @@ Command add_bench_models(CLI::App& bench) {
               {"Vh", vh->macs(shape), vh.ptr(),
                [&] { return vh->forward_with_carry(graph, carry).value.sum(); }},
           };
+          if (!options->networks.empty()) {
+            networks.erase(std::remove_if(networks.begin(), networks.end(),
+                                          [&](const Network& net) {
+                                            return std::find(options->networks.begin(),
+                                                             options->networks.end(),
+                                                             net.name) == options->networks.end();
+                                          }),
+                           networks.end());
+          }
           // One untimed forward+backward per network first: the first pass touches fresh pages
           // for every intermediate tensor (DESIGN §11), which is not the steady state.
           for (const auto& net : networks) net.forward().backward();
           std::vector<bench::BenchCase> cases;
           for (const auto& net : networks) {
-            if (!options->networks.empty() &&
-                std::find(options->networks.begin(), options->networks.end(), net.name) ==
-                    options->networks.end()) {
-              continue;
-            }
             if (options->profile_top > 0) {
               experiments::OpProfile profile;
               profile.start();
