@@ -161,7 +161,8 @@ TEST_F(Cli, OutOfRangeFlagsExitTwoNamingTheFlag) {
 TEST_F(Cli, BenchModelsNetworkKeepsOnlyThatNetworksCases) {
   const auto out = run_smarl("bench models --network Vl --batch 8 --threads 1 --min-time 0.01");
   ASSERT_EQ(out.exit_code, 0) << out.output;
-  const auto rows = core::Json::parse(out.output.substr(out.output.find('{'))).at("results");
+  const auto json = core::Json::parse(out.output.substr(out.output.find('{')));
+  const auto& rows = json.at("results");
   ASSERT_EQ(rows.size(), 2u);
   const char* modes[2] = {"forward", "forward_backward"};
   for (int i = 0; i < 2; ++i) {
@@ -169,7 +170,7 @@ TEST_F(Cli, BenchModelsNetworkKeepsOnlyThatNetworksCases) {
     EXPECT_EQ(rows[i].at("mode").get<std::string>(), modes[i]);
     EXPECT_EQ(rows[i].at("batch").get<int>(), 8);
   }
-  EXPECT_TRUE(core::Json::parse(out.output.substr(out.output.find('{'))).at("profiles").empty());
+  EXPECT_TRUE(json.at("profiles").empty());
 }
 
 // bench models --profile: per network the op table of four forward+backward passes. Vl has two
