@@ -4,6 +4,8 @@ add_library(smarl_envs
   builtin_envs.cc
   contact/contact_render.cc
   contact/contact_vec_env.cc
+  contact/frictionless_contact_solver.cc
+  contact/planar_dynamics_world.cc
   contact/planar_world.cc
   contact/reverse_transport.cc
   contact/transport.cc

@@ -10,6 +10,8 @@
 #include <btBulletDynamicsCommon.h>
 
 #include "core/errors.h"
+#include "envs/contact/frictionless_contact_solver.h"
+#include "envs/contact/planar_dynamics_world.h"
 
 namespace smarl::envs::contact {
 
@@ -66,13 +68,28 @@ struct PlanarWorld::Impl {
   btSphereBoxCollisionAlgorithm::CreateFunc sphere_box, box_sphere;
   btCollisionDispatcher dispatcher{&configuration};
   btDbvtBroadphase broadphase;
-  btSequentialImpulseConstraintSolver solver;
-  btDiscreteDynamicsWorld world{&dispatcher, &broadphase, &solver, &configuration};
+  std::unique_ptr<btSequentialImpulseConstraintSolver> solver;
+  std::unique_ptr<btDiscreteDynamicsWorld> world_ptr;
+  btDiscreteDynamicsWorld& world;
   std::vector<Body> bodies;
   bool detached = false;  // bodies removed by restart(), re-added by the next step()
   float last_dt = 0.0f;
 
-  Impl() {
+  static std::unique_ptr<btSequentialImpulseConstraintSolver> make_solver(BulletPipeline p) {
+    if (p == BulletPipeline::kStock) return std::make_unique<btSequentialImpulseConstraintSolver>();
+    return std::make_unique<FrictionlessContactSolver>();
+  }
+  std::unique_ptr<btDiscreteDynamicsWorld> make_world(BulletPipeline p) {
+    if (p == BulletPipeline::kStock) {
+      return std::make_unique<btDiscreteDynamicsWorld>(&dispatcher, &broadphase, solver.get(),
+                                                       &configuration);
+    }
+    return std::make_unique<PlanarDynamicsWorld>(&dispatcher, &broadphase, solver.get(),
+                                                 &configuration);
+  }
+
+  explicit Impl(BulletPipeline pipeline)
+      : solver(make_solver(pipeline)), world_ptr(make_world(pipeline)), world(*world_ptr) {
     world.setGravity(btVector3(0, 0, 0));
     // Disc-box pairs (agents against boxes, walls and the hollow box's sides, also as compound
     // children) through Bullet's analytic sphere-box test, the exact closest point on the box,
@@ -144,9 +161,9 @@ struct PlanarWorld::Impl {
   }
 };
 
-PlanarWorld::PlanarWorld() {
+PlanarWorld::PlanarWorld(BulletPipeline pipeline) {
   disable_bullet_profiler();
-  impl_ = std::make_unique<Impl>();
+  impl_ = std::make_unique<Impl>(pipeline);
 }
 PlanarWorld::~PlanarWorld() = default;
 
@@ -206,7 +223,7 @@ void PlanarWorld::restart() {
   }
   // With no proxy left this rebuilds the broadphase from scratch (tree, proxy ids, pair cache).
   w.broadphase.resetPool(&w.dispatcher);
-  w.solver.reset();
+  w.solver->reset();
   w.detached = true;
   w.last_dt = 0.0f;
 }

@@ -38,9 +38,15 @@ struct BodyState {
   float angular_velocity = 0.0f;
 };
 
+// How a PlanarWorld steps. kPlanar: PlanarDynamicsWorld and FrictionlessContactSolver, which
+// skip the work a planar frictionless world without CCD never needs; kStock: Bullet's own
+// btDiscreteDynamicsWorld and btSequentialImpulseConstraintSolver. Both step the same trajectory
+// bit for bit (tests/envs/planar_world_test.cc); kStock is there for that test and bench bullet.
+enum class BulletPipeline { kPlanar, kStock };
+
 class PlanarWorld {
  public:
-  PlanarWorld();
+  explicit PlanarWorld(BulletPipeline pipeline = BulletPipeline::kPlanar);
   ~PlanarWorld();
   PlanarWorld(const PlanarWorld&) = delete;
   PlanarWorld& operator=(const PlanarWorld&) = delete;

@@ -5,6 +5,7 @@ smarl_test_binary(smarl_envs_tests
   geometry_test.cc
   lidar_env_test.cc
   mpe_env_test.cc
+  planar_world_test.cc
   render_test.cc
 )
 target_link_libraries(smarl_envs_tests PRIVATE smarl_envs)

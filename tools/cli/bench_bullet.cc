@@ -1,12 +1,14 @@
-// smarl bench bullet: the physical limit of the Bullet contact envs. A bare btDiscreteDynamicsWorld
-// with the bodies of Transport (a 0.3 x 0.3 box of mass 5, N discs of radius 0.05 and mass 1, four
-// static arena walls at +-1), the discs touching the box's faces and pushed into it with a
-// constant force, stepped with stepSimulation(0.02, 0) — Transport's substep. Nothing else: no
-// env, no reward, no graph, no thread pool. `smarl bench env --env Transport --episodes K` reports
-// the env's microseconds per Bullet substep per env in the same unit.
+// smarl bench bullet: the physical limit of the Bullet contact envs. A bare world with the bodies
+// of Transport (a 0.3 x 0.3 box of mass 5, N discs of radius 0.05 and mass 1, four static arena
+// walls at +-1, Transport's damping, no friction), the discs touching the box's faces and pushed
+// into it with a constant force, stepped at 0.02 s — Transport's substep. Nothing else: no env, no
+// reward, no graph, no thread pool. `smarl bench env --env Transport --episodes K` reports the
+// env's microseconds per Bullet substep per env in the same unit.
 //
-// Two cases: Bullet's default collision configuration (sphere-box pairs through GJK), and with its
-// analytic sphere-box algorithm registered, as the contact envs' PlanarWorld does.
+// Three cases: Bullet's own btDiscreteDynamicsWorld and solver with its default collision
+// configuration (sphere-box pairs through GJK) and with its analytic sphere-box algorithm
+// registered ("stock"), and the contact envs' PlanarWorld ("planar": the analytic pairs,
+// PlanarDynamicsWorld and FrictionlessContactSolver, envs/contact/planar_world.h).
 #include <array>
 #include <iostream>
 #include <memory>
@@ -15,6 +17,8 @@
 #include <BulletCollision/CollisionDispatch/btSphereBoxCollisionAlgorithm.h>
 #include <btBulletDynamicsCommon.h>
 
+#include "envs/contact/contact_config.h"
+#include "envs/contact/planar_world.h"
 #include "tools/bench/bench_runner.h"
 #include "tools/cli/command.h"
 
@@ -28,8 +32,38 @@ struct BulletBenchOptions {
 
 constexpr float kSubstep = 0.02f;
 constexpr float kBoxHalf = 0.15f, kDiscRadius = 0.05f, kArenaHalf = 1.0f, kWallHalf = 0.05f;
+constexpr float kBoxMass = 5.0f, kDiscMass = 1.0f;
 
-class BareWorld {
+// Transport's materials (its config's defaults).
+struct Materials {
+  envs::contact::BodyMaterial box, disc;
+  Materials() {
+    const envs::contact::TransportConfig transport;
+    box.mass = kBoxMass;
+    box.linear_damping = static_cast<float>(transport.box_damping);
+    box.angular_damping = static_cast<float>(transport.box_angular_damping);
+    box.friction = static_cast<float>(transport.physics.friction);
+    disc.mass = kDiscMass;
+    disc.linear_damping = static_cast<float>(transport.physics.agent_damping);
+    disc.friction = static_cast<float>(transport.physics.friction);
+  }
+};
+
+// Where disc i of n starts (on the box's face) and the force that pushes it into the box.
+std::pair<btVector3, btVector3> disc_start(int i, int n) {
+  const float angle = 2.0f * static_cast<float>(M_PI) * i / n;
+  const btVector3 dir(std::cos(angle), std::sin(angle), 0);
+  const float reach = kBoxHalf / std::max(std::abs(dir.x()), std::abs(dir.y())) + kDiscRadius;
+  return {reach * dir, -0.5f * dir};
+}
+
+class Substepper {
+ public:
+  virtual ~Substepper() = default;
+  virtual void substep() = 0;
+};
+
+class BareWorld : public Substepper {
  public:
   BareWorld(int num_discs, bool analytic_sphere_box) {
     world_.setGravity(btVector3(0, 0, 0));
@@ -40,16 +74,15 @@ class BareWorld {
       dispatcher_.registerCollisionCreateFunc(BOX_SHAPE_PROXYTYPE, SPHERE_SHAPE_PROXYTYPE,
                                               &box_sphere_);
     }
+    const Materials m;
     // Box in the middle, free in the plane.
-    add(std::make_unique<btBoxShape>(btVector3(kBoxHalf, kBoxHalf, 0.1f)), 5.0f, {0, 0}, true);
+    add(std::make_unique<btBoxShape>(btVector3(kBoxHalf, kBoxHalf, 0.1f)), m.box, {0, 0}, true);
     // Discs around it, on its faces, each pushed toward the centre.
     for (int i = 0; i < num_discs; ++i) {
-      const float angle = 2.0f * static_cast<float>(M_PI) * i / num_discs;
-      const btVector3 dir(std::cos(angle), std::sin(angle), 0);
-      const float reach = kBoxHalf / std::max(std::abs(dir.x()), std::abs(dir.y())) + kDiscRadius;
-      btRigidBody* disc = add(std::make_unique<btSphereShape>(kDiscRadius), 1.0f,
-                              {reach * dir.x(), reach * dir.y()}, false);
-      pushed_.push_back({disc, -0.5f * dir});
+      const auto [at, force] = disc_start(i, num_discs);
+      btRigidBody* disc =
+          add(std::make_unique<btSphereShape>(kDiscRadius), m.disc, {at.x(), at.y()}, false);
+      pushed_.push_back({disc, force});
     }
     // Arena walls.
     const float outer = kArenaHalf + 2.0f * kWallHalf;
@@ -58,30 +91,38 @@ class BareWorld {
          {-kArenaHalf - kWallHalf, 0, kWallHalf, outer},
          {0, kArenaHalf + kWallHalf, kArenaHalf, kWallHalf},
          {0, -kArenaHalf - kWallHalf, kArenaHalf, kWallHalf}}};
+    envs::contact::BodyMaterial wall;
+    wall.mass = 0.0f;
+    wall.friction = m.box.friction;
     for (const auto& w : walls) {
-      add(std::make_unique<btBoxShape>(btVector3(w[2], w[3], 0.1f)), 0.0f, {w[0], w[1]}, false);
+      add(std::make_unique<btBoxShape>(btVector3(w[2], w[3], 0.1f)), wall, {w[0], w[1]}, false);
     }
   }
   ~BareWorld() {
     for (auto it = bodies_.rbegin(); it != bodies_.rend(); ++it) world_.removeRigidBody(it->get());
   }
 
-  void substep() {
+  void substep() override {
     for (const auto& [body, force] : pushed_) body->applyCentralForce(force);
     world_.stepSimulation(kSubstep, 0);
   }
 
  private:
-  btRigidBody* add(std::unique_ptr<btCollisionShape> shape, float mass, std::array<float, 2> at,
+  btRigidBody* add(std::unique_ptr<btCollisionShape> shape,
+                   const envs::contact::BodyMaterial& material, std::array<float, 2> at,
                    bool turns) {
+    const float mass = material.mass;
     btVector3 inertia(0, 0, 0);
     if (mass > 0.0f) shape->calculateLocalInertia(mass, inertia);
     btTransform t;
     t.setIdentity();
     t.setOrigin(btVector3(at[0], at[1], 0));
     auto state = std::make_unique<btDefaultMotionState>(t);
-    auto body = std::make_unique<btRigidBody>(
-        btRigidBody::btRigidBodyConstructionInfo(mass, state.get(), shape.get(), inertia));
+    btRigidBody::btRigidBodyConstructionInfo info(mass, state.get(), shape.get(), inertia);
+    info.m_linearDamping = material.linear_damping;
+    info.m_angularDamping = material.angular_damping;
+    info.m_friction = material.friction;
+    auto body = std::make_unique<btRigidBody>(info);
     if (mass > 0.0f) {
       body->setActivationState(DISABLE_DEACTIVATION);
       body->setLinearFactor(btVector3(1, 1, 0));
@@ -105,6 +146,48 @@ class BareWorld {
   std::vector<std::unique_ptr<btRigidBody>> bodies_;
   std::vector<std::pair<btRigidBody*, btVector3>> pushed_;
 };
+
+// The same bodies in the contact envs' PlanarWorld.
+class PlanarBareWorld : public Substepper {
+ public:
+  explicit PlanarBareWorld(int num_discs) {
+    using envs::contact::BodyState;
+    using envs::contact::Motion;
+    const Materials m;
+    world_.set_state(world_.add_box(Eigen::Vector2f(kBoxHalf, kBoxHalf), Motion::kFree, m.box),
+                     BodyState{});
+    for (int i = 0; i < num_discs; ++i) {
+      const auto [at, force] = disc_start(i, num_discs);
+      const int disc = world_.add_disc(kDiscRadius, Motion::kTranslating, m.disc);
+      BodyState s;
+      s.position = Eigen::Vector2f(at.x(), at.y());
+      world_.set_state(disc, s);
+      discs_.push_back(disc);
+      forces_.push_back(Eigen::Vector2f(force.x(), force.y()));
+    }
+    world_.add_arena_walls(kArenaHalf, 2.0f * kWallHalf);
+  }
+  void substep() override {
+    for (size_t i = 0; i < discs_.size(); ++i) world_.apply_force(discs_[i], forces_[i]);
+    world_.step(kSubstep);
+  }
+
+ private:
+  envs::contact::PlanarWorld world_;
+  std::vector<int> discs_;
+  std::vector<Eigen::Vector2f> forces_;
+};
+
+struct BulletCase {
+  const char* pipeline;
+  const char* sphere_box;
+};
+constexpr BulletCase kCases[] = {{"stock", "gjk"}, {"stock", "analytic"}, {"planar", "analytic"}};
+
+std::unique_ptr<Substepper> make_world(const BulletCase& c, int num_discs) {
+  if (std::string(c.pipeline) == "planar") return std::make_unique<PlanarBareWorld>(num_discs);
+  return std::make_unique<BareWorld>(num_discs, std::string(c.sphere_box) == "analytic");
+}
 }  // namespace
 
 Command add_bench_bullet(CLI::App& bench) {
@@ -120,16 +203,16 @@ Command add_bench_bullet(CLI::App& bench) {
   return {app, [options](Registries&) {
             nlohmann::json rows = nlohmann::json::array();
             for (int n : options->agents) {
-              for (bool analytic : {false, true}) {
-                BareWorld world(n, analytic);
-                for (int k = 0; k < 50; ++k) world.substep();  // contacts established
-                const std::string pairs = analytic ? "analytic" : "gjk";
+              for (const BulletCase& c : kCases) {
+                const auto world = make_world(c, n);
+                for (int k = 0; k < 50; ++k) world->substep();  // contacts established
                 std::vector<bench::BenchCase> cases = {
-                    {"bullet/N=" + std::to_string(n) + "/sphere_box=" + pairs,
+                    {"bullet/N=" + std::to_string(n) + "/pipeline=" + c.pipeline +
+                         "/sphere_box=" + c.sphere_box,
                      [&](benchmark::State& state) {
-                       for (auto _ : state) world.substep();
+                       for (auto _ : state) world->substep();
                      },
-                     {{"N", n}, {"sphere_box", pairs}}}};
+                     {{"N", n}, {"pipeline", c.pipeline}, {"sphere_box", c.sphere_box}}}};
                 auto row =
                     bench::run_bench_cases(cases, bench::BenchOptions{options->min_time_s}).at(0);
                 row["us_per_substep"] = row["real_time_s"].get<double>() * 1e6;

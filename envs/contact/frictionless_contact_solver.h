@@ -1,0 +1,35 @@
+// Bullet's sequential-impulse solver without the friction rows of frictionless contacts.
+//
+// Bullet adds a friction row for every contact point, whatever the friction coefficient, and solves
+// it in every iteration. With a combined friction (and rolling and spinning friction) of 0 the
+// row's impulse limits are [-0, 0], so its impulse stays 0 and it never changes a velocity: the row
+// costs its setup and its iterations and does nothing. Every body of the contact envs has friction
+// 0 (spec §15), so half of the solver's rows were such no-ops (perf: friction setup ~8% of a
+// Transport substep). This solver writes only the normal row of a contact whose pair has no
+// friction of any kind and lets Bullet convert every other contact as before, so the trajectory is
+// the same bit for bit (tests/envs/planar_world_test.cc, with and without friction).
+#pragma once
+
+#include <BulletDynamics/ConstraintSolver/btSequentialImpulseConstraintSolver.h>
+
+namespace smarl::envs::contact {
+
+class FrictionlessContactSolver : public btSequentialImpulseConstraintSolver {
+ public:
+  // Contacts converted with their normal row only since construction (a counter for tests).
+  long long normal_only_contacts() const { return normal_only_contacts_; }
+
+ protected:
+  void convertContacts(btPersistentManifold** manifolds, int num_manifolds,
+                       const btContactSolverInfo& info) override;
+  btScalar solveGroupCacheFriendlyFinish(btCollisionObject** bodies, int num_bodies,
+                                         const btContactSolverInfo& info) override;
+
+ private:
+  // The normal rows of one manifold, as Bullet's convertContact writes them.
+  void convert_normal_rows(btPersistentManifold& manifold, const btContactSolverInfo& info);
+
+  long long normal_only_contacts_ = 0;
+};
+
+}  // namespace smarl::envs::contact
