@@ -19,6 +19,13 @@ using ::testing::HasSubstr;
 using testing::run_smarl;
 namespace fs = std::filesystem;
 
+// The JSON document a bench subcommand prints after its log lines.
+core::Json printed_json(const std::string& output) {
+  const size_t start = output.find('{');
+  EXPECT_NE(start, std::string::npos) << output;
+  return core::Json::parse(output.substr(start == std::string::npos ? 0 : start));
+}
+
 class Cli : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -113,7 +120,7 @@ TEST_F(Cli, ListShowsPluginEntriesAndBadArgumentsExitTwo) {
 TEST_F(Cli, BenchEnvEpisodesStepsWholeEpisodesAndReportsTheBulletSubstepCost) {
   auto out = run_smarl("bench env --env Transport --agents 2 --batch 2 --threads 1 --episodes 2");
   ASSERT_EQ(out.exit_code, 0) << out.output;
-  auto rows = core::Json::parse(out.output.substr(out.output.find('{'))).at("results");
+  auto rows = printed_json(out.output).at("results");
   ASSERT_EQ(rows.size(), 1u);
   const auto& row = rows[0];
   EXPECT_EQ(row.at("episodes").get<int>(), 2);
@@ -125,7 +132,7 @@ TEST_F(Cli, BenchEnvEpisodesStepsWholeEpisodesAndReportsTheBulletSubstepCost) {
                    2 / row.at("real_time_s").get<double>());
   out = run_smarl("bench env --env MPESpread --agents 3 --batch 1 --threads 1 --episodes 1");
   ASSERT_EQ(out.exit_code, 0) << out.output;
-  rows = core::Json::parse(out.output.substr(out.output.find('{'))).at("results");
+  rows = printed_json(out.output).at("results");
   EXPECT_EQ(rows.at(0).at("iterations").get<int64_t>(), 128);
   EXPECT_FALSE(rows.at(0).contains("us_per_substep_per_env"));
   out = run_smarl("bench env --env Transport --episodes -1");
@@ -161,7 +168,7 @@ TEST_F(Cli, OutOfRangeFlagsExitTwoNamingTheFlag) {
 TEST_F(Cli, BenchModelsNetworkKeepsOnlyThatNetworksCases) {
   const auto out = run_smarl("bench models --network Vl --batch 8 --threads 1 --min-time 0.01");
   ASSERT_EQ(out.exit_code, 0) << out.output;
-  const auto json = core::Json::parse(out.output.substr(out.output.find('{')));
+  const auto json = printed_json(out.output);
   const auto& rows = json.at("results");
   ASSERT_EQ(rows.size(), 2u);
   const char* modes[2] = {"forward", "forward_backward"};
@@ -179,7 +186,7 @@ TEST_F(Cli, BenchModelsProfileCountsEachNetworksOps) {
   const auto out =
       run_smarl("bench models --network Vl --batch 8 --threads 1 --min-time 0.01 --profile 1000");
   ASSERT_EQ(out.exit_code, 0) << out.output;
-  const auto profiles = core::Json::parse(out.output.substr(out.output.find('{'))).at("profiles");
+  const auto profiles = printed_json(out.output).at("profiles");
   ASSERT_EQ(profiles.size(), 1u);
   EXPECT_EQ(profiles[0].at("network").get<std::string>(), "Vl");
   EXPECT_EQ(profiles[0].at("passes").get<int>(), 4);
@@ -200,7 +207,7 @@ TEST_F(Cli, BenchModelsProfileCountsEachNetworksOps) {
 TEST_F(Cli, BenchBulletTimesTheBareWorldThroughEachPipeline) {
   const auto out = run_smarl("bench bullet --agents 3 --min-time 0.01");
   ASSERT_EQ(out.exit_code, 0) << out.output;
-  const auto rows = core::Json::parse(out.output.substr(out.output.find('{'))).at("results");
+  const auto rows = printed_json(out.output).at("results");
   ASSERT_EQ(rows.size(), 3u);
   const char* pipelines[3] = {"stock", "stock", "planar"};
   const char* pairs[3] = {"gjk", "analytic", "analytic"};
