@@ -8,6 +8,7 @@
 
 #include "experiments/report.h"
 #include "tools/cli/command.h"
+#include "tools/cli/plot_exit_code.h"
 
 namespace smarl::cli {
 
@@ -57,19 +58,10 @@ Command add_report_command(CLI::App& root) {
                       << options->dir << "/report.md\n"
                       << options->dir << "/report.csv\n";
             const auto plots = experiments::draw_report_plots(options->dir, options->python);
-            switch (plots.status) {
-              case experiments::PlotOutcome::kDrawn:
-                experiments::link_report_plots(options->dir);
-                return 0;
-              case experiments::PlotOutcome::kSkipped:
-                std::cerr << "smarl: warning: curves.png and safety_vs_cost.png skipped: "
-                          << plots.message << "\n";
-                return 0;
-              case experiments::PlotOutcome::kFailed:
-                std::cerr << "smarl: error: " << plots.message << "\n";
-                return 1;
+            if (plots.status == experiments::PlotOutcome::kDrawn) {
+              experiments::link_report_plots(options->dir);
             }
-            return 1;
+            return plot_exit_code(plots, "curves.png and safety_vs_cost.png");
           }};
 }
 

@@ -12,6 +12,7 @@
 #include "experiments/report_origin.h"
 #include "experiments/scaling_study.h"
 #include "tools/cli/command.h"
+#include "tools/cli/plot_exit_code.h"
 
 namespace smarl::cli {
 
@@ -85,18 +86,10 @@ Command add_scaling_command(CLI::App& root) {
                       << o->dir << "/scaling.md\n"
                       << o->dir << "/scaling.csv\n";
             const auto plot = experiments::draw_scaling_plot(o->dir, o->python);
-            switch (plot.status) {
-              case experiments::PlotOutcome::kDrawn:
-                std::cout << o->dir << "/scaling.png\n";
-                return 0;
-              case experiments::PlotOutcome::kSkipped:
-                std::cerr << "smarl: warning: scaling.png skipped: " << plot.message << "\n";
-                return 0;
-              case experiments::PlotOutcome::kFailed:
-                std::cerr << "smarl: error: " << plot.message << "\n";
-                return 1;
+            if (plot.status == experiments::PlotOutcome::kDrawn) {
+              std::cout << o->dir << "/scaling.png\n";
             }
-            return 1;
+            return plot_exit_code(plot, "scaling.png");
           }};
 }
 
