@@ -5,12 +5,14 @@
 namespace smarl::envs::contact {
 
 namespace {
-// The friction row is a no-op only when its limits are 0 and nothing else reads it: no friction
-// of any kind on the pair and the default row layout (one friction direction, friction after
-// the normal rows rather than interleaved with them).
+// The friction row is a no-op only when its limits are 0 and nothing else depends on it: no
+// friction of any kind on the pair, one friction direction, friction after the normal rows rather
+// than interleaved with them, and no random row order (the shuffle of the friction rows draws from
+// the generator that also orders the normal rows).
 bool frictionless(const btPersistentManifold& manifold, const btContactSolverInfo& info) {
-  if (info.m_solverMode &
-      (SOLVER_USE_2_FRICTION_DIRECTIONS | SOLVER_INTERLEAVE_CONTACT_AND_FRICTION_CONSTRAINTS)) {
+  if (info.m_solverMode & (SOLVER_USE_2_FRICTION_DIRECTIONS |
+                           SOLVER_INTERLEAVE_CONTACT_AND_FRICTION_CONSTRAINTS |
+                           SOLVER_RANDMIZE_ORDER)) {
     return false;
   }
   for (int j = 0; j < manifold.getNumContacts(); ++j) {
@@ -65,8 +67,10 @@ void FrictionlessContactSolver::convert_normal_rows(btPersistentManifold& manifo
   }
 }
 
-// Bullet's finish, except that a contact without a friction row writes a lateral impulse of 0
-// (what its no-op friction row would have written).
+// Bullet's finish, except that a contact without a friction row writes a lateral impulse of +0
+// (its no-op row would have written +0 or -0; nothing reads it but Bullet's friction-anchor test,
+// which squares it). The point's lateral friction directions stay as they were (never read for a
+// frictionless pair).
 btScalar FrictionlessContactSolver::solveGroupCacheFriendlyFinish(btCollisionObject** bodies,
                                                                   int num_bodies,
                                                                   const btContactSolverInfo& info) {

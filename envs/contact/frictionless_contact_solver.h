@@ -6,9 +6,12 @@
 // costs its setup and its iterations and does nothing. Every body of the contact envs has friction
 // 0 (spec §15), so half of the solver's rows were such no-ops (perf: friction setup ~8% of a
 // Transport substep). This solver writes only the normal row of a contact whose pair has no
-// friction of any kind and lets Bullet convert every other contact as before, so the trajectory is
-// the same bit for bit (tests/envs/planar_world_test.cc, with and without friction).
+// friction of any kind and lets Bullet convert every other contact as before, so the bodies move
+// the same bit for bit (tests/envs/planar_world_test.cc: without friction, with friction, and
+// with both kinds of pair in one solve).
 #pragma once
+
+#include <cstdint>
 
 #include <BulletDynamics/ConstraintSolver/btSequentialImpulseConstraintSolver.h>
 
@@ -17,7 +20,7 @@ namespace smarl::envs::contact {
 class FrictionlessContactSolver : public btSequentialImpulseConstraintSolver {
  public:
   // Contacts converted with their normal row only since construction (a counter for tests).
-  long long normal_only_contacts() const { return normal_only_contacts_; }
+  int64_t normal_only_contacts() const { return normal_only_contacts_; }
 
  protected:
   void convertContacts(btPersistentManifold** manifolds, int num_manifolds,
@@ -29,7 +32,7 @@ class FrictionlessContactSolver : public btSequentialImpulseConstraintSolver {
   // The normal rows of one manifold, as Bullet's convertContact writes them.
   void convert_normal_rows(btPersistentManifold& manifold, const btContactSolverInfo& info);
 
-  long long normal_only_contacts_ = 0;
+  int64_t normal_only_contacts_ = 0;
 };
 
 }  // namespace smarl::envs::contact

@@ -2,8 +2,6 @@
 
 #include <BulletDynamics/Dynamics/btRigidBody.h>
 
-#include "core/errors.h"
-
 namespace smarl::envs::contact {
 
 namespace {
@@ -63,8 +61,8 @@ void PlanarDynamicsWorld::createPredictiveContacts(btScalar dt) {
 }
 
 void PlanarDynamicsWorld::integrateTransforms(btScalar dt) {
-  SMARL_CHECK(!m_applySpeculativeContactRestitution,
-              "PlanarDynamicsWorld does not apply speculative contact restitution");
+  // Without sweeps there are no predictive manifolds, so Bullet's speculative restitution (off by
+  // default) has nothing to act on either.
   if (any_swept()) {
     btDiscreteDynamicsWorld::integrateTransforms(dt);  // with CCD motion clamping
     return;

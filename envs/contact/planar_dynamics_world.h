@@ -7,7 +7,8 @@
 //   translating box) integrates as origin + v·dt with the identity basis, which is what Bullet's
 //   exponential-map integrator returns for it, without its quaternion round trip (perf: the
 //   integrator was ~10% of a Transport substep, called three times per body per substep).
-// A body with a CCD threshold, or turning, takes Bullet's own path. Kept as in Bullet: the update
+// A turning body takes Bullet's own integrator; once any body has a CCD motion threshold, every
+// body takes Bullet's own predictive and integration passes. Kept as in Bullet: the update
 // of every static AABB at every step (setForceUpdateAllAabbs(true)); it moves the static proxies
 // into the broadphase's dynamic tree each step, and without it the pairs come in another order,
 // the solver visits the contacts in another order and the trajectory changes in its last bits

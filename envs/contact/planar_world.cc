@@ -68,29 +68,27 @@ struct PlanarWorld::Impl {
   btSphereBoxCollisionAlgorithm::CreateFunc sphere_box, box_sphere;
   btCollisionDispatcher dispatcher{&configuration};
   btDbvtBroadphase broadphase;
+  // Made in the constructor from the members above.
   std::unique_ptr<btSequentialImpulseConstraintSolver> solver;
-  std::unique_ptr<btDiscreteDynamicsWorld> world_ptr;
-  btDiscreteDynamicsWorld& world;
+  const FrictionlessContactSolver* frictionless_solver = nullptr;  // solver, for kPlanar
+  std::unique_ptr<btDiscreteDynamicsWorld> world;
   std::vector<Body> bodies;
   bool detached = false;  // bodies removed by restart(), re-added by the next step()
   float last_dt = 0.0f;
 
-  static std::unique_ptr<btSequentialImpulseConstraintSolver> make_solver(BulletPipeline p) {
-    if (p == BulletPipeline::kStock) return std::make_unique<btSequentialImpulseConstraintSolver>();
-    return std::make_unique<FrictionlessContactSolver>();
-  }
-  std::unique_ptr<btDiscreteDynamicsWorld> make_world(BulletPipeline p) {
-    if (p == BulletPipeline::kStock) {
-      return std::make_unique<btDiscreteDynamicsWorld>(&dispatcher, &broadphase, solver.get(),
-                                                       &configuration);
+  explicit Impl(BulletPipeline pipeline) {
+    if (pipeline == BulletPipeline::kStock) {
+      solver = std::make_unique<btSequentialImpulseConstraintSolver>();
+      world = std::make_unique<btDiscreteDynamicsWorld>(&dispatcher, &broadphase, solver.get(),
+                                                        &configuration);
+    } else {
+      auto planar = std::make_unique<FrictionlessContactSolver>();
+      frictionless_solver = planar.get();
+      solver = std::move(planar);
+      world = std::make_unique<PlanarDynamicsWorld>(&dispatcher, &broadphase, solver.get(),
+                                                    &configuration);
     }
-    return std::make_unique<PlanarDynamicsWorld>(&dispatcher, &broadphase, solver.get(),
-                                                 &configuration);
-  }
-
-  explicit Impl(BulletPipeline pipeline)
-      : solver(make_solver(pipeline)), world_ptr(make_world(pipeline)), world(*world_ptr) {
-    world.setGravity(btVector3(0, 0, 0));
+    world->setGravity(btVector3(0, 0, 0));
     // Disc-box pairs (agents against boxes, walls and the hollow box's sides, also as compound
     // children) through Bullet's analytic sphere-box test, the exact closest point on the box,
     // instead of the default GJK iteration: GJK and its simplex solver were ~28% of a Transport
@@ -106,7 +104,7 @@ struct PlanarWorld::Impl {
   ~Impl() {
     if (!detached) {
       for (auto it = bodies.rbegin(); it != bodies.rend(); ++it)
-        world.removeRigidBody(it->body.get());
+        world->removeRigidBody(it->body.get());
     }
   }
 
@@ -150,7 +148,7 @@ struct PlanarWorld::Impl {
         b.setAngularFactor(btVector3(0, 0, 1));
         break;
     }
-    world.addRigidBody(&b);
+    world->addRigidBody(&b);
     bodies.push_back(std::move(body));
     return static_cast<int>(bodies.size()) - 1;
   }
@@ -214,11 +212,16 @@ void PlanarWorld::add_arena_walls(float half, float thickness) {
 
 int PlanarWorld::num_bodies() const { return static_cast<int>(impl_->bodies.size()); }
 
+int64_t PlanarWorld::normal_only_contact_rows() const {
+  const auto* solver = impl_->frictionless_solver;
+  return solver ? solver->normal_only_contacts() : 0;
+}
+
 void PlanarWorld::restart() {
   Impl& w = *impl_;
   if (!w.detached) {
     for (auto it = w.bodies.rbegin(); it != w.bodies.rend(); ++it) {
-      w.world.removeRigidBody(it->body.get());
+      w.world->removeRigidBody(it->body.get());
     }
   }
   // With no proxy left this rebuilds the broadphase from scratch (tree, proxy ids, pair cache).
@@ -239,7 +242,7 @@ void PlanarWorld::set_state(int body, const BodyState& s) {
   b.setInterpolationLinearVelocity(v);
   b.setInterpolationAngularVelocity(w);
   b.clearForces();
-  if (!impl_->detached) impl_->world.updateSingleAabb(&b);
+  if (!impl_->detached) impl_->world->updateSingleAabb(&b);
 }
 
 BodyState PlanarWorld::state(int body) const {
@@ -277,10 +280,10 @@ void PlanarWorld::step_with_forces(const std::vector<int>& bodies, const float* 
 void PlanarWorld::step(float dt) {
   Impl& w = *impl_;
   if (w.detached) {
-    for (auto& body : w.bodies) w.world.addRigidBody(body.body.get());
+    for (auto& body : w.bodies) w.world->addRigidBody(body.body.get());
     w.detached = false;
   }
-  w.world.stepSimulation(dt, 0);
+  w.world->stepSimulation(dt, 0);
   w.last_dt = dt;
   for (auto& body : w.bodies) {
     if (!std::isfinite(body.max_angular_speed)) continue;

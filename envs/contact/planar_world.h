@@ -8,6 +8,7 @@
 // steps bitwise like a newly built one. Bodies never deactivate.
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <vector>
 
@@ -61,6 +62,9 @@ class PlanarWorld {
   void add_arena_walls(float half, float thickness);
 
   int num_bodies() const;
+  // Contact points solved with their normal row only (no friction row) since construction: every
+  // contact of a frictionless pair with kPlanar, 0 with kStock.
+  int64_t normal_only_contact_rows() const;
 
   // Restores a fresh world (see the header comment); every body keeps its last set state.
   void restart();

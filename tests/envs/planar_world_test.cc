@@ -1,11 +1,14 @@
 // The planar Bullet pipeline (PlanarDynamicsWorld + FrictionlessContactSolver) against Bullet's own
-// world and solver: the same scenes, the same forces, the same states bit for bit. The scenes are
-// the three contact tasks' bodies (a turning box, a hollow box, a pinned bar, discs, arena walls)
-// pushed into contact for hundreds of substeps, with a restart in between; the same with friction
-// on every body takes the solver's stock rows and must match too (and differ from frictionless).
+// world and solver: the same scenes, the same forces, the same states and contact forces bit for
+// bit. The scenes are the three contact tasks' bodies (a turning box, a hollow box, a pinned bar,
+// discs, arena walls) pushed into contact for hundreds of substeps, with a restart in between:
+// without friction (normal rows only), with friction on every body (Bullet's rows only; it changes
+// the trajectory), and with frictionless box and frictional discs (both kinds in one solve).
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <functional>
 #include <vector>
 
@@ -20,8 +23,14 @@ namespace {
 
 using V2 = Eigen::Vector2f;
 
+// Friction of the scene's big body (box, hollow box, bar) and of its discs.
+struct Friction {
+  float body = 0.0f;
+  float discs = 0.0f;
+};
+
 struct Scene {
-  std::function<void(PlanarWorld&, float friction)> build;
+  std::function<void(PlanarWorld&, const Friction&)> build;
   std::function<void(PlanarWorld&)> start;
   std::vector<int> pushed;  // discs driven by the forces below
 };
@@ -37,9 +46,9 @@ BodyMaterial material(float mass, float friction) {
 // Transport: a free (turning) box of mass 5 and 4 discs around it in an arena.
 Scene transport() {
   Scene s;
-  s.build = [](PlanarWorld& w, float f) {
-    w.add_box(V2(0.15f, 0.15f), Motion::kFree, material(5.0f, f));
-    for (int i = 0; i < 4; ++i) w.add_disc(0.05f, Motion::kTranslating, material(1.0f, f));
+  s.build = [](PlanarWorld& w, const Friction& f) {
+    w.add_box(V2(0.15f, 0.15f), Motion::kFree, material(5.0f, f.body));
+    for (int i = 0; i < 4; ++i) w.add_disc(0.05f, Motion::kTranslating, material(1.0f, f.discs));
     w.add_arena_walls(1.0f, 0.1f);
   };
   s.start = [](PlanarWorld& w) {
@@ -54,9 +63,9 @@ Scene transport() {
 // ReverseTransport: 3 discs inside a translating hollow box (a compound of 4 boxes).
 Scene reverse_transport() {
   Scene s;
-  s.build = [](PlanarWorld& w, float f) {
-    w.add_hollow_box(V2(0.3f, 0.3f), 0.02f, Motion::kTranslating, material(10.0f, f));
-    for (int i = 0; i < 3; ++i) w.add_disc(0.15f, Motion::kTranslating, material(1.0f, f));
+  s.build = [](PlanarWorld& w, const Friction& f) {
+    w.add_hollow_box(V2(0.3f, 0.3f), 0.02f, Motion::kTranslating, material(10.0f, f.body));
+    for (int i = 0; i < 3; ++i) w.add_disc(0.15f, Motion::kTranslating, material(1.0f, f.discs));
     w.add_arena_walls(1.2f, 0.1f);
   };
   s.start = [](PlanarWorld& w) {
@@ -71,13 +80,13 @@ Scene reverse_transport() {
 // Wheel: a bar pinned at the origin (turning, speed-clamped) and 3 discs pushing it.
 Scene wheel() {
   Scene s;
-  s.build = [](PlanarWorld& w, float f) {
-    BodyMaterial bar = material(15.0f, f);
+  s.build = [](PlanarWorld& w, const Friction& f) {
+    BodyMaterial bar = material(15.0f, f.body);
     bar.linear_damping = 0.0f;
     bar.angular_damping = 0.14f;
     bar.inertia = 5.0f;
     w.set_max_angular_speed(w.add_box(V2(1.0f, 0.025f), Motion::kPinned, bar), 0.6f);
-    for (int i = 0; i < 3; ++i) w.add_disc(0.05f, Motion::kTranslating, material(1.0f, f));
+    for (int i = 0; i < 3; ++i) w.add_disc(0.05f, Motion::kTranslating, material(1.0f, f.discs));
   };
   s.start = [](PlanarWorld& w) {
     w.set_state(0, BodyState{V2::Zero(), 0.2f, V2::Zero(), 0.0f});
@@ -88,14 +97,17 @@ Scene wheel() {
   return s;
 }
 
-// Every body's state after each of `substeps` steps, twice from the same start with a restart in
-// between (warm-start impulses and manifolds must not leak), and the largest contact force seen.
+// Every body's state and every pair's contact force after each of `substeps` steps, twice from the
+// same start with a restart in between (warm-start impulses and manifolds must not leak).
 struct Trajectory {
-  std::vector<float> states;
+  std::vector<float> states;          // per step and body: x, y, angle, vx, vy, omega
+  std::vector<float> contact_forces;  // per step and ordered pair: fx, fy
   float max_contact_force = 0.0f;
+  int64_t normal_only_rows = 0;
 };
 
-Trajectory run(const Scene& scene, BulletPipeline pipeline, float friction, int substeps) {
+Trajectory run(const Scene& scene, BulletPipeline pipeline, const Friction& friction,
+               int substeps) {
   PlanarWorld world(pipeline);
   scene.build(world, friction);
   Trajectory out;
@@ -116,22 +128,45 @@ Trajectory run(const Scene& scene, BulletPipeline pipeline, float friction, int 
         out.states.insert(out.states.end(), {s.position.x(), s.position.y(), s.angle,
                                              s.velocity.x(), s.velocity.y(), s.angular_velocity});
         for (int c = 0; c < world.num_bodies(); ++c) {
-          if (c != b) {
-            out.max_contact_force =
-                std::max(out.max_contact_force, world.contact_force(b, c).norm());
-          }
+          if (c == b) continue;
+          const V2 f = world.contact_force(b, c);
+          out.contact_forces.insert(out.contact_forces.end(), {f.x(), f.y()});
+          out.max_contact_force = std::max(out.max_contact_force, f.norm());
         }
       }
     }
   }
+  out.normal_only_rows = world.normal_only_contact_rows();
   return out;
 }
 
-void expect_bitwise_equal(const std::vector<float>& a, const std::vector<float>& b) {
-  ASSERT_EQ(a.size(), b.size());
+uint32_t bits(float v) {
+  uint32_t u;
+  std::memcpy(&u, &v, sizeof u);
+  return u;
+}
+
+// The same floats bit for bit (a -0 against a +0 fails too).
+void expect_bitwise_equal(const std::vector<float>& a, const std::vector<float>& b,
+                          const char* what) {
+  ASSERT_EQ(a.size(), b.size()) << what;
   for (size_t i = 0; i < a.size(); ++i) {
-    ASSERT_EQ(a[i], b[i]) << "value " << i << " (body state " << i / 6 << ")";
+    ASSERT_EQ(bits(a[i]), bits(b[i])) << what << " value " << i << ": " << a[i] << " vs " << b[i];
   }
+}
+
+float largest_difference(const std::vector<float>& a, const std::vector<float>& b) {
+  EXPECT_EQ(a.size(), b.size());
+  float largest = 0.0f;
+  for (size_t i = 0; i < std::min(a.size(), b.size()); ++i) {
+    largest = std::max(largest, std::abs(a[i] - b[i]));
+  }
+  return largest;
+}
+
+void expect_same_motion(const Trajectory& planar, const Trajectory& stock) {
+  expect_bitwise_equal(planar.states, stock.states, "states");
+  expect_bitwise_equal(planar.contact_forces, stock.contact_forces, "contact forces");
 }
 
 class PlanarPipeline : public ::testing::TestWithParam<int> {
@@ -149,24 +184,36 @@ class PlanarPipeline : public ::testing::TestWithParam<int> {
 };
 
 TEST_P(PlanarPipeline, StepsBitwiseLikeBulletsOwnWorldAndSolver) {
-  const Trajectory planar = run(scene(), BulletPipeline::kPlanar, 0.0f, 400);
-  const Trajectory stock = run(scene(), BulletPipeline::kStock, 0.0f, 400);
+  const Trajectory planar = run(scene(), BulletPipeline::kPlanar, Friction{}, 400);
+  const Trajectory stock = run(scene(), BulletPipeline::kStock, Friction{}, 400);
   EXPECT_GT(stock.max_contact_force, 0.1f);  // the scene has contacts to solve
-  expect_bitwise_equal(planar.states, stock.states);
+  EXPECT_GT(planar.normal_only_rows, 400);   // ... and kPlanar solved them without friction rows
+  EXPECT_EQ(stock.normal_only_rows, 0);
+  expect_same_motion(planar, stock);
 }
 
-TEST_P(PlanarPipeline, WithFrictionTakesTheStockRowsAndStillMatches) {
-  const Trajectory planar = run(scene(), BulletPipeline::kPlanar, 0.5f, 400);
-  const Trajectory stock = run(scene(), BulletPipeline::kStock, 0.5f, 400);
-  expect_bitwise_equal(planar.states, stock.states);
+TEST_P(PlanarPipeline, WithFrictionTakesBulletsRowsAndStillMatches) {
+  const Friction everywhere{0.5f, 0.5f};
+  const Trajectory planar = run(scene(), BulletPipeline::kPlanar, everywhere, 400);
+  const Trajectory stock = run(scene(), BulletPipeline::kStock, everywhere, 400);
+  EXPECT_EQ(planar.normal_only_rows, 0);
+  expect_same_motion(planar, stock);
   // Friction changes the trajectory: the rows were solved, not skipped.
-  const Trajectory frictionless = run(scene(), BulletPipeline::kStock, 0.0f, 400);
-  ASSERT_EQ(frictionless.states.size(), stock.states.size());
-  float largest = 0.0f;
-  for (size_t i = 0; i < stock.states.size(); ++i) {
-    largest = std::max(largest, std::abs(stock.states[i] - frictionless.states[i]));
-  }
-  EXPECT_GT(largest, 1e-3f);
+  const Trajectory frictionless = run(scene(), BulletPipeline::kStock, Friction{}, 400);
+  EXPECT_GT(largest_difference(stock.states, frictionless.states), 1e-3f);
+}
+
+// A frictionless big body and frictional discs: disc-body pairs get normal rows only, disc-disc
+// pairs Bullet's rows, in the same solve.
+TEST_P(PlanarPipeline, MixedPairsInOneSolveStillMatch) {
+  const Friction mixed{0.0f, 0.5f};
+  const Trajectory planar = run(scene(), BulletPipeline::kPlanar, mixed, 400);
+  const Trajectory stock = run(scene(), BulletPipeline::kStock, mixed, 400);
+  EXPECT_GT(planar.normal_only_rows, 0);
+  expect_same_motion(planar, stock);
+  // The discs' friction rows acted (disc-disc contacts happened).
+  const Trajectory frictionless = run(scene(), BulletPipeline::kStock, Friction{}, 400);
+  EXPECT_GT(largest_difference(stock.states, frictionless.states), 1e-4f);
 }
 
 std::string scene_name(const ::testing::TestParamInfo<int>& info) {

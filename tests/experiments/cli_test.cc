@@ -202,17 +202,19 @@ TEST_F(Cli, BenchModelsProfileCountsEachNetworksOps) {
   EXPECT_EQ(slot_attention_backward, 8);
 }
 
-// bench bullet: the bare world through Bullet's own pipeline with its default (GJK) and with the
-// analytic sphere-box pairs, and through the contact envs' PlanarWorld.
-TEST_F(Cli, BenchBulletTimesTheBareWorldThroughEachPipeline) {
+// bench bullet: the bare world with Bullet's default (GJK) and with the analytic sphere-box pairs,
+// and PlanarWorld through Bullet's own world and solver and through the planar pipeline.
+TEST_F(Cli, BenchBulletTimesTheBareWorldAndPlanarWorldThroughEachPipeline) {
   const auto out = run_smarl("bench bullet --agents 3 --min-time 0.01");
   ASSERT_EQ(out.exit_code, 0) << out.output;
   const auto rows = printed_json(out.output).at("results");
-  ASSERT_EQ(rows.size(), 3u);
-  const char* pipelines[3] = {"stock", "stock", "planar"};
-  const char* pairs[3] = {"gjk", "analytic", "analytic"};
-  for (int i = 0; i < 3; ++i) {
+  ASSERT_EQ(rows.size(), 4u);
+  const char* worlds[4] = {"bare", "bare", "PlanarWorld", "PlanarWorld"};
+  const char* pipelines[4] = {"stock", "stock", "stock", "planar"};
+  const char* pairs[4] = {"gjk", "analytic", "analytic", "analytic"};
+  for (int i = 0; i < 4; ++i) {
     EXPECT_EQ(rows[i].at("N").get<int>(), 3);
+    EXPECT_EQ(rows[i].at("world").get<std::string>(), worlds[i]);
     EXPECT_EQ(rows[i].at("pipeline").get<std::string>(), pipelines[i]);
     EXPECT_EQ(rows[i].at("sphere_box").get<std::string>(), pairs[i]);
     EXPECT_GT(rows[i].at("us_per_substep").get<double>(), 0.0);

@@ -5,10 +5,12 @@
 // reward, no graph, no thread pool. `smarl bench env --env Transport --episodes K` reports the
 // env's microseconds per Bullet substep per env in the same unit.
 //
-// Three cases: Bullet's own btDiscreteDynamicsWorld and solver with its default collision
-// configuration (sphere-box pairs through GJK) and with its analytic sphere-box algorithm
-// registered ("stock"), and the contact envs' PlanarWorld ("planar": the analytic pairs,
-// PlanarDynamicsWorld and FrictionlessContactSolver, envs/contact/planar_world.h).
+// Four cases: a bare Bullet world ("bare": btDiscreteDynamicsWorld and its solver, Bullet's
+// defaults) with its default collision configuration (sphere-box pairs through GJK) and with its
+// analytic sphere-box algorithm registered; the contact envs' PlanarWorld (analytic pairs, small
+// pools, box margin 0.001, no gyroscopic solve; envs/contact/planar_world.h) through Bullet's own
+// world and solver ("stock") and through PlanarDynamicsWorld and FrictionlessContactSolver
+// ("planar", what the envs use). The last two step the same trajectory bit for bit.
 #include <array>
 #include <iostream>
 #include <memory>
@@ -150,7 +152,7 @@ class BareWorld : public Substepper {
 // The same bodies in the contact envs' PlanarWorld.
 class PlanarBareWorld : public Substepper {
  public:
-  explicit PlanarBareWorld(int num_discs) {
+  PlanarBareWorld(int num_discs, envs::contact::BulletPipeline pipeline) : world_(pipeline) {
     using envs::contact::BodyState;
     using envs::contact::Motion;
     const Materials m;
@@ -179,13 +181,22 @@ class PlanarBareWorld : public Substepper {
 };
 
 struct BulletCase {
+  const char* world;  // "bare" or "PlanarWorld"
   const char* pipeline;
   const char* sphere_box;
 };
-constexpr BulletCase kCases[] = {{"stock", "gjk"}, {"stock", "analytic"}, {"planar", "analytic"}};
+constexpr BulletCase kCases[] = {{"bare", "stock", "gjk"},
+                                 {"bare", "stock", "analytic"},
+                                 {"PlanarWorld", "stock", "analytic"},
+                                 {"PlanarWorld", "planar", "analytic"}};
 
 std::unique_ptr<Substepper> make_world(const BulletCase& c, int num_discs) {
-  if (std::string(c.pipeline) == "planar") return std::make_unique<PlanarBareWorld>(num_discs);
+  using envs::contact::BulletPipeline;
+  if (std::string(c.world) == "PlanarWorld") {
+    return std::make_unique<PlanarBareWorld>(num_discs, std::string(c.pipeline) == "planar"
+                                                            ? BulletPipeline::kPlanar
+                                                            : BulletPipeline::kStock);
+  }
   return std::make_unique<BareWorld>(num_discs, std::string(c.sphere_box) == "analytic");
 }
 }  // namespace
@@ -207,12 +218,15 @@ Command add_bench_bullet(CLI::App& bench) {
                 const auto world = make_world(c, n);
                 for (int k = 0; k < 50; ++k) world->substep();  // contacts established
                 std::vector<bench::BenchCase> cases = {
-                    {"bullet/N=" + std::to_string(n) + "/pipeline=" + c.pipeline +
-                         "/sphere_box=" + c.sphere_box,
+                    {"bullet/N=" + std::to_string(n) + "/world=" + c.world +
+                         "/pipeline=" + c.pipeline + "/sphere_box=" + c.sphere_box,
                      [&](benchmark::State& state) {
                        for (auto _ : state) world->substep();
                      },
-                     {{"N", n}, {"pipeline", c.pipeline}, {"sphere_box", c.sphere_box}}}};
+                     {{"N", n},
+                      {"world", c.world},
+                      {"pipeline", c.pipeline},
+                      {"sphere_box", c.sphere_box}}}};
                 auto row =
                     bench::run_bench_cases(cases, bench::BenchOptions{options->min_time_s}).at(0);
                 row["us_per_substep"] = row["real_time_s"].get<double>() * 1e6;
