@@ -10,9 +10,9 @@ namespace {
 // than interleaved with them, and no random row order (the shuffle of the friction rows draws from
 // the generator that also orders the normal rows).
 bool frictionless(const btPersistentManifold& manifold, const btContactSolverInfo& info) {
-  if (info.m_solverMode & (SOLVER_USE_2_FRICTION_DIRECTIONS |
-                           SOLVER_INTERLEAVE_CONTACT_AND_FRICTION_CONSTRAINTS |
-                           SOLVER_RANDMIZE_ORDER)) {
+  if (info.m_solverMode &
+      (SOLVER_USE_2_FRICTION_DIRECTIONS | SOLVER_INTERLEAVE_CONTACT_AND_FRICTION_CONSTRAINTS |
+       SOLVER_RANDMIZE_ORDER)) {
     return false;
   }
   for (int j = 0; j < manifold.getNumContacts(); ++j) {
