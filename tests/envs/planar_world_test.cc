@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <cstring>
 #include <functional>
+#include <memory>
 #include <vector>
 
 #include <BulletCollision/CollisionDispatch/btSphereBoxCollisionAlgorithm.h>
@@ -266,6 +267,67 @@ TEST(FrictionlessContactSolver, WritesOnlyNormalRowsForFrictionlessPairs) {
   EXPECT_GE(frictionless, 19);  // one contact point per substep once touching (20 substeps)
   EXPECT_LE(frictionless, 20);
   EXPECT_EQ(normal_only_rows(0.3f), 0);
+}
+
+// Bullet's random row order shuffles the friction rows with the generator that also orders the
+// normal rows, so leaving rows out would change the order: with it, the solver keeps Bullet's rows.
+struct RandomOrderRun {
+  std::vector<float> positions;
+  int64_t normal_only = 0;
+};
+
+RandomOrderRun random_order_run(bool frictionless_solver) {
+  btDefaultCollisionConfiguration configuration;
+  btCollisionDispatcher dispatcher(&configuration);
+  btDbvtBroadphase broadphase;
+  FrictionlessContactSolver frictionless;
+  btSequentialImpulseConstraintSolver stock;
+  btConstraintSolver* solver = frictionless_solver ? static_cast<btConstraintSolver*>(&frictionless)
+                                                   : static_cast<btConstraintSolver*>(&stock);
+  btDiscreteDynamicsWorld world(&dispatcher, &broadphase, solver, &configuration);
+  world.setGravity(btVector3(0, 0, 0));
+  world.getSolverInfo().m_solverMode |= SOLVER_RANDMIZE_ORDER;
+  btBoxShape box_shape(btVector3(0.1f, 0.1f, 0.1f));
+  btSphereShape disc_shape(0.05f);
+  btRigidBody box(0.0f, nullptr, &box_shape);
+  box.setFriction(0.0f);
+  btVector3 inertia;
+  disc_shape.calculateLocalInertia(1.0f, inertia);
+  std::vector<std::unique_ptr<btRigidBody>> discs;
+  world.addRigidBody(&box);
+  for (int i = 0; i < 4; ++i) {
+    discs.push_back(std::make_unique<btRigidBody>(1.0f, nullptr, &disc_shape, inertia));
+    btRigidBody& d = *discs.back();
+    btTransform t;
+    t.setIdentity();
+    t.setOrigin(btVector3(0.15f, -0.09f + 0.06f * static_cast<float>(i), 0));  // touching, in a row
+    d.setWorldTransform(t);
+    d.setFriction(0.0f);
+    d.setActivationState(DISABLE_DEACTIVATION);
+    world.addRigidBody(&d);
+  }
+  RandomOrderRun out;
+  for (int k = 0; k < 100; ++k) {
+    for (int i = 0; i < 4; ++i) {
+      discs[i]->applyCentralForce(btVector3(-1.0f, 0.3f * static_cast<float>(i - 1), 0));
+    }
+    world.stepSimulation(0.02f, 0);
+    for (const auto& d : discs) {
+      const btVector3& p = d->getWorldTransform().getOrigin();
+      out.positions.insert(out.positions.end(), {p.x(), p.y(), p.z()});
+    }
+  }
+  for (auto it = discs.rbegin(); it != discs.rend(); ++it) world.removeRigidBody(it->get());
+  world.removeRigidBody(&box);
+  out.normal_only = frictionless.normal_only_contacts();
+  return out;
+}
+
+TEST(FrictionlessContactSolver, KeepsBulletsRowsUnderRandomRowOrder) {
+  const RandomOrderRun mine = random_order_run(true);
+  const RandomOrderRun bullet = random_order_run(false);
+  EXPECT_EQ(mine.normal_only, 0);
+  expect_bitwise_equal(mine.positions, bullet.positions, "disc positions");
 }
 
 }  // namespace
