@@ -182,11 +182,19 @@ class PlanarPipeline : public ::testing::TestWithParam<int> {
         return wheel();
     }
   }
+  // The parameter's scene, 2 x 400 substeps.
+  Trajectory run_scene(BulletPipeline pipeline, const Friction& friction) const {
+    return run(scene(), pipeline, friction, 400);
+  }
+  // How far friction moved Bullet's own trajectory from the frictionless one.
+  float friction_effect(const Trajectory& stock) const {
+    return largest_difference(stock.states, run_scene(BulletPipeline::kStock, Friction{}).states);
+  }
 };
 
 TEST_P(PlanarPipeline, StepsBitwiseLikeBulletsOwnWorldAndSolver) {
-  const Trajectory planar = run(scene(), BulletPipeline::kPlanar, Friction{}, 400);
-  const Trajectory stock = run(scene(), BulletPipeline::kStock, Friction{}, 400);
+  const Trajectory planar = run_scene(BulletPipeline::kPlanar, Friction{});
+  const Trajectory stock = run_scene(BulletPipeline::kStock, Friction{});
   EXPECT_GT(stock.max_contact_force, 0.1f);  // the scene has contacts to solve
   EXPECT_GT(planar.normal_only_rows, 400);   // ... and kPlanar solved them without friction rows
   EXPECT_EQ(stock.normal_only_rows, 0);
@@ -195,26 +203,22 @@ TEST_P(PlanarPipeline, StepsBitwiseLikeBulletsOwnWorldAndSolver) {
 
 TEST_P(PlanarPipeline, WithFrictionTakesBulletsRowsAndStillMatches) {
   const Friction everywhere{0.5f, 0.5f};
-  const Trajectory planar = run(scene(), BulletPipeline::kPlanar, everywhere, 400);
-  const Trajectory stock = run(scene(), BulletPipeline::kStock, everywhere, 400);
+  const Trajectory planar = run_scene(BulletPipeline::kPlanar, everywhere);
+  const Trajectory stock = run_scene(BulletPipeline::kStock, everywhere);
   EXPECT_EQ(planar.normal_only_rows, 0);
   expect_same_motion(planar, stock);
-  // Friction changes the trajectory: the rows were solved, not skipped.
-  const Trajectory frictionless = run(scene(), BulletPipeline::kStock, Friction{}, 400);
-  EXPECT_GT(largest_difference(stock.states, frictionless.states), 1e-3f);
+  EXPECT_GT(friction_effect(stock), 1e-3f);  // the rows were solved, not skipped
 }
 
 // A frictionless big body and frictional discs: disc-body pairs get normal rows only, disc-disc
 // pairs Bullet's rows, in the same solve.
 TEST_P(PlanarPipeline, MixedPairsInOneSolveStillMatch) {
   const Friction mixed{0.0f, 0.5f};
-  const Trajectory planar = run(scene(), BulletPipeline::kPlanar, mixed, 400);
-  const Trajectory stock = run(scene(), BulletPipeline::kStock, mixed, 400);
+  const Trajectory planar = run_scene(BulletPipeline::kPlanar, mixed);
+  const Trajectory stock = run_scene(BulletPipeline::kStock, mixed);
   EXPECT_GT(planar.normal_only_rows, 0);
   expect_same_motion(planar, stock);
-  // The discs' friction rows acted (disc-disc contacts happened).
-  const Trajectory frictionless = run(scene(), BulletPipeline::kStock, Friction{}, 400);
-  EXPECT_GT(largest_difference(stock.states, frictionless.states), 1e-4f);
+  EXPECT_GT(friction_effect(stock), 1e-4f);  // the discs' rows acted (disc-disc contacts)
 }
 
 std::string scene_name(const ::testing::TestParamInfo<int>& info) {
