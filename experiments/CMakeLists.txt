@@ -18,6 +18,7 @@ add_library(smarl_experiments
   deployed_policy.cc
   policy_export.cc
   run_folder.cc
+  sweep_state.cc
   sweep_runner.cc
   trainer.cc
 )

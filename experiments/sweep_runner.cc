@@ -20,6 +20,7 @@
 #include "core/timer.h"
 #include "experiments/child_process.h"
 #include "experiments/run_folder.h"
+#include "experiments/sweep_state.h"
 
 namespace smarl::experiments {
 
@@ -62,12 +63,17 @@ std::string sweep_label(const Json& sweep, size_t index) {
   return label;
 }
 
-// What a run trains with: its resolved config without the thread count (the sweep's budget) and
-// the description (prose: a corrected description does not make finished runs stale).
-Json training_configuration(Json doc) {
-  if (doc.contains("train") && doc["train"].is_object()) doc["train"].erase("num_threads");
-  doc.erase("description");
-  return doc;
+// The line that says the grid changed since the folders were recorded ("" when it did not).
+std::string renumbering_note(const SweepFolders& folders) {
+  if (!folders.renumbered()) return "";
+  std::string note =
+      "the sweep's grid changed since its runs started: " + std::to_string(folders.moved) +
+      " run folder(s) found under another number, matched by configuration";
+  if (!folders.unmatched.empty()) {
+    note += "; " + std::to_string(folders.unmatched.size()) +
+            " belong to no run of the grid any more and are kept under \"unmatched\" in state.json";
+  }
+  return note + "\n";
 }
 
 std::string fixed(double value, int digits) {
@@ -115,52 +121,6 @@ void check_buildable(const ExperimentSpec& spec, const Registries& registries,
   } catch (const core::ConfigError& e) {
     throw core::ConfigError(e.path(), e.message() + " (" + context + ")");
   }
-}
-
-Json read_state(const std::string& sweep_dir, const std::string& name) {
-  const std::string state_file = sweep_dir + "/state.json";
-  if (!fs::is_regular_file(state_file)) return {{"experiment", name}, {"runs", Json::object()}};
-  Json state = core::read_json_file(state_file);
-  if (!state.contains("runs") || !state["runs"].is_object()) {
-    throw core::Error(state_file + ": not a sweep state file (no \"runs\" object)");
-  }
-  return state;
-}
-
-// Adds index -> run folder to state.json. Tasks of a job array start at the same time, so the
-// read-change-write holds state.lock and rereads the file: every task keeps its entry.
-void record_run(const std::string& sweep_dir, const std::string& name, int index,
-                const std::string& run_dir) {
-  const auto guard = core::FileLock::lock(sweep_dir + "/state.lock", core::LockMode::kExclusive);
-  Json state = read_state(sweep_dir, name);
-  state["runs"][std::to_string(index)] = fs::relative(run_dir, sweep_dir).string();
-  core::write_file_atomic(sweep_dir + "/state.json", state.dump(2) + "\n");
-}
-
-// The folder state.json maps `run` to, or "" when it has none (or it was deleted). Throws when the
-// folder was started with another configuration.
-std::string mapped_run_dir(const SweepPlan& plan, const Json& state, const SweepRun& run) {
-  const auto it = state["runs"].find(std::to_string(run.index));
-  if (it == state["runs"].end()) return "";
-  const std::string run_dir =
-      (fs::path(plan.sweep_dir) / it->get<std::string>()).lexically_normal().string();
-  if (!fs::is_regular_file(fs::path(run_dir) / "resolved_config.json")) return "";
-  Json started = read_resolved_config(run_dir);
-  if (plan.registries) {
-    try {
-      started = parse_experiment(started, *plan.registries).resolved();
-    } catch (const core::Error&) {
-      // A key this build no longer has: compared as written (and so a different configuration).
-    }
-  }
-  if (training_configuration(started) != training_configuration(run.resolved)) {
-    throw core::Error("sweep run #" + std::to_string(run.index) + " (" + run.label +
-                      "): " + run_dir +
-                      " was started with a different configuration (did the experiment file or "
-                      "--set change?); move " +
-                      plan.sweep_dir + " away to start the sweep afresh");
-  }
-  return run_dir;
 }
 
 }  // namespace
@@ -243,7 +203,7 @@ SweepResult run_sweep(const SweepPlan& plan, const SweepOptions& options, std::o
                         "): another smarl sweep task is running it (" + path + " is held)");
     }
   }
-  const Json state = read_state(plan.sweep_dir, plan.name);
+  const SweepFolders folders = claim_sweep_folders(plan);
 
   std::vector<int> selected;
   for (const auto& run : plan.runs) {
@@ -254,7 +214,7 @@ SweepResult run_sweep(const SweepPlan& plan, const SweepOptions& options, std::o
   result.run_dirs.resize(plan.runs.size());
   std::vector<int> pending;
   for (const int index : selected) {
-    result.run_dirs[index] = mapped_run_dir(plan, state, plan.runs[index]);
+    result.run_dirs[index] = folders.run_dirs[index];
     if (!result.run_dirs[index].empty() && run_finished(result.run_dirs[index])) {
       ++result.skipped;
     } else {
@@ -268,6 +228,7 @@ SweepResult run_sweep(const SweepPlan& plan, const SweepOptions& options, std::o
       << pending.size() << " to run), " << plan.jobs << (plan.jobs == 1 ? " job" : " jobs") << " x "
       << plan.threads_per_run << (plan.threads_per_run == 1 ? " thread" : " threads")
       << "; sweep folder " << plan.sweep_dir << "\n";
+  log << renumbering_note(folders);
   for (const int index : selected) {
     if (!result.run_dirs[index].empty() && run_finished(result.run_dirs[index])) {
       log << "skip   #" << index << " " << plan.runs[index].label << ": finished ("
@@ -311,7 +272,7 @@ SweepResult run_sweep(const SweepPlan& plan, const SweepOptions& options, std::o
         core::write_file_atomic(run_dir + "/resolved_config.json", run.resolved.dump(2) + "\n");
         core::write_file_atomic(plan.sweep_dir + "/" + std::to_string(run.index) + ".json",
                                 run.resolved.dump(2) + "\n");
-        record_run(plan.sweep_dir, plan.name, run.index, run_dir);
+        record_sweep_run(plan, run.index, run_dir);
       }
       ChildSpec child;
       child.argv = smarl_command(options.smarl_binary, options.plugins);
@@ -389,11 +350,11 @@ SweepResult run_sweep(const SweepPlan& plan, const SweepOptions& options, std::o
 }
 
 void list_sweep(const SweepPlan& plan, std::ostream& out) {
-  const Json state = read_state(plan.sweep_dir, plan.name);
+  const SweepFolders folders = match_sweep_folders(plan);
   std::vector<std::string> lines;
   int finished = 0, unfinished = 0;
   for (const auto& run : plan.runs) {
-    const std::string run_dir = mapped_run_dir(plan, state, run);
+    const std::string& run_dir = folders.run_dirs[run.index];
     std::string line = "#" + std::to_string(run.index) + " " + run.label + ": ";
     if (run_dir.empty()) {
       line += "not started";
@@ -410,6 +371,7 @@ void list_sweep(const SweepPlan& plan, std::ostream& out) {
   out << "sweep " << plan.name << ": " << total << (total == 1 ? " run (" : " runs (") << finished
       << " finished, " << unfinished << " unfinished, " << total - finished - unfinished
       << " not started); sweep folder " << plan.sweep_dir << "\n";
+  out << renumbering_note(folders);
   for (const auto& line : lines) out << line << "\n";
   out << std::flush;
 }

@@ -2,27 +2,26 @@
 // as a child `smarl train` process, J at a time on this machine, or one expansion per task of a
 // Slurm job array (SweepOptions::task), and resumes an interrupted sweep.
 //
-// The identity of a run is its expansion index. The sweep folder <runs_dir>/<name>/sweep/ (runs_dir
-// and name of expansion 0) holds
-//   state.json    {"experiment": name, "runs": {"<index>": "<run folder relative to the sweep
-//   folder>"}} <index>.json  the resolved document of expansion <index> as its run was started (a
-//   copy of the
-//                 run's resolved_config.json)
-//   lock          flock: held exclusively by a whole sweep, shared by each task of a job array, so
-//   a
-//                 whole sweep never runs beside tasks (or another whole sweep) on the same runs
-//   <index>.lock  flock: held exclusively by the task running expansion <index>, so two tasks never
-//                 drive the same run
-//   state.lock    flock: held while state.json is read, changed and rewritten, so tasks that start
-//                 at the same time all keep their entries
+// A run is an expansion of the grid, known by its training configuration. The sweep folder
+// <runs_dir>/<name>/sweep/ (runs_dir and name of expansion 0) holds
+// - state.json: {"experiment": name, "runs": {"<index>": "<run folder relative to the sweep
+//   folder>"}, "unmatched": [...]}; sweep_state.h says how folders are matched to expansions when
+//   the grid grows (a seed added) or shrinks;
+// - <index>.json: the resolved document of expansion <index> as its run was started (a copy of
+//   the run's resolved_config.json);
+// - lock: flock, held exclusively by a whole sweep and shared by each task of a job array, so a
+//   whole sweep never runs beside tasks (or another whole sweep) on the same runs;
+// - <index>.lock: flock, held exclusively by the task running expansion <index>, so two tasks
+//   never drive the same run;
+// - state.lock: flock, held while state.json is read, changed and rewritten, so tasks that start
+//   at the same time all keep their entries.
 // For a new expansion the sweep creates the run folder itself (create_run_folder,
 // resolved_config.json), records it in state.json, and only then starts `smarl train --resume
-// <run>` on it, which starts a folder without checkpoints from iteration 0. A rerun maps index i to
-// its folder through state.json, checks that the folder's resolved_config.json still equals
-// expansion i (train.num_threads aside; a changed experiment file or --set is an error), skips it
+// <run>` on it, which starts a folder without checkpoints from iteration 0. A rerun finds each
+// expansion's folder through state.json (a changed experiment file or --set is an error), skips it
 // when it is finished (done.json, see run_folder.h) and resumes it from its last checkpoint
-// otherwise. A mapped folder that was deleted is started afresh. The locks need a file system with
-// working flock (local disks, NFS, Lustre mounted with -o flock).
+// otherwise. A recorded folder that was deleted is started afresh. The locks need a file system
+// with working flock (local disks, NFS, Lustre mounted with -o flock).
 #pragma once
 
 #include <functional>
@@ -102,7 +101,7 @@ struct SweepResult {
 // Runs the plan's unfinished runs (or only SweepOptions::task), SweepOptions::jobs at a time; each
 // run's output goes to <run>/train.log. Progress lines go to `log`. A failed run does not stop the
 // others. Throws core::Error when the locks are held (a whole sweep beside another sweep or its
-// tasks, or two tasks on one run) or a mapped run no longer matches.
+// tasks, or two tasks on one run) or the experiment changed under a recorded run.
 SweepResult run_sweep(const SweepPlan& plan, const SweepOptions& options, std::ostream& log);
 
 // `smarl sweep --list`: one line per run with its state (finished, unfinished: started but without

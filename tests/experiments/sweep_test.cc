@@ -269,6 +269,77 @@ TEST_F(SweepTest, InterruptedSweepResumesWithoutRerunningFinishedRuns) {
                                     " was started with a different configuration"));
 }
 
+// A seed added to a finished grid renumbers its expansions (the last axis varies fastest): the
+// finished runs are found under their new numbers by configuration and only the new seeds train;
+// a seed removed again leaves its runs under "unmatched", where the grown grid finds them again.
+TEST_F(SweepTest, AGrownGridRunsOnlyItsNewExpansionsAndAShrunkOneKeepsTheRest) {
+  const fs::path sweep_dir = dir_ / "runs" / "tiny_sweep" / "sweep";
+  const auto small =
+      write_tiny("small.json", R"({"env.num_obstacles": [1, 2], "train.seed": [0]})");
+  auto out = testing::run_smarl("sweep " + small);
+  ASSERT_EQ(out.exit_code, 0) << out.output;
+  const auto old_runs = state_runs(sweep_dir);  // obstacles 1, obstacles 2
+  ASSERT_EQ(old_runs.size(), 2u);
+  const FileState old1 = file_state(old_runs[1] + "/metrics.jsonl");
+
+  const auto grown =
+      write_tiny("grown.json", R"({"env.num_obstacles": [1, 2], "train.seed": [0, 1]})");
+  out = testing::run_smarl("sweep " + grown + " --list");
+  ASSERT_EQ(out.exit_code, 0) << out.output;
+  EXPECT_THAT(out.output, HasSubstr("4 runs (2 finished, 0 unfinished, 2 not started)"));
+  EXPECT_THAT(out.output, HasSubstr("1 run folder(s) found under another number"));
+  EXPECT_THAT(out.output, HasSubstr("#1 env.num_obstacles=1 train.seed=1: not started\n"));
+  EXPECT_THAT(out.output,
+              HasSubstr("#2 env.num_obstacles=2 train.seed=0: finished (" + old_runs[1] + ")"));
+  EXPECT_EQ(state_runs(sweep_dir), old_runs);  // --list rewrites nothing
+
+  out = testing::run_smarl("sweep " + grown);
+  ASSERT_EQ(out.exit_code, 0) << out.output;
+  EXPECT_THAT(out.output, HasSubstr("4 runs (2 finished, 2 to run)"));
+  EXPECT_THAT(out.output, HasSubstr("skip   #2 env.num_obstacles=2 train.seed=0: finished (" +
+                                    old_runs[1] + ")"));
+  EXPECT_THAT(out.output, HasSubstr("start  #1 env.num_obstacles=1 train.seed=1"));
+  EXPECT_THAT(out.output, HasSubstr("start  #3 env.num_obstacles=2 train.seed=1"));
+  EXPECT_THAT(out.output, HasSubstr("4 of 4 runs finished"));
+  const auto runs = state_runs(sweep_dir);
+  ASSERT_EQ(runs.size(), 4u);
+  EXPECT_EQ(runs[0], old_runs[0]);
+  EXPECT_EQ(runs[2], old_runs[1]);
+  for (int i = 0; i < 4; ++i) {
+    const auto config = read_resolved_config(runs[i]);
+    EXPECT_EQ(config["env"]["num_obstacles"], 1 + i / 2) << i;
+    EXPECT_EQ(config["train"]["seed"], i % 2) << i;
+    EXPECT_EQ(config, core::read_json_file((sweep_dir / (std::to_string(i) + ".json")).string()));
+    EXPECT_TRUE(run_finished(runs[i])) << i;
+  }
+  const FileState moved = file_state(old_runs[1] + "/metrics.jsonl");
+  EXPECT_EQ(moved.content, old1.content);  // not trained again
+  EXPECT_EQ(moved.mtime, old1.mtime);
+
+  out = testing::run_smarl("sweep " + small);  // seed 1 removed again
+  ASSERT_EQ(out.exit_code, 0) << out.output;
+  EXPECT_THAT(out.output, HasSubstr("2 runs (2 finished, 0 to run)"));
+  EXPECT_THAT(out.output, HasSubstr("2 belong to no run of the grid any more"));
+  auto state = core::read_json_file((sweep_dir / "state.json").string());
+  EXPECT_EQ(state_runs(sweep_dir), old_runs);
+  ASSERT_EQ(state["unmatched"].size(), 2u);
+  EXPECT_EQ((sweep_dir / state["unmatched"][0].get<std::string>()).lexically_normal(), runs[1]);
+  EXPECT_EQ((sweep_dir / state["unmatched"][1].get<std::string>()).lexically_normal(), runs[3]);
+  EXPECT_FALSE(fs::exists(sweep_dir / "2.json"));  // the grown grid's copies are gone
+
+  out = testing::run_smarl("sweep " + grown);
+  ASSERT_EQ(out.exit_code, 0) << out.output;
+  EXPECT_THAT(out.output, HasSubstr("4 runs (4 finished, 0 to run)"));
+  EXPECT_EQ(state_runs(sweep_dir), runs);
+  EXPECT_FALSE(core::read_json_file((sweep_dir / "state.json").string()).contains("unmatched"));
+
+  // A changed value is no grown grid: the run under its own number matches nothing.
+  out = testing::run_smarl("sweep " + grown + " --set train.eval_episodes=3");
+  EXPECT_EQ(out.exit_code, 2);
+  EXPECT_THAT(out.output, HasSubstr("sweep run #0 (env.num_obstacles=1 train.seed=0): " + runs[0] +
+                                    " was started with a different configuration"));
+}
+
 // SIGTERM to a sweep (what a scheduler sends before it preempts a job): it starts no further run,
 // forwards the signal to the running one, which finishes its iteration, writes a checkpoint and
 // exits 75; the sweep exits 75 too. Rerunning it resumes run #0 from that checkpoint.
