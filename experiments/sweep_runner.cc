@@ -66,13 +66,21 @@ std::string sweep_label(const Json& sweep, size_t index) {
 // The line that says the grid changed since the folders were recorded ("" when it did not).
 std::string renumbering_note(const SweepFolders& folders) {
   if (!folders.renumbered()) return "";
-  std::string note =
-      "the sweep's grid changed since its runs started: " + std::to_string(folders.moved) +
-      " run folder(s) found under another number, matched by configuration";
-  if (!folders.unmatched.empty()) {
-    note += "; " + std::to_string(folders.unmatched.size()) +
-            " belong to no run of the grid any more and are kept under \"unmatched\" in state.json";
+  std::vector<std::string> parts;
+  if (folders.moved > 0) {
+    parts.push_back(std::to_string(folders.moved) +
+                    " run folder(s) found under another number, matched by configuration");
   }
+  if (folders.restored > 0) {
+    parts.push_back(std::to_string(folders.restored) +
+                    " taken back from \"unmatched\" (their values are in the grid again)");
+  }
+  if (!folders.unmatched.empty()) {
+    parts.push_back(std::to_string(folders.unmatched.size()) +
+                    " belong to no run of the grid and are kept under \"unmatched\" in state.json");
+  }
+  std::string note = "the sweep's grid changed since its runs started: ";
+  for (size_t i = 0; i < parts.size(); ++i) note += (i ? "; " : "") + parts[i];
   return note + "\n";
 }
 
@@ -152,6 +160,7 @@ SweepPlan plan_sweep(const std::string& file, const SweepOptions& options,
     const int total = static_cast<int>(expansions.size());
     plan.name = first.name;
     plan.sweep_dir = (fs::path(first.train.runs_dir) / first.name / "sweep").string();
+    for (const auto& axis : first.sweep.items()) plan.swept_keys.push_back(axis.key());
     plan.jobs = options.task ? 1 : std::min<int>(options.jobs, total);
     plan.threads_per_run = std::max(1, cores / plan.jobs);
     for (size_t i = 0; i < expansions.size(); ++i) {
@@ -240,6 +249,7 @@ SweepResult run_sweep(const SweepPlan& plan, const SweepOptions& options, std::o
   struct Active {
     int index;
     core::Stopwatch clock;
+    core::FileLock run_lock;  // run_lock_path of its folder, held while it trains
   };
   std::map<pid_t, Active> active;
   auto progress = [&] {
@@ -267,8 +277,23 @@ SweepResult run_sweep(const SweepPlan& plan, const SweepOptions& options, std::o
       const SweepRun& run = plan.runs[pending[next++]];
       std::string& run_dir = result.run_dirs[run.index];
       const bool resume = !run_dir.empty();
+      if (!resume) run_dir = create_run_folder(run.spec);
+      // The folder's own lock: a task of a differently numbered grid may drive it under another
+      // number (sweep_state.h), so <index>.lock alone cannot keep two trainers out of one folder.
+      std::optional<core::FileLock> run_lock =
+          core::FileLock::try_lock(run_lock_path(run_dir), core::LockMode::kExclusive);
+      if (!run_lock) {
+        const std::string reason = "another smarl sweep task is training " + run_dir + " (" +
+                                   run_lock_path(run_dir) + " is held)";
+        if (task)
+          throw core::Error("sweep run #" + std::to_string(run.index) + " (" + run.label +
+                            "): " + reason);
+        result.failed.push_back({run.index, run.label, run_dir, reason});
+        log << progress() << "FAILED #" << run.index << " " << run.label << " (" << reason << ")\n"
+            << std::flush;
+        continue;
+      }
       if (!resume) {
-        run_dir = create_run_folder(run.spec);
         core::write_file_atomic(run_dir + "/resolved_config.json", run.resolved.dump(2) + "\n");
         core::write_file_atomic(plan.sweep_dir + "/" + std::to_string(run.index) + ".json",
                                 run.resolved.dump(2) + "\n");
@@ -287,7 +312,7 @@ SweepResult run_sweep(const SweepPlan& plan, const SweepOptions& options, std::o
       // its rank variables on, or the run would wait for a group that never forms.
       child.unset_env = core::launch_variables();
       const pid_t pid = start_child(child);
-      active.emplace(pid, Active{run.index, core::Stopwatch()});
+      active.emplace(pid, Active{run.index, core::Stopwatch(), std::move(*run_lock)});
       log << progress() << (resume ? "resume #" : "start  #") << run.index << " " << run.label
           << ": " << run_dir << " (log: " << child.log_file << ")\n"
           << std::flush;

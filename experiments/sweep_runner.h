@@ -11,17 +11,19 @@
 //   the run's resolved_config.json);
 // - lock: flock, held exclusively by a whole sweep and shared by each task of a job array, so a
 //   whole sweep never runs beside tasks (or another whole sweep) on the same runs;
-// - <index>.lock: flock, held exclusively by the task running expansion <index>, so two tasks
-//   never drive the same run;
+// - <index>.lock: flock, held exclusively by the task running expansion <index>, so two tasks of
+//   one grid never drive the same expansion; and each run folder's sweep.lock (run_lock_path),
+//   held exclusively while a sweep or task trains that folder, so that tasks of two differently
+//   numbered grids (a seed added while the old array still runs) never train one folder at once;
 // - state.lock: flock, held while state.json is read, changed and rewritten, so tasks that start
 //   at the same time all keep their entries.
 // For a new expansion the sweep creates the run folder itself (create_run_folder,
 // resolved_config.json), records it in state.json, and only then starts `smarl train --resume
 // <run>` on it, which starts a folder without checkpoints from iteration 0. A rerun finds each
-// expansion's folder through state.json (a changed experiment file or --set is an error), skips it
-// when it is finished (done.json, see run_folder.h) and resumes it from its last checkpoint
-// otherwise. A recorded folder that was deleted is started afresh. The locks need a file system
-// with working flock (local disks, NFS, Lustre mounted with -o flock).
+// expansion's folder through state.json (a changed value the sweep does not vary is an error),
+// skips it when it is finished (done.json, see run_folder.h) and resumes it from its last
+// checkpoint otherwise. A recorded folder that was deleted is started afresh. The locks need a file
+// system with working flock (local disks, NFS, Lustre mounted with -o flock).
 #pragma once
 
 #include <functional>
@@ -65,6 +67,7 @@ struct SweepPlan {
   int jobs = 1;             // min(SweepOptions::jobs, number of runs)
   int threads_per_run = 1;  // max(1, cores / jobs)
   std::vector<SweepRun> runs;
+  std::vector<std::string> swept_keys;  // the sweep block's dotted paths ("train.seed", "algo")
   // The registries plan_sweep parsed with (they must outlive the plan): a finished run's
   // resolved_config.json is resolved again with them before it is compared, so that a run written
   // before a key with a default existed still counts as the same configuration.
@@ -101,7 +104,8 @@ struct SweepResult {
 // Runs the plan's unfinished runs (or only SweepOptions::task), SweepOptions::jobs at a time; each
 // run's output goes to <run>/train.log. Progress lines go to `log`. A failed run does not stop the
 // others. Throws core::Error when the locks are held (a whole sweep beside another sweep or its
-// tasks, or two tasks on one run) or the experiment changed under a recorded run.
+// tasks, or two tasks on one expansion or run folder) or the experiment changed under a recorded
+// run (sweep_state.h).
 SweepResult run_sweep(const SweepPlan& plan, const SweepOptions& options, std::ostream& log);
 
 // `smarl sweep --list`: one line per run with its state (finished, unfinished: started but without

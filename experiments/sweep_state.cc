@@ -1,7 +1,7 @@
 #include "experiments/sweep_state.h"
 
 #include <filesystem>
-#include <optional>
+#include <set>
 
 #include "core/atomic_file.h"
 #include "core/errors.h"
@@ -24,17 +24,39 @@ Json read_state(const SweepPlan& plan) {
   if (!state.contains("runs") || !state["runs"].is_object()) {
     throw core::Error(file + ": not a sweep state file (no \"runs\" object)");
   }
-  if (state.contains("unmatched") && !state["unmatched"].is_array()) {
-    throw core::Error(file + ": \"unmatched\" is not an array of run folders");
+  for (const auto& item : state["runs"].items()) {
+    const std::string& key = item.key();
+    if (key.empty() || key.size() > 9 || key.find_first_not_of("0123456789") != std::string::npos ||
+        !item.value().is_string()) {
+      throw core::Error(file + ": \"runs\" entry '" + key +
+                        "' is not \"<expansion number>\": \"<run folder>\"");
+    }
+  }
+  if (state.contains("unmatched")) {
+    if (!state["unmatched"].is_array()) {
+      throw core::Error(file + ": \"unmatched\" is not an array of run folders");
+    }
+    for (const auto& path : state["unmatched"]) {
+      if (!path.is_string()) throw core::Error(file + ": \"unmatched\" holds a non-path");
+    }
   }
   return state;
+}
+
+std::string absolute_run_dir(const SweepPlan& plan, const Json& recorded_path) {
+  return (fs::path(plan.sweep_dir) / recorded_path.get<std::string>()).lexically_normal().string();
+}
+
+std::string relative_to_sweep(const SweepPlan& plan, const std::string& run_dir) {
+  return fs::relative(run_dir, plan.sweep_dir).string();
 }
 
 // One folder state.json records: under an expansion number, or under "unmatched" (index -1).
 struct Recorded {
   int index = -1;
-  std::string run_dir;  // sweep folder + the recorded relative path, normalised
+  std::string run_dir;  // normalised
   Json configuration;   // training_configuration of its resolved_config.json
+  bool finished = false;
   bool claimed = false;
 };
 
@@ -54,33 +76,45 @@ Json started_configuration(const SweepPlan& plan, const std::string& run_dir) {
 
 std::vector<Recorded> recorded_folders(const SweepPlan& plan, const Json& state) {
   std::vector<Recorded> recorded;
+  std::set<std::string> seen;
   auto add = [&](int index, const Json& path) {
     Recorded entry;
     entry.index = index;
-    entry.run_dir =
-        (fs::path(plan.sweep_dir) / path.get<std::string>()).lexically_normal().string();
-    // A deleted folder (or one without its config) is no run: its expansion starts afresh.
+    entry.run_dir = absolute_run_dir(plan, path);
+    // A deleted folder (or one without its config) is no run: its expansion starts afresh. A
+    // folder recorded twice counts once, under its first entry.
     if (!fs::is_regular_file(fs::path(entry.run_dir) / "resolved_config.json")) return;
+    if (!seen.insert(entry.run_dir).second) return;
     entry.configuration = started_configuration(plan, entry.run_dir);
+    entry.finished = run_finished(entry.run_dir);
     recorded.push_back(std::move(entry));
   };
-  for (const auto& item : state["runs"].items()) {
-    const std::string& key = item.key();
-    if (key.empty() || key.size() > 9 || key.find_first_not_of("0123456789") != std::string::npos ||
-        !item.value().is_string()) {
-      throw core::Error(state_file(plan) + ": \"runs\" entry '" + key +
-                        "' is not <expansion number>: <run folder>");
-    }
-    add(std::stoi(key), item.value());
-  }
+  for (const auto& item : state["runs"].items()) add(std::stoi(item.key()), item.value());
   if (state.contains("unmatched")) {
-    for (const auto& path : state["unmatched"]) {
-      if (!path.is_string())
-        throw core::Error(state_file(plan) + ": \"unmatched\" holds a non-path");
-      add(-1, path);
-    }
+    for (const auto& path : state["unmatched"]) add(-1, path);
   }
   return recorded;
+}
+
+// `configuration` without the swept keys: what every expansion of the grid shares.
+Json outside_sweep(Json configuration, const std::vector<std::string>& swept_keys) {
+  for (const auto& key : swept_keys) {
+    Json* node = &configuration;
+    size_t start = 0;
+    for (size_t dot; node != nullptr && (dot = key.find('.', start)) != std::string::npos;
+         start = dot + 1) {
+      const auto it = node->find(key.substr(start, dot - start));
+      node = it != node->end() && it->is_object() ? &*it : nullptr;
+    }
+    if (node != nullptr) node->erase(key.substr(start));
+  }
+  return configuration;
+}
+
+// Where `a` first differs from `b`, as a JSON pointer ("/train/eval_episodes").
+std::string first_difference(const Json& a, const Json& b) {
+  const Json patch = Json::diff(b, a);
+  return patch.empty() ? std::string("?") : patch[0].value("path", std::string("?"));
 }
 
 SweepFolders match(const SweepPlan& plan, const Json& state) {
@@ -99,44 +133,53 @@ SweepFolders match(const SweepPlan& plan, const Json& state) {
       claim(entry.index, entry);
     }
   }
-  for (size_t i = 0; i < total; ++i) {  // then a folder recorded under another number
-    for (auto& entry : recorded) {
-      if (owner[i] || entry.claimed || entry.configuration != wanted[i]) continue;
-      claim(i, entry);
+  for (const bool finished_only : {true, false}) {  // then a folder recorded elsewhere
+    for (size_t i = 0; i < total; ++i) {
+      for (auto& entry : recorded) {
+        if (owner[i] || entry.claimed || (finished_only && !entry.finished) ||
+            entry.configuration != wanted[i]) {
+          continue;
+        }
+        claim(i, entry);
+      }
     }
   }
   SweepFolders folders;
   folders.run_dirs.resize(total);
   for (size_t i = 0; i < total; ++i) {
-    if (owner[i]) {
-      folders.run_dirs[i] = owner[i]->run_dir;
-      if (owner[i]->index != static_cast<int>(i)) ++folders.moved;
-      continue;
-    }
-    for (const auto& entry : recorded) {
-      if (entry.claimed || entry.index != static_cast<int>(i)) continue;
-      const SweepRun& run = plan.runs[i];
-      throw core::Error("sweep run #" + std::to_string(run.index) + " (" + run.label +
-                        "): " + entry.run_dir +
-                        " was started with a different configuration (did the experiment file or "
-                        "--set change?); move " +
-                        plan.sweep_dir + " away to start the sweep afresh");
+    if (!owner[i]) continue;
+    folders.run_dirs[i] = owner[i]->run_dir;
+    if (owner[i]->index < 0) {
+      ++folders.restored;
+    } else if (owner[i]->index != static_cast<int>(i)) {
+      ++folders.moved;
     }
   }
+  const Json shared = total > 0 ? outside_sweep(wanted[0], plan.swept_keys) : Json();
   for (const auto& entry : recorded) {
     if (entry.claimed) continue;
+    const Json own = outside_sweep(entry.configuration, plan.swept_keys);
+    if (own != shared) {
+      throw core::Error(
+          entry.run_dir + " was started with a different configuration than the sweep's runs (at " +
+          first_difference(own, shared) +
+          ", which the sweep does not vary): did the experiment file or --set "
+          "change? Remove its entry from " +
+          state_file(plan) + " or move " + plan.sweep_dir + " away to start the sweep afresh");
+    }
     folders.unmatched.push_back(entry.run_dir);
-    if (entry.index >= 0) ++folders.unnumbered;
+    if (entry.index >= 0) ++folders.newly_unmatched;
   }
   return folders;
 }
 
-std::string relative_to_sweep(const SweepPlan& plan, const std::string& run_dir) {
-  return fs::relative(run_dir, plan.sweep_dir).string();
+void write_state(const SweepPlan& plan, const Json& state) {
+  core::write_file_atomic(state_file(plan), state.dump(2) + "\n");
 }
 
 void rewrite_state(const SweepPlan& plan, const SweepFolders& folders) {
-  // The <index>.json copies of the old numbering go first (an index of no run, or beyond the grid).
+  // The <index>.json copies of the old numbering go first (an index of no run, or beyond the grid);
+  // state.json is replaced last, so a crash in between leaves the old numbering, redone next time.
   for (const auto& file : fs::directory_iterator(plan.sweep_dir)) {
     const std::string stem = file.path().stem().string();
     if (file.path().extension() == ".json" && !stem.empty() &&
@@ -157,7 +200,7 @@ void rewrite_state(const SweepPlan& plan, const SweepFolders& folders) {
       state["unmatched"].push_back(relative_to_sweep(plan, dir));
     }
   }
-  core::write_file_atomic(state_file(plan), state.dump(2) + "\n");
+  write_state(plan, state);
 }
 
 }  // namespace
@@ -185,8 +228,18 @@ void record_sweep_run(const SweepPlan& plan, int index, const std::string& run_d
   const auto guard =
       core::FileLock::lock(plan.sweep_dir + "/state.lock", core::LockMode::kExclusive);
   Json state = read_state(plan);
-  state["runs"][std::to_string(index)] = relative_to_sweep(plan, run_dir);
-  core::write_file_atomic(state_file(plan), state.dump(2) + "\n");
+  const std::string key = std::to_string(index);
+  const std::string path = relative_to_sweep(plan, run_dir);
+  const auto it = state["runs"].find(key);
+  if (it != state["runs"].end() &&
+      absolute_run_dir(plan, *it) != fs::path(run_dir).lexically_normal().string()) {
+    if (!state.contains("unmatched")) state["unmatched"] = Json::array();
+    state["unmatched"].push_back(*it);
+  }
+  state["runs"][key] = path;
+  write_state(plan, state);
 }
+
+std::string run_lock_path(const std::string& run_dir) { return run_dir + "/sweep.lock"; }
 
 }  // namespace smarl::experiments

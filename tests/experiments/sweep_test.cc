@@ -19,6 +19,7 @@
 #include "core/thread_pool.h"
 #include "experiments/child_process.h"
 #include "experiments/run_folder.h"
+#include "experiments/sweep_state.h"
 #include "tests/experiments/smarl_process.h"
 #include "tests/testing/test_dir.h"
 
@@ -265,8 +266,9 @@ TEST_F(SweepTest, InterruptedSweepResumesWithoutRerunningFinishedRuns) {
   // A changed configuration does not silently resume the old runs.
   out = testing::run_smarl("sweep " + file + " --set train.eval_episodes=3");
   EXPECT_EQ(out.exit_code, 2);
-  EXPECT_THAT(out.output, HasSubstr("sweep run #0 (train.seed=0): " + runs[0] +
-                                    " was started with a different configuration"));
+  EXPECT_THAT(out.output,
+              HasSubstr(runs[0] + " was started with a different configuration than the sweep's "
+                                  "runs (at /train/eval_episodes, which the sweep does not vary)"));
 }
 
 // A seed added to a finished grid renumbers its expansions (the last axis varies fastest): the
@@ -319,7 +321,8 @@ TEST_F(SweepTest, AGrownGridRunsOnlyItsNewExpansionsAndAShrunkOneKeepsTheRest) {
   out = testing::run_smarl("sweep " + small);  // seed 1 removed again
   ASSERT_EQ(out.exit_code, 0) << out.output;
   EXPECT_THAT(out.output, HasSubstr("2 runs (2 finished, 0 to run)"));
-  EXPECT_THAT(out.output, HasSubstr("2 belong to no run of the grid any more"));
+  EXPECT_THAT(out.output,
+              HasSubstr("2 belong to no run of the grid and are kept under \"unmatched\""));
   auto state = core::read_json_file((sweep_dir / "state.json").string());
   EXPECT_EQ(state_runs(sweep_dir), old_runs);
   ASSERT_EQ(state["unmatched"].size(), 2u);
@@ -330,14 +333,50 @@ TEST_F(SweepTest, AGrownGridRunsOnlyItsNewExpansionsAndAShrunkOneKeepsTheRest) {
   out = testing::run_smarl("sweep " + grown);
   ASSERT_EQ(out.exit_code, 0) << out.output;
   EXPECT_THAT(out.output, HasSubstr("4 runs (4 finished, 0 to run)"));
+  EXPECT_THAT(out.output, HasSubstr("2 taken back from \"unmatched\""));
   EXPECT_EQ(state_runs(sweep_dir), runs);
   EXPECT_FALSE(core::read_json_file((sweep_dir / "state.json").string()).contains("unmatched"));
 
-  // A changed value is no grown grid: the run under its own number matches nothing.
+  // A value removed on one axis and one added on another in one edit: obstacles 2 leave the grid,
+  // seed 2 joins it; nothing is an error and only the new seed trains.
+  const auto crossed =
+      write_tiny("crossed.json", R"({"env.num_obstacles": [1], "train.seed": [0, 1, 2]})");
+  out = testing::run_smarl("sweep " + crossed);
+  ASSERT_EQ(out.exit_code, 0) << out.output;
+  EXPECT_THAT(out.output, HasSubstr("3 runs (2 finished, 1 to run)"));
+  EXPECT_THAT(out.output, HasSubstr("start  #2 env.num_obstacles=1 train.seed=2"));
+  EXPECT_THAT(out.output, HasSubstr("2 belong to no run of the grid"));
+  EXPECT_EQ(state_runs(sweep_dir)[1], runs[1]);
+
+  // A changed value the sweep does not vary is no changed grid: an error naming run and key.
   out = testing::run_smarl("sweep " + grown + " --set train.eval_episodes=3");
   EXPECT_EQ(out.exit_code, 2);
-  EXPECT_THAT(out.output, HasSubstr("sweep run #0 (env.num_obstacles=1 train.seed=0): " + runs[0] +
-                                    " was started with a different configuration"));
+  EXPECT_THAT(out.output,
+              HasSubstr(" was started with a different configuration than the sweep's "
+                        "runs (at /train/eval_episodes, which the sweep does not vary)"));
+
+  // A task of the new numbering refuses a folder that a task of the old one is training (its
+  // sweep.lock held): expansion #2 of `grown` is #1 of `small`.
+  fs::remove_all(checkpoint_dir(runs[2], 2));  // as if killed after its checkpoint 1
+  fs::remove(done_marker_path(runs[2]));
+  const auto rows = core::read_jsonl_metrics(runs[2] + "/metrics.jsonl");
+  std::string kept;
+  for (size_t r = 0; r + 1 < rows.size(); ++r) kept += rows[r].to_json().dump() + "\n";
+  core::write_file_atomic(runs[2] + "/metrics.jsonl", kept);
+  {
+    const auto old_task =
+        core::FileLock::try_lock(run_lock_path(runs[2]), core::LockMode::kExclusive);
+    ASSERT_TRUE(old_task.has_value());
+    out = testing::run_smarl("sweep " + grown + " --task 2");
+    EXPECT_EQ(out.exit_code, 2) << out.output;
+    EXPECT_THAT(out.output, HasSubstr("sweep run #2 (env.num_obstacles=2 train.seed=0): another "
+                                      "smarl sweep task is training " +
+                                      runs[2]));
+  }
+  out = testing::run_smarl("sweep " + grown + " --task 2");  // released: it resumes there
+  EXPECT_EQ(out.exit_code, 0) << out.output;
+  EXPECT_THAT(out.output, HasSubstr("resume #2 env.num_obstacles=2 train.seed=0: " + runs[2]));
+  EXPECT_TRUE(run_finished(runs[2]));
 }
 
 // SIGTERM to a sweep (what a scheduler sends before it preempts a job): it starts no further run,
