@@ -7,6 +7,10 @@
 
 #include <ATen/Parallel.h>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include "core/errors.h"
 #include "models/masked_softmax.h"
 
@@ -25,9 +29,8 @@ struct Sizes {
   int64_t C() const { return F + E + 1; }
 };
 
-// <a, b> over n values (kN when it is a compile-time width, > 0) with eight partial sums, so
-// that the compiler keeps them in vector registers (a single running sum is one long chain of
-// dependent additions).
+// <a, b> over n values (kN when it is a compile-time width, > 0) with eight partial sums
+// (a single running sum is one long chain of dependent additions).
 template <int64_t kN = 0, typename T>
 inline T dot(const T* __restrict a, const T* __restrict b, int64_t n) {
   if (kN > 0) n = kN;
@@ -41,6 +44,28 @@ inline T dot(const T* __restrict a, const T* __restrict b, int64_t n) {
   return ((partial[0] + partial[4]) + (partial[1] + partial[5])) +
          ((partial[2] + partial[6]) + (partial[3] + partial[7])) + rest;
 }
+
+#if defined(__SSE2__)
+// The same sums for float in two 4-lane registers: partial[0..3] and partial[4..7] above, each
+// product rounded and then added, the same reduction order, so the same bits. GCC compiled the
+// loop above to scalar mulss/addss (perf annotate of the Vl benchmark: the F = 32 dot was a third
+// of the forward kernel's samples).
+template <int64_t kN = 0>
+inline float dot(const float* __restrict a, const float* __restrict b, int64_t n) {
+  if (kN > 0) n = kN;
+  __m128 low = _mm_setzero_ps(), high = _mm_setzero_ps();
+  int64_t i = 0;
+  for (; i + 8 <= n; i += 8) {
+    low = _mm_add_ps(low, _mm_mul_ps(_mm_loadu_ps(a + i), _mm_loadu_ps(b + i)));
+    high = _mm_add_ps(high, _mm_mul_ps(_mm_loadu_ps(a + i + 4), _mm_loadu_ps(b + i + 4)));
+  }
+  float rest = 0.0f;
+  for (; i < n; ++i) rest += a[i] * b[i];
+  float pair[4];  // partial[j] + partial[j + 4]
+  _mm_storeu_ps(pair, _mm_add_ps(low, high));
+  return ((pair[0] + pair[1]) + (pair[2] + pair[3])) + rest;
+}
+#endif
 
 // y += a x over n values. The rows never overlap; __restrict says so, which lets the compiler
 // vectorise (without it every store may alias the next load).
