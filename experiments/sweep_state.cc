@@ -51,6 +51,16 @@ std::string relative_to_sweep(const SweepPlan& plan, const std::string& run_dir)
   return fs::relative(run_dir, plan.sweep_dir).string();
 }
 
+// What a run trains with: its resolved config without train.num_threads (the sweep's budget) and
+// the description (prose: a corrected description does not make finished runs stale).
+Json training_configuration(Json resolved) {
+  if (resolved.contains("train") && resolved["train"].is_object()) {
+    resolved["train"].erase("num_threads");
+  }
+  resolved.erase("description");
+  return resolved;
+}
+
 // One folder state.json records: under an expansion number, or under "unmatched" (index -1).
 struct Recorded {
   int index = -1;
@@ -204,14 +214,6 @@ void rewrite_state(const SweepPlan& plan, const SweepFolders& folders) {
 }
 
 }  // namespace
-
-Json training_configuration(Json resolved) {
-  if (resolved.contains("train") && resolved["train"].is_object()) {
-    resolved["train"].erase("num_threads");
-  }
-  resolved.erase("description");
-  return resolved;
-}
 
 SweepFolders match_sweep_folders(const SweepPlan& plan) { return match(plan, read_state(plan)); }
 

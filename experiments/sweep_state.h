@@ -31,10 +31,6 @@ struct SweepFolders {
   bool renumbered() const { return moved > 0 || restored > 0 || newly_unmatched > 0; }
 };
 
-// What a run trains with: its resolved config without train.num_threads (the sweep's budget) and
-// the description (prose: a corrected description does not make finished runs stale).
-core::Json training_configuration(core::Json resolved);
-
 // Matches state.json's folders to `plan`'s expansions (reads it without a lock: --list). Throws
 // core::Error for a changed experiment (see above) or a recorded folder whose
 // resolved_config.json cannot be read.

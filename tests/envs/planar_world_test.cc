@@ -186,6 +186,14 @@ class PlanarPipeline : public ::testing::TestWithParam<int> {
   Trajectory run_scene(BulletPipeline pipeline, const Friction& friction) const {
     return run(scene(), pipeline, friction, 400);
   }
+  // The parameter's scene through both pipelines.
+  struct Both {
+    Trajectory planar, stock;
+  };
+  Both run_both(const Friction& friction) const {
+    return {run_scene(BulletPipeline::kPlanar, friction),
+            run_scene(BulletPipeline::kStock, friction)};
+  }
   // How far friction moved Bullet's own trajectory from the frictionless one.
   float friction_effect(const Trajectory& stock) const {
     return largest_difference(stock.states, run_scene(BulletPipeline::kStock, Friction{}).states);
@@ -193,8 +201,7 @@ class PlanarPipeline : public ::testing::TestWithParam<int> {
 };
 
 TEST_P(PlanarPipeline, StepsBitwiseLikeBulletsOwnWorldAndSolver) {
-  const Trajectory planar = run_scene(BulletPipeline::kPlanar, Friction{});
-  const Trajectory stock = run_scene(BulletPipeline::kStock, Friction{});
+  const auto [planar, stock] = run_both(Friction{});
   EXPECT_GT(stock.max_contact_force, 0.1f);  // the scene has contacts to solve
   EXPECT_GT(planar.normal_only_rows, 400);   // ... and kPlanar solved them without friction rows
   EXPECT_EQ(stock.normal_only_rows, 0);
@@ -203,8 +210,7 @@ TEST_P(PlanarPipeline, StepsBitwiseLikeBulletsOwnWorldAndSolver) {
 
 TEST_P(PlanarPipeline, WithFrictionTakesBulletsRowsAndStillMatches) {
   const Friction everywhere{0.5f, 0.5f};
-  const Trajectory planar = run_scene(BulletPipeline::kPlanar, everywhere);
-  const Trajectory stock = run_scene(BulletPipeline::kStock, everywhere);
+  const auto [planar, stock] = run_both(everywhere);
   EXPECT_EQ(planar.normal_only_rows, 0);
   expect_same_motion(planar, stock);
   EXPECT_GT(friction_effect(stock), 1e-3f);  // the rows were solved, not skipped
@@ -214,8 +220,7 @@ TEST_P(PlanarPipeline, WithFrictionTakesBulletsRowsAndStillMatches) {
 // pairs Bullet's rows, in the same solve.
 TEST_P(PlanarPipeline, MixedPairsInOneSolveStillMatch) {
   const Friction mixed{0.0f, 0.5f};
-  const Trajectory planar = run_scene(BulletPipeline::kPlanar, mixed);
-  const Trajectory stock = run_scene(BulletPipeline::kStock, mixed);
+  const auto [planar, stock] = run_both(mixed);
   EXPECT_GT(planar.normal_only_rows, 0);
   expect_same_motion(planar, stock);
   EXPECT_GT(friction_effect(stock), 1e-4f);  // the discs' rows acted (disc-disc contacts)
