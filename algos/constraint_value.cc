@@ -9,7 +9,7 @@ namespace smarl::algos {
 ConstraintValue::ConstraintValue(const ConstraintValueConfig& config, OnPolicyCore& core)
     : core_(core) {
   models::AgentValueConfig net_config;
-  net_config.gnn = core.gnn_config(config.gnn_layers);
+  net_config.gnn = models::GnnConfig::with_layers(config.gnn_layers);
   net_config.rnn = core.rnn_config();
   net_config.use_global_info = true;
   net_ = models::AgentValueNet(net_config, core.graph_dims(), core.context().env.num_costs);

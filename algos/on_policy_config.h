@@ -31,9 +31,6 @@ struct OnPolicyConfig {
   // symmetry (EnvSpec::point_reflection; models/policy.h), so that no state-independent action
   // bias can be learned. An env without that symmetry is a configuration error.
   bool equivariant_actor = false;
-  // Our addition, "nodes" in the reference: what the GNN attention logits of every network read,
-  // "nodes" or "nodes_and_edges" (models::GnnConfig::attention_logits).
-  std::string attention_logits = "nodes";
 
   template <class V>
   void visit(V& v) {
@@ -54,7 +51,6 @@ struct OnPolicyConfig {
     v("Vl_gnn_layers", Vl_gnn_layers, core::Range<int>{1, 16});
     v("entropy_noise", entropy_noise, core::OneOf{{"fixed", "resample"}});
     v("equivariant_actor", equivariant_actor);
-    v("attention_logits", attention_logits, core::OneOf{{"nodes", "nodes_and_edges"}});
   }
 };
 

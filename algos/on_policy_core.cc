@@ -57,7 +57,7 @@ OnPolicyCore::OnPolicyCore(const OnPolicyConfig& config, const AlgoContext& cont
   // Network initialisation draws from LibTorch's default generator: seed it from the run.
   torch::manual_seed(core::derive_seed(context.seed, "init"));
   models::PolicyConfig actor_config;
-  actor_config.gnn = gnn_config(config.actor_gnn_layers);
+  actor_config.gnn = models::GnnConfig::with_layers(config.actor_gnn_layers);
   actor_config.rnn = rnn_config();
   actor_config.entropy_noise = config.entropy_noise;
   actor_config.entropy_noise_seed =
@@ -72,7 +72,7 @@ OnPolicyCore::OnPolicyCore(const OnPolicyConfig& config, const AlgoContext& cont
       models::PolicyDims{graph_dims(), context.env.action_dim, context.env.point_reflection}};
   actor_ = models::TanhGaussianPolicy(actor_description_.config, actor_description_.dims);
   models::GlobalValueConfig vl_config;
-  vl_config.gnn = gnn_config(config.Vl_gnn_layers);
+  vl_config.gnn = models::GnnConfig::with_layers(config.Vl_gnn_layers);
   vl_config.rnn = rnn_config();
   vl_ = models::GlobalValueNet(vl_config, graph_dims());
   actor_->to(context.device);
@@ -97,12 +97,6 @@ models::RnnConfig OnPolicyCore::rnn_config() const {
   rnn.cell = config_.use_lstm ? "lstm" : "gru";
   rnn.layers = config_.rnn_layers;
   return rnn;
-}
-
-models::GnnConfig OnPolicyCore::gnn_config(int layers) const {
-  auto gnn = models::GnnConfig::with_layers(layers);
-  gnn.attention_logits = config_.attention_logits;
-  return gnn;
 }
 
 models::GraphDims OnPolicyCore::graph_dims() const {

@@ -48,9 +48,6 @@ class OnPolicyCore {
 
   // The models' config for the actor's RNN (shared by the value nets).
   models::RnnConfig rnn_config() const;
-  // The GNN of every network (actor, Vl, the algorithms' Vh): `layers` layers, the recipe's
-  // attention logits.
-  models::GnnConfig gnn_config(int layers) const;
   models::GraphDims graph_dims() const;
 
   // Stochastic episodes (pre-step actor states stored).

@@ -13,9 +13,8 @@ GnnImpl::GnnImpl(const GnnConfig& config, const GraphDims& dims) : config_(confi
     const int64_t out = i + 1 == config.layers ? config.out_dim : config.msg_dim;
     const std::string name = "layer" + std::to_string(i);
     if (config.layer == "graph_transformer") {
-      const bool edge_logits = config.attention_logits == "nodes_and_edges";
-      layers_.push_back(register_module(
-          name, GraphTransformerLayer(in, dims.edge_dim, out, config.heads, edge_logits)));
+      layers_.push_back(
+          register_module(name, GraphTransformerLayer(in, dims.edge_dim, out, config.heads)));
     } else {
       SMARL_CHECK(config.layer == "attention_aggregation", "unknown GNN layer " << config.layer);
       const AttentionAggregationSizes sizes{config.message_hidden, config.attention_hidden,

@@ -26,10 +26,6 @@ struct GnnConfig {
   int msg_dim = 32;  // width of every layer but the last
   int out_dim = 64;  // width of the last layer
   int heads = 3;     // attention heads (graph_transformer)
-  // What the graph_transformer's attention logits read: "nodes" (the reference: <q(x_i), k(x_s)>,
-  // so a first layer cannot rank its slots by their edge features, e.g. goals by distance) or
-  // "nodes_and_edges" (ours, off by default: <q(x_i), k(x_s) + K_e e>, models/graph_transformer.h).
-  std::string attention_logits = "nodes";
   // Hidden sizes of the three MLPs of attention_aggregation (the reference gives none).
   std::vector<int> message_hidden = {64, 64};
   std::vector<int> attention_hidden = {64, 64};
@@ -48,7 +44,6 @@ struct GnnConfig {
     v("msg_dim", msg_dim, core::Range<int>{1, 1 << 16});
     v("out_dim", out_dim, core::Range<int>{1, 1 << 16});
     v("heads", heads, core::Range<int>{1, 256});
-    v("attention_logits", attention_logits, core::OneOf{{"nodes", "nodes_and_edges"}});
     v("message_hidden", message_hidden, core::Range<int>{1, 1 << 16});
     v("attention_hidden", attention_hidden, core::Range<int>{1, 1 << 16});
     v("update_hidden", update_hidden, core::Range<int>{1, 1 << 16});

@@ -18,13 +18,8 @@ torch::Tensor gather_senders(const torch::Tensor& x, const torch::Tensor& sender
 }
 
 GraphTransformerLayerImpl::GraphTransformerLayerImpl(int64_t input_dim, int64_t edge_dim,
-                                                     int64_t out_dim, int64_t heads,
-                                                     bool edge_logits)
-    : input_dim_(input_dim),
-      edge_dim_(edge_dim),
-      out_dim_(out_dim),
-      heads_(heads),
-      edge_logits_(edge_logits) {
+                                                     int64_t out_dim, int64_t heads)
+    : input_dim_(input_dim), edge_dim_(edge_dim), out_dim_(out_dim), heads_(heads) {
   SMARL_CHECK(input_dim > 0 && edge_dim > 0 && out_dim > 0 && heads > 0,
               "bad GraphTransformer sizes " << input_dim << ", " << edge_dim << ", " << out_dim
                                             << ", " << heads);
@@ -37,11 +32,6 @@ GraphTransformerLayerImpl::GraphTransformerLayerImpl(int64_t input_dim, int64_t 
   init_orthogonal(query);
   init_orthogonal(edge);
   init_orthogonal(update);
-  if (edge_logits) {
-    edge_key = register_module(
-        "edge_key", torch::nn::Linear(torch::nn::LinearOptions(edge_dim, width).bias(false)));
-    init_orthogonal(edge_key);
-  }
   init_orthogonal_rows(key_value->weight, 0, width);
   init_orthogonal_rows(key_value->weight, width, width);
   torch::NoGradGuard no_grad;
@@ -58,23 +48,12 @@ GraphTransformerLayerImpl::Attention GraphTransformerLayerImpl::attend(
   // q'_h = K_hᵀ q_h / sqrt(d), per head one [B·N,d] x [d,F] product: [H,B·N,F], then [B·N,H,F].
   const auto key_kernel = key_value->weight.narrow(0, 0, H * d).view({H, d, F}) *
                           (1.0 / std::sqrt(static_cast<double>(d)));
-  const auto q = query(x.narrow(1, 0, N)).view({B * N, H, d}).transpose(0, 1);  // [H,B·N,d]
-  const auto edges = graph.edges.reshape({B * N, K, E});
-  const auto mask = graph.mask.reshape({B * N, K});
-  if (!edge_logits_) {
-    const auto queries = torch::bmm(q, key_kernel).transpose(0, 1);
-    // pooled [B·N,H,F+E+1] = [Σ_k α x_s | Σ_k α e | Σ_k α], α the masked softmax of q'·x_s.
-    const auto attended = slot_attention(queries, senders, edges, mask);
-    return {attended.alpha, attended.pooled};
-  }
-  // The slots [x_s | e] against the query [K_hᵀ q_h | K_e,hᵀ q_h] / sqrt(d), with no separate
-  // edges: the same pooled layout [Σ α x_s | Σ α e | Σ α].
-  const auto edge_key_kernel =
-      edge_key->weight.view({H, d, E}) * (1.0 / std::sqrt(static_cast<double>(d)));
-  const auto queries = torch::cat({torch::bmm(q, key_kernel), torch::bmm(q, edge_key_kernel)}, 2)
-                           .transpose(0, 1);  // [B·N,H,F+E]
-  const auto attended = slot_attention(queries, torch::cat({senders, edges}, 2),
-                                       torch::empty({B * N, K, 0}, edges.options()), mask);
+  const auto queries =
+      torch::bmm(query(x.narrow(1, 0, N)).view({B * N, H, d}).transpose(0, 1), key_kernel)
+          .transpose(0, 1);
+  // pooled [B·N,H,F+E+1] = [Σ_k α x_s | Σ_k α e | Σ_k α], α the masked softmax of q'·x_s.
+  const auto attended = slot_attention(queries, senders, graph.edges.reshape({B * N, K, E}),
+                                       graph.mask.reshape({B * N, K}));
   return {attended.alpha, attended.pooled};
 }
 
@@ -112,8 +91,7 @@ int64_t GraphTransformerLayerImpl::macs(const core::GraphShape& s, bool agents_o
   const int64_t slots = s.num_agents * s.num_slots;
   return s.num_agents * input_dim_ * width                                      // q per agent
          + s.num_agents * width * input_dim_                                    // q' = Kᵀ q
-         + (edge_logits_ ? s.num_agents * width * edge_dim_ : 0)                // K_eᵀ q
-         + slots * heads_ * (input_dim_ + (edge_logits_ ? edge_dim_ : 0))       // logits
+         + slots * heads_ * input_dim_                                          // logits
          + slots * heads_ * (input_dim_ + edge_dim_ + 1)                        // Σ α x, e, 1
          + s.num_agents * heads_ * (input_dim_ + edge_dim_ + 1) * out_dim_      // projections
          + (agents_only ? s.num_agents : s.num_nodes) * input_dim_ * out_dim_;  // update

@@ -17,13 +17,6 @@
 // The same function as the per-slot form up to float rounding, with F (7 or 32) instead of
 // 2·heads·d (192 or 384) values per slot; q is computed for the N agents only. The logits, the
 // masked softmax and the three sums over slots are one fused op (models/slot_attention.h).
-//
-// With edge_logits (our addition, GnnConfig::attention_logits "nodes_and_edges"; off in the
-// reference) the logits also read the edge: logit_{k,h} = <q_h(x_i), k_h(x_{s_k}) + K_e,h
-// e_k>/sqrt(d) with K_e a bias-free edge_dim -> heads·out_dim kernel ("edge_key"). The reference's
-// logits are bilinear in the two nodes' features, so a first layer cannot prefer the nearest of
-// several goals (that needs |x_i - g_j|, an edge feature). Computed as above on the slots [x_s | e]
-// with the query [K_hᵀ q_h | K_e,hᵀ q_h]: the pooled sums keep their layout.
 #pragma once
 
 #include <cstdint>
@@ -39,8 +32,7 @@ torch::Tensor gather_senders(const torch::Tensor& x, const torch::Tensor& sender
 
 class GraphTransformerLayerImpl : public torch::nn::Module {
  public:
-  GraphTransformerLayerImpl(int64_t input_dim, int64_t edge_dim, int64_t out_dim, int64_t heads,
-                            bool edge_logits = false);
+  GraphTransformerLayerImpl(int64_t input_dim, int64_t edge_dim, int64_t out_dim, int64_t heads);
 
   // x [B,V,input_dim]; graph supplies senders [B,N,K], edges [B,N,K,E], mask [B,N,K].
   // Returns [B,V,out_dim], or [B,N,out_dim] (the agents only) when agents_only, which a last layer
@@ -61,7 +53,6 @@ class GraphTransformerLayerImpl : public torch::nn::Module {
   torch::nn::Linear key_value{nullptr};  // input_dim -> 2·heads·out_dim, rows [k | v]
   torch::nn::Linear edge{nullptr};       // edge_dim -> heads·out_dim, no bias
   torch::nn::Linear update{nullptr};     // input_dim -> out_dim
-  torch::nn::Linear edge_key{nullptr};   // edge_dim -> heads·out_dim, no bias (edge_logits only)
 
  private:
   struct Attention {
@@ -71,7 +62,6 @@ class GraphTransformerLayerImpl : public torch::nn::Module {
   Attention attend(const torch::Tensor& x, const core::GraphBatch& graph);
 
   int64_t input_dim_, edge_dim_, out_dim_, heads_;
-  bool edge_logits_;
 };
 TORCH_MODULE(GraphTransformerLayer);
 

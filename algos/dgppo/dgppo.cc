@@ -17,7 +17,7 @@ Dgppo::Dgppo(const DgppoConfig& config, const AlgoContext& context)
       config_(config),
       cbf_weight_(make_cbf_weight_schedule(config, context.total_iterations)) {
   models::AgentValueConfig vh_config;
-  vh_config.gnn = core_.gnn_config(config.Vh_gnn_layers);
+  vh_config.gnn = models::GnnConfig::with_layers(config.Vh_gnn_layers);
   // DGPPO's Vh has a one-layer GRU fed the actor's carry (spec §1.7), or none with use_rnn off.
   vh_config.rnn.enabled = config.common.use_rnn;
   vh_config.rnn.cell = "gru";

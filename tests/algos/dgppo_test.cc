@@ -206,28 +206,6 @@ TEST(Dgppo, TheHandCraftedCbfRefusesAVhRolloutChoice) {
   }
 }
 
-int64_t parameter_count(const Algorithm& algo) {
-  int64_t n = 0;
-  for (const auto& p : algo.parameters()) n += p.numel();
-  return n;
-}
-
-// The recipe's attention_logits reaches the GNN of every network: "nodes_and_edges" adds one
-// edge_dim x heads·width key kernel per GraphTransformer layer, 3 heads of width 32 and 64 in the
-// actor and in Vl (2 layers each) and 64 in Vh (1 layer): 3·(32 + 64 + 32 + 64 + 64)·E values.
-TEST(Dgppo, EdgeAttentionLogitsReachEveryNetwork) {
-  testing::CountingEnv env(2, 2, 8);
-  const AlgoContext context{env.spec(), 10, 4, torch::kCPU, 2};
-  DgppoConfig config = tiny_config("deterministic");
-  const int64_t nodes_only = parameter_count(Dgppo(config, context));
-  config.common.attention_logits = "nodes_and_edges";
-  Dgppo with_edges(config, context);
-  EXPECT_EQ(parameter_count(with_edges) - nodes_only, 3 * 256 * env.spec().edge_dim);
-  const auto row = with_edges.update(with_edges.collect(env, {1, 2}), 0, env);
-  EXPECT_TRUE(std::isfinite(row.get("policy/loss")));
-  EXPECT_TRUE(std::isfinite(row.get("Vh/loss_Vh")));
-}
-
 // The equivariant actor takes the env's symmetry from the context: an env without one is a
 // configuration error, and on LidarSpread the trained actor's deterministic actions at a scene
 // and at its rotation are exact negatives, recurrent state included.

@@ -73,9 +73,7 @@ torch::Tensor loop_graph_transformer(GraphTransformerLayerImpl& layer, const tor
           for (int64_t k = 0; k < K; ++k) {
             if (!g.mask[b][i][k].item<bool>()) continue;
             const auto s = x[b][g.senders[b][i][k].item<int64_t>()];
-            auto key = (torch::mv(wk, s) + bk).view({H, d})[h];
-            if (layer.edge_key)
-              key = key + torch::mv(layer.edge_key->weight, g.edges[b][i][k]).view({H, d})[h];
+            const auto key = (torch::mv(wk, s) + bk).view({H, d})[h];
             const auto value = (torch::mv(wv, s) + bv).view({H, d})[h] +
                                torch::mv(we, g.edges[b][i][k]).view({H, d})[h];
             logits.push_back(torch::dot(q[h], key).item<double>() / std::sqrt(double(d)));
@@ -116,50 +114,6 @@ TEST(GraphTransformerLayer, MatchesPerNodeLoopInFloat32) {
   const auto g = random_graph(testing::lidar_spread_shape(4), torch::kFloat32);
   EXPECT_LT(max_abs_diff(layer->forward(g.nodes, g), loop_graph_transformer(*layer, g.nodes, g)),
             1e-5);
-}
-
-TEST(GraphTransformerLayer, EdgeLogitsMatchPerNodeLoop) {
-  torch::manual_seed(5);
-  GraphTransformerLayer layer(kSmall.node_dim, kSmall.edge_dim, 6, 3, /*edge_logits=*/true);
-  layer->to(torch::kFloat64);
-  for (auto& p : layer->parameters()) p.data().normal_(0.0, 0.5);
-  const auto g = random_graph(kSmall, torch::kFloat64, 0.6, {1});
-  const auto out = layer->forward(g.nodes, g);
-  EXPECT_LT(max_abs_diff(out, loop_graph_transformer(*layer, g.nodes, g)), 1e-6);
-  // The edge term changes the output: without it the loop gives something else.
-  {
-    torch::NoGradGuard no_grad;
-    layer->edge_key->weight.zero_();
-  }
-  const auto without = layer->forward(g.nodes, g);
-  EXPECT_GT(max_abs_diff(out, without), 1e-3);
-}
-
-// What the edge logits are for: one receiver, two goal slots whose node features are equal and
-// whose edges (receiver minus goal) differ only in distance. The reference's logits cannot tell the
-// slots apart (α = 1/2 each); with an edge key that reads -|e| through K_e = -q direction, the
-// nearer goal gets α = σ(<q, K_e (e_far - e_near)>/sqrt(d)) by hand.
-TEST(GraphTransformerLayer, EdgeLogitsRankEqualNodesByTheirEdges) {
-  const core::GraphShape one{1, 3, 1, 2, 2, 1};  // B, V, N, K, F, E
-  core::GraphBatch g;
-  g.nodes = torch::tensor({1.0, 0.0, 0.0, 1.0, 0.0, 1.0}, torch::kFloat64).view({1, 3, 2});
-  g.senders = torch::tensor({1, 2}, torch::kInt64).view({1, 1, 2});
-  g.edges = torch::tensor({0.2, 0.9}, torch::kFloat64).view({1, 1, 2, 1});  // near, far
-  g.mask = torch::ones({1, 1, 2}, torch::kBool);
-  for (bool edge_logits : {false, true}) {
-    GraphTransformerLayer layer(2, 1, 1, 1, edge_logits);
-    layer->to(torch::kFloat64);
-    torch::NoGradGuard no_grad;
-    for (auto& p : layer->parameters()) p.zero_();
-    layer->query->bias.fill_(2.0);                         // q = 2 for every receiver
-    layer->key_value->weight[0][0] = 3.0;                  // k(x_s) = 3·x_s[0] = 0 for both goals
-    if (edge_logits) layer->edge_key->weight.fill_(-4.0);  // K_e e = -4 e
-    const auto alpha = layer->attention(g.nodes, g);       // [1,1,2,1]
-    // logits <2, -4 e> / sqrt(1): -1.6 (near) and -7.2 (far); σ(5.6) on the near one.
-    const double near = edge_logits ? 1.0 / (1.0 + std::exp(-5.6)) : 0.5;
-    EXPECT_NEAR(alpha[0][0][0][0].item<double>(), near, 1e-12) << edge_logits;
-    EXPECT_NEAR(alpha[0][0][1][0].item<double>(), 1.0 - near, 1e-12) << edge_logits;
-  }
 }
 
 TEST(GraphTransformerLayer, IsolatedAgentGetsReluOfItsUpdate) {
@@ -271,12 +225,10 @@ TEST(AttentionAggregationLayer, MatchesPerNodeLoop) {
   }
 }
 
-class GraphTransformerGradients : public ::testing::TestWithParam<bool> {};
-
-TEST_P(GraphTransformerGradients, MatchFiniteDifferences) {
+TEST(GraphTransformerLayer, GradientsMatchFiniteDifferences) {
   torch::manual_seed(8);
   const core::GraphShape tiny{2, 6, 3, 4, 3, 2};
-  GraphTransformerLayer layer(tiny.node_dim, tiny.edge_dim, 4, 2, /*edge_logits=*/GetParam());
+  GraphTransformerLayer layer(tiny.node_dim, tiny.edge_dim, 4, 2);
   layer->to(torch::kFloat64);
   for (auto& p : layer->parameters()) p.data().normal_(0.0, 0.7);
   const auto g = random_graph(tiny, torch::kFloat64, 0.7, {1});
@@ -303,8 +255,6 @@ TEST_P(GraphTransformerGradients, MatchFiniteDifferences) {
         << item.key();
   }
 }
-
-INSTANTIATE_TEST_SUITE_P(EdgeLogits, GraphTransformerGradients, ::testing::Bool());
 
 }  // namespace
 }  // namespace smarl::models
