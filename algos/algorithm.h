@@ -47,6 +47,10 @@ class Algorithm {
   // One iteration's training data: one stochastic episode per env of `env`, reset from `seeds`.
   virtual Rollout collect(envs::VecEnv& env, const std::vector<uint64_t>& seeds) = 0;
 
+  // Called by the trainer at the start of every iteration (before collect), for schedules that
+  // act on the whole iteration (learning rates).
+  virtual void begin_iteration(int64_t /*iteration*/) {}
+
   // Updates the networks from `rollout`. `env` (the training env) serves algorithms that need
   // further rollouts (DGPPO's deterministic one); `iteration` drives the schedules.
   virtual core::MetricsRow update(const Rollout& rollout, int64_t iteration, envs::VecEnv& env) = 0;

@@ -14,8 +14,7 @@ ConstraintValue::ConstraintValue(const ConstraintValueConfig& config, OnPolicyCo
   net_config.use_global_info = true;
   net_ = models::AgentValueNet(net_config, core.graph_dims(), core.context().env.num_costs);
   net_->to(core.device());
-  optimizer_ =
-      std::make_unique<NetworkOptimizer>(net_->parameters(), core.optimizer_config(config.lr));
+  optimizer_ = core.make_optimizer(net_->parameters(), config.lr);
 }
 
 torch::Tensor ConstraintValue::scan(const Rollout& rollout) {

@@ -16,6 +16,17 @@ NetworkOptimizer::NetworkOptimizer(std::vector<torch::Tensor> parameters,
 
 void NetworkOptimizer::zero_grad() { adam_.zero_grad(); }
 
+void NetworkOptimizer::set_lr_scale(double scale) {
+  SMARL_CHECK(scale > 0.0, "a learning-rate scale must be positive, got " << scale);
+  for (auto& group : adam_.param_groups()) {
+    static_cast<torch::optim::AdamOptions&>(group.options()).lr(config_.lr * scale);
+  }
+}
+
+double NetworkOptimizer::learning_rate() const {
+  return static_cast<const torch::optim::AdamOptions&>(adam_.param_groups().front().options()).lr();
+}
+
 OptimizerStepInfo NetworkOptimizer::minimize(const torch::Tensor& loss) {
   zero_grad();
   {

@@ -39,6 +39,10 @@ class NetworkOptimizer {
   // zero_grad(), loss.backward() (the profile's smarl/backward span), step(): one gradient step.
   OptimizerStepInfo minimize(const torch::Tensor& loss);
 
+  // The learning rate of the next steps: the configured one times `scale` (> 0).
+  void set_lr_scale(double scale);
+  double learning_rate() const;
+
   int64_t steps_taken() const { return steps_taken_; }
   int64_t skipped_total() const { return skipped_total_; }
   int64_t skipped_in_a_row() const { return skipped_in_a_row_; }

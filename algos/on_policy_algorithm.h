@@ -13,6 +13,7 @@ namespace smarl::algos {
 
 class OnPolicyAlgorithm : public Algorithm {
  public:
+  void begin_iteration(int64_t iteration) override { core_.begin_iteration(iteration); }
   Rollout collect(envs::VecEnv& env, const std::vector<uint64_t>& seeds) override {
     return core_.collect(env, seeds);
   }
@@ -26,6 +27,8 @@ class OnPolicyAlgorithm : public Algorithm {
     return core_.actor_description();
   }
   std::vector<torch::Tensor> parameters() const override { return core_.parameters(); }
+  // Every optimiser's current learning rate: actor, Vl, then the method's own (for inspection).
+  std::vector<double> learning_rates() const { return core_.learning_rates(); }
   // The policy network (for inspection and the update-wiring tests).
   models::TanhGaussianPolicy& actor() { return core_.actor(); }
   void save(const std::string& dir) const override { core_.save(dir); }

@@ -31,6 +31,10 @@ struct OnPolicyConfig {
   // symmetry (EnvSpec::point_reflection; models/policy.h), so that no state-independent action
   // bias can be learned. An env without that symmetry is a configuration error.
   bool equivariant_actor = false;
+  // Our addition, "constant" in the reference: every network's learning rate over the run,
+  // "constant" or "linear" (from its configured value at iteration 0 down to lr/K at the last of K
+  // iterations, lr·(1 − k/K), as CleanRL's anneal_lr; NetworkOptimizer::set_lr_scale).
+  std::string lr_schedule = "constant";
 
   template <class V>
   void visit(V& v) {
@@ -51,6 +55,7 @@ struct OnPolicyConfig {
     v("Vl_gnn_layers", Vl_gnn_layers, core::Range<int>{1, 16});
     v("entropy_noise", entropy_noise, core::OneOf{{"fixed", "resample"}});
     v("equivariant_actor", equivariant_actor);
+    v("lr_schedule", lr_schedule, core::OneOf{{"constant", "linear"}});
   }
 };
 

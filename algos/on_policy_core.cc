@@ -3,6 +3,7 @@
 #include <ATen/CPUGeneratorImpl.h>
 #include <ATen/record_function.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 
@@ -77,14 +78,33 @@ OnPolicyCore::OnPolicyCore(const OnPolicyConfig& config, const AlgoContext& cont
   vl_ = models::GlobalValueNet(vl_config, graph_dims());
   actor_->to(context.device);
   vl_->to(context.device);
-  actor_optimizer_ =
-      std::make_unique<NetworkOptimizer>(actor_->parameters(), optimizer_config(config.lr_actor));
-  vl_optimizer_ =
-      std::make_unique<NetworkOptimizer>(vl_->parameters(), optimizer_config(config.lr_Vl));
+  actor_optimizer_ = make_optimizer(actor_->parameters(), config.lr_actor);
+  vl_optimizer_ = make_optimizer(vl_->parameters(), config.lr_Vl);
 }
 
 NetworkOptimizerConfig OnPolicyCore::optimizer_config(double lr) const {
   return NetworkOptimizerConfig{lr, config_.max_grad_norm, context_.communicator};
+}
+
+std::unique_ptr<NetworkOptimizer> OnPolicyCore::make_optimizer(
+    std::vector<torch::Tensor> parameters, double lr) {
+  auto optimizer = std::make_unique<NetworkOptimizer>(std::move(parameters), optimizer_config(lr));
+  optimizers_.push_back(optimizer.get());
+  return optimizer;
+}
+
+std::vector<double> OnPolicyCore::learning_rates() const {
+  std::vector<double> out;
+  for (const auto* optimizer : optimizers_) out.push_back(optimizer->learning_rate());
+  return out;
+}
+
+void OnPolicyCore::begin_iteration(int64_t iteration) {
+  if (config_.lr_schedule == "constant") return;
+  const double total = static_cast<double>(std::max<int64_t>(context_.total_iterations, 1));
+  const double done =
+      static_cast<double>(std::clamp<int64_t>(iteration, 0, context_.total_iterations - 1));
+  for (auto* optimizer : optimizers_) optimizer->set_lr_scale(1.0 - done / total);
 }
 
 void OnPolicyCore::average_over_ranks(const std::vector<torch::Tensor>& tensors) const {
@@ -268,7 +288,8 @@ void OnPolicyCore::update_policy(const Rollout& mb, const torch::Tensor& advanta
                                     advantage.transpose(0, 1).to(device()), out.entropy,
                                     PpoLossConfig{config_.clip_eps, config_.coef_ent});
   const auto info = actor_optimizer_->minimize(loss.loss);
-  row.set("policy/loss", loss.loss.item<double>())
+  row.set("policy/lr", actor_optimizer_->learning_rate())
+      .set("policy/loss", loss.loss.item<double>())
       .set("policy/grad_norm", info.grad_norm)
       .set("policy/has_nan", info.skipped ? 1.0 : 0.0)
       .set("policy/log_pi_min", loss.log_pi_min)

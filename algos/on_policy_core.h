@@ -39,6 +39,15 @@ class OnPolicyCore {
   const AlgoContext& context() const { return context_; }
   // Adam at `lr` with the run's clipping norm and ranks (every network of an algorithm uses it).
   NetworkOptimizerConfig optimizer_config(double lr) const;
+  // A network's optimiser with learning rate `lr`, on the recipe's schedule (begin_iteration):
+  // every optimiser of an algorithm is made here. The core keeps a pointer; the caller owns it
+  // and keeps it alive as long as the core.
+  std::unique_ptr<NetworkOptimizer> make_optimizer(std::vector<torch::Tensor> parameters,
+                                                   double lr);
+  // Sets every optimiser's learning rate for `iteration` (of context().total_iterations).
+  void begin_iteration(int64_t iteration);
+  // The current learning rate of every optimiser made by make_optimizer, in the order made.
+  std::vector<double> learning_rates() const;
   // In place: the mean over the ranks of a data-parallel run (nothing in a one-process run).
   void average_over_ranks(const std::vector<torch::Tensor>& tensors) const;
   models::TanhGaussianPolicy& actor() { return actor_; }
@@ -99,6 +108,7 @@ class OnPolicyCore {
   models::TanhGaussianPolicy actor_{nullptr};
   models::GlobalValueNet vl_{nullptr};
   std::unique_ptr<NetworkOptimizer> actor_optimizer_, vl_optimizer_;
+  std::vector<NetworkOptimizer*> optimizers_;  // every one made by make_optimizer
   // The stochastic actions of training rollout n (and the resampled entropy noise of the update
   // after it) come from a generator seeded with derive_seed(action_base_, "actions[/rank<k>]", n):
   // a pure function of the rollout's number, so every rank of a resumed run continues its own

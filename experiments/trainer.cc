@@ -256,6 +256,7 @@ TrainResult train(const ExperimentSpec& spec, const Registries& registries,
       if (profiled) op_profile.start();
       const double flop_before = models::counted_flop();
       const double collectives_before = ranks ? ranks->seconds_in_collectives() : 0.0;
+      algorithm->begin_iteration(it);
       const core::Stopwatch collect_clock;
       const auto rollout = algorithm->collect(*train_env, seeds);
       const double collect_s = collect_clock.seconds();

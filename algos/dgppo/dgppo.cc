@@ -25,8 +25,7 @@ Dgppo::Dgppo(const DgppoConfig& config, const AlgoContext& context)
   vh_config.use_global_info = false;
   vh_ = models::AgentValueNet(vh_config, core_.graph_dims(), context.env.num_costs);
   vh_->to(context.device);
-  vh_optimizer_ =
-      std::make_unique<NetworkOptimizer>(vh_->parameters(), core_.optimizer_config(config.lr_Vh));
+  vh_optimizer_ = core_.make_optimizer(vh_->parameters(), config.lr_Vh);
 }
 
 torch::Tensor Dgppo::vh_carry(const torch::Tensor& actor_state) {

@@ -204,6 +204,38 @@ TEST(Crpo, UpdateEstimatesTheConstraintFromTheFirstStepsTargetAndSwitchesPerAgen
 }
 
 // HCBF-CRPO's barrier is h(x_0..x_T): the stored costs with the final state's cost appended.
+// The recipe's lr_schedule reaches every optimiser, the constraint value's included: "linear"
+// scales each configured rate by 1 − k/K at iteration k of K = 10 (so 0.6 at k = 4 and 0.1 at the
+// last, k = 9, and beyond it); "constant" leaves them.
+TEST(Crpo, LinearLearningRateScheduleScalesEveryOptimiser) {
+  testing::CountingEnv env(2, 2, 8);
+  const AlgoContext context{env.spec(), 10, 4, torch::kCPU, 2};
+  CrpoConfig config;
+  config.common.batch_size = 16;
+  config.common.use_rnn = false;
+  config.common.lr_actor = 3e-4;
+  config.common.lr_Vl = 1e-3;
+  config.lr_Vh = 2e-3;
+  Crpo constant(config, context);
+  constant.begin_iteration(4);
+  EXPECT_EQ(constant.learning_rates(), (std::vector<double>{3e-4, 1e-3, 2e-3}));
+  config.common.lr_schedule = "linear";
+  Crpo linear(config, context);
+  for (const auto& [k, scale] :
+       std::vector<std::pair<int64_t, double>>{{0, 1.0}, {4, 0.6}, {9, 0.1}, {12, 0.1}}) {
+    linear.begin_iteration(k);
+    const auto rates = linear.learning_rates();
+    ASSERT_EQ(rates.size(), 3u);
+    EXPECT_NEAR(rates[0], 3e-4 * scale, 1e-15) << k;
+    EXPECT_NEAR(rates[1], 1e-3 * scale, 1e-15) << k;
+    EXPECT_NEAR(rates[2], 2e-3 * scale, 1e-15) << k;
+  }
+  // The scaled rate is the one the update steps with (logged as policy/lr).
+  linear.begin_iteration(4);
+  const auto row = linear.update(linear.collect(env, {1, 2}), 4, env);
+  EXPECT_NEAR(row.get("policy/lr"), 3e-4 * 0.6, 1e-15);
+}
+
 TEST(Hcbfcrpo, BarrierIsTheHandCraftedCostWithTheFinalState) {
   Rollout r;
   r.steps = 2;

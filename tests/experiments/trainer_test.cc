@@ -129,6 +129,34 @@ TEST_F(TrainerTest, SameSeedIsBitwiseReproducibleAndResumeEqualsUninterrupted) {
     EXPECT_TRUE(torch::equal(params_a[i], params_c[i])) << i;
 }
 
+// lr_schedule "linear" from the trainer: iteration k of 3 steps the actor at 3e-4·(1 − k/3), and a
+// run resumed from checkpoint 1 steps at the same rates (the schedule follows the iteration, not
+// the optimiser's restored options).
+TEST_F(TrainerTest, ALinearLearningRateScheduleFollowsTheIterationAcrossAResume) {
+  auto doc = spec("a").resolved();
+  doc["algo"]["lr_schedule"] = "linear";
+  doc["train"]["runs_dir"] = (root_ / "lr").string();
+  const auto linear = parse_experiment(doc, registries_);
+  std::ostringstream log;
+  const auto run = train(linear, registries_, TrainOptions{"", false}, log);
+  const auto rows = core::read_jsonl_metrics(run.run_dir + "/metrics.jsonl");
+  ASSERT_EQ(rows.size(), 4u);
+  for (int k = 0; k < 3; ++k)
+    EXPECT_NEAR(rows[k].get("policy/lr"), 3e-4 * (1.0 - k / 3.0), 1e-15) << k;
+  const fs::path killed = root_ / "lr_killed";
+  fs::copy(run.run_dir, killed, fs::copy_options::recursive);
+  fs::remove_all(checkpoint_dir(killed.string(), 2));
+  fs::remove_all(checkpoint_dir(killed.string(), 3));
+  train(load_run_spec(killed.string(), registries_), registries_,
+        TrainOptions{killed.string(), false}, log);
+  const auto resumed = core::read_jsonl_metrics(killed.string() + "/metrics.jsonl");
+  ASSERT_EQ(resumed.size(), rows.size());
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_EQ(resumed[k].get("policy/lr"), rows[k].get("policy/lr")) << k;
+    EXPECT_EQ(resumed[k].get("policy/loss"), rows[k].get("policy/loss")) << k;
+  }
+}
+
 // A stop request (SIGTERM / SIGINT through TrainOptions::stop_signal) after iteration 1 of 4:
 // the run writes checkpoint 2 (none is due: save_every 100), no done.json, and returns; --resume
 // then gives every metrics value and the final networks of the uninterrupted run.
