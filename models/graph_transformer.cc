@@ -45,12 +45,19 @@ GraphTransformerLayerImpl::Attention GraphTransformerLayerImpl::attend(
   SMARL_CHECK(x.dim() == 3 && x.size(2) == input_dim_,
               "GraphTransformer expects x [B,V," << input_dim_ << "], got " << x.sizes());
   const auto senders = gather_senders(x, graph.senders).view({B * N, K, F});
-  // q'_h = K_hᵀ q_h / sqrt(d), per head one [B·N,d] x [d,F] product: [H,B·N,F], then [B·N,H,F].
-  const auto key_kernel = key_value->weight.narrow(0, 0, H * d).view({H, d, F}) *
-                          (1.0 / std::sqrt(static_cast<double>(d)));
-  const auto queries =
-      torch::bmm(query(x.narrow(1, 0, N)).view({B * N, H, d}).transpose(0, 1), key_kernel)
-          .transpose(0, 1);
+  // q'_h = K_hᵀ q_h / sqrt(d) = x_i M_h + c_h with M_h = W_q,hᵀ K_h / sqrt(d) [F,F] and
+  // c_h = K_hᵀ b_q,h / sqrt(d): the query and key kernels are multiplied first (H products of
+  // [F,d] x [d,F], whatever the batch), then one [B·N,F] x [F,H·F] product gives every head's q'.
+  // Against q = W_q x + b_q and then H products of [B·N,d] x [d,F]: F·H·F instead of
+  // F·H·d + H·d·F multiply-adds per agent (4x fewer in both layers) and no head transpose.
+  const double scale = 1.0 / std::sqrt(static_cast<double>(d));
+  const auto key_kernel = key_value->weight.narrow(0, 0, H * d).view({H, d, F});
+  const auto query_kernel = query->weight.view({H, d, F}).transpose(1, 2);            // [H,F,d]
+  const auto kernel = torch::bmm(query_kernel, key_kernel).mul_(scale);               // [H,F,F]
+  const auto bias = torch::bmm(query->bias.view({H, 1, d}), key_kernel).mul_(scale);  // [H,1,F]
+  const auto queries = torch::addmm(bias.view({H * F}), x.narrow(1, 0, N).reshape({B * N, F}),
+                                    kernel.permute({1, 0, 2}).reshape({F, H * F}))
+                           .view({B * N, H, F});
   // pooled [B·N,H,F+E+1] = [Σ_k α x_s | Σ_k α e | Σ_k α], α the masked softmax of q'·x_s.
   const auto attended = slot_attention(queries, senders, graph.edges.reshape({B * N, K, E}),
                                        graph.mask.reshape({B * N, K}));
@@ -87,10 +94,9 @@ torch::Tensor GraphTransformerLayerImpl::forward(const torch::Tensor& x,
 }
 
 int64_t GraphTransformerLayerImpl::macs(const core::GraphShape& s, bool agents_only) const {
-  const int64_t width = heads_ * out_dim_;
   const int64_t slots = s.num_agents * s.num_slots;
-  return s.num_agents * input_dim_ * width                                      // q per agent
-         + s.num_agents * width * input_dim_                                    // q' = Kᵀ q
+  // (+ the heads' [F,d] x [d,F] kernel products, once per call, whatever the batch)
+  return s.num_agents * input_dim_ * heads_ * input_dim_                        // q' = x M + c
          + slots * heads_ * input_dim_                                          // logits
          + slots * heads_ * (input_dim_ + edge_dim_ + 1)                        // Σ α x, e, 1
          + s.num_agents * heads_ * (input_dim_ + edge_dim_ + 1) * out_dim_      // projections

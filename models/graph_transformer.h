@@ -11,7 +11,8 @@
 //
 // Computed without per-slot keys or values: the senders' input rows x_s [B,N,K,F] are gathered
 // once (index_select on the flattened [B·V] rows, DESIGN §11), the query is taken back through the
-// key kernel, q'_h = K_hᵀ q_h, so that logit_{k,h} = <q'_h, x_{s_k}> / sqrt(d) (the key bias adds
+// key kernel, q'_h = K_hᵀ q_h (as one product of x_i with the heads' W_q,hᵀ K_h), so that
+// logit_{k,h} = <q'_h, x_{s_k}> / sqrt(d) (the key bias adds
 // <q_h, b_k,h> to every slot of a head, which the softmax removes), and the message is projected
 // after the sum over slots: m_i = mean_h (V_h Σ_k α x_{s_k} + b_v,h Σ_k α + W_e,h Σ_k α e_k).
 // The same function as the per-slot form up to float rounding, with F (7 or 32) instead of

@@ -55,21 +55,20 @@ TEST(Networks, ParameterCountsMatchTheReference) {
 }
 
 // Multiply-accumulates of one LidarSpread graph (V 31, N 3, K 14, F 7, E 4), layer by layer by
-// hand (models/graph_transformer.h: H heads of width d, W = H·d):
-// GT 7->32 (W 96): q 3·7·96 + q' = Kᵀq 3·96·7 + logits 42·3·7 + Σα(x, e, 1) 42·3·12
-//   + projections 3·3·12·32 + update 31·7·32 = 2,016 + 2,016 + 882 + 1,512 + 3,456 + 6,944
-//   = 16,826;
-// GT 32->64 (last, agents only, W 192): 3·32·192 + 3·192·32 + 42·3·32 + 42·3·37 + 3·3·37·64
-//   + 3·32·64 = 18,432 + 18,432 + 4,032 + 4,662 + 21,312 + 6,144 = 73,014;
+// hand (models/graph_transformer.h: H heads of width d; q' = x M + c with M [F, H·F]):
+// GT 7->32: q' 3·7·3·7 + logits 42·3·7 + Σα(x, e, 1) 42·3·12 + projections 3·3·12·32
+//   + update 31·7·32 = 441 + 882 + 1,512 + 3,456 + 6,944 = 13,235;
+// GT 32->64 (last, agents only): 3·32·3·32 + 42·3·32 + 42·3·37 + 3·3·37·64 + 3·32·64
+//   = 9,216 + 4,032 + 4,662 + 21,312 + 6,144 = 45,366;
 // head 3·8,192; GRU 3·24,576; tail 3·(4,096 + 256).
 TEST(Networks, MacCountsByHand) {
   const auto shape = lidar_spread_shape(1);
   EXPECT_EQ(TanhGaussianPolicy(PolicyConfig{}, PolicyDims{kLidar, 2})->macs(shape),
-            16826 + 73014 + 24576 + 73728 + 13056);
+            13235 + 45366 + 24576 + 73728 + 13056);
   EXPECT_EQ(GlobalValueNet(GlobalValueConfig{}, kLidar)->macs(shape),
-            16826 + 73014 + 8192 + 24576 + 64);
-  // GT 7->64 (last, W 192): 3·7·192 + 3·192·7 + 42·3·7 + 42·3·12 + 3·3·12·64 + 3·7·64 = 18,714.
-  EXPECT_EQ(AgentValueNet(AgentValueConfig{}, kLidar, 2)->macs(shape), 18714 + 24576 + 73728 + 384);
+            13235 + 45366 + 8192 + 24576 + 64);
+  // GT 7->64 (last): 3·7·3·7 + 42·3·7 + 42·3·12 + 3·3·12·64 + 3·7·64 = 11,091.
+  EXPECT_EQ(AgentValueNet(AgentValueConfig{}, kLidar, 2)->macs(shape), 11091 + 24576 + 73728 + 384);
 }
 
 // Each network pass adds its graphs x MACs per graph (the counts above) x 2 FLOP, x 3 when
@@ -83,8 +82,8 @@ TEST(Networks, FlopCounterCountsEveryPassFromTheNetworksMacs) {
   GlobalValueConfig critic;
   critic.rnn = no_rnn();
   GlobalValueNet vl(critic, kLidar);
-  const double actor_macs = 16826 + 73014 + 24576 + 13056;
-  const double vl_macs = 16826 + 73014 + 8192 + 64;
+  const double actor_macs = 13235 + 45366 + 24576 + 13056;
+  const double vl_macs = 13235 + 45366 + 8192 + 64;
   auto generator = core::make_torch_generator(1);
   const auto state = policy->initial_state(B, 3, torch::kFloat32);
   double before = counted_flop();
