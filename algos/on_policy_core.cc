@@ -82,13 +82,11 @@ OnPolicyCore::OnPolicyCore(const OnPolicyConfig& config, const AlgoContext& cont
   vl_optimizer_ = make_optimizer(vl_->parameters(), config.lr_Vl);
 }
 
-NetworkOptimizerConfig OnPolicyCore::optimizer_config(double lr) const {
-  return NetworkOptimizerConfig{lr, config_.max_grad_norm, context_.communicator};
-}
-
 std::unique_ptr<NetworkOptimizer> OnPolicyCore::make_optimizer(
     std::vector<torch::Tensor> parameters, double lr) {
-  auto optimizer = std::make_unique<NetworkOptimizer>(std::move(parameters), optimizer_config(lr));
+  auto optimizer = std::make_unique<NetworkOptimizer>(
+      std::move(parameters),
+      NetworkOptimizerConfig{lr, config_.max_grad_norm, context_.communicator});
   optimizers_.push_back(optimizer.get());
   return optimizer;
 }
@@ -101,10 +99,10 @@ std::vector<double> OnPolicyCore::learning_rates() const {
 
 void OnPolicyCore::begin_iteration(int64_t iteration) {
   if (config_.lr_schedule == "constant") return;
-  const double total = static_cast<double>(std::max<int64_t>(context_.total_iterations, 1));
-  const double done =
-      static_cast<double>(std::clamp<int64_t>(iteration, 0, context_.total_iterations - 1));
-  for (auto* optimizer : optimizers_) optimizer->set_lr_scale(1.0 - done / total);
+  const int64_t total = std::max<int64_t>(context_.total_iterations, 1);
+  const int64_t done = std::clamp<int64_t>(iteration, 0, total - 1);
+  const double scale = 1.0 - static_cast<double>(done) / static_cast<double>(total);
+  for (auto* optimizer : optimizers_) optimizer->set_lr_scale(scale);
 }
 
 void OnPolicyCore::average_over_ranks(const std::vector<torch::Tensor>& tensors) const {

@@ -37,11 +37,9 @@ class OnPolicyCore {
 
   const OnPolicyConfig& config() const { return config_; }
   const AlgoContext& context() const { return context_; }
-  // Adam at `lr` with the run's clipping norm and ranks (every network of an algorithm uses it).
-  NetworkOptimizerConfig optimizer_config(double lr) const;
-  // A network's optimiser with learning rate `lr`, on the recipe's schedule (begin_iteration):
-  // every optimiser of an algorithm is made here. The core keeps a pointer; the caller owns it
-  // and keeps it alive as long as the core.
+  // A network's optimiser: Adam at `lr` with the run's clipping norm and ranks, on the recipe's
+  // schedule (begin_iteration). Every optimiser of an algorithm is made here. The core keeps a
+  // pointer; the caller owns it and keeps it alive as long as the core.
   std::unique_ptr<NetworkOptimizer> make_optimizer(std::vector<torch::Tensor> parameters,
                                                    double lr);
   // Sets every optimiser's learning rate for `iteration` (of context().total_iterations).

@@ -203,7 +203,6 @@ TEST(Crpo, UpdateEstimatesTheConstraintFromTheFirstStepsTargetAndSwitchesPerAgen
   }
 }
 
-// HCBF-CRPO's barrier is h(x_0..x_T): the stored costs with the final state's cost appended.
 // The recipe's lr_schedule reaches every optimiser, the constraint value's included: "linear"
 // scales each configured rate by 1 − k/K at iteration k of K = 10 (so 0.6 at k = 4 and 0.1 at the
 // last, k = 9, and beyond it); "constant" leaves them.
@@ -236,6 +235,7 @@ TEST(Crpo, LinearLearningRateScheduleScalesEveryOptimiser) {
   EXPECT_NEAR(row.get("policy/lr"), 3e-4 * 0.6, 1e-15);
 }
 
+// HCBF-CRPO's barrier is h(x_0..x_T): the stored costs with the final state's cost appended.
 TEST(Hcbfcrpo, BarrierIsTheHandCraftedCostWithTheFinalState) {
   Rollout r;
   r.steps = 2;
