@@ -84,6 +84,22 @@ std::string renumbering_note(const SweepFolders& folders) {
   return note + "\n";
 }
 
+// "2 jobs x 1 thread": the runs' own thread counts (a file's num_threads, else the sweep's share
+// of the cores), "1-2 threads" when the listed runs differ.
+std::string budget_text(const SweepPlan& plan, const std::vector<int>& indices) {
+  int low = 0, high = 0;
+  for (const int index : indices) {
+    const int threads = plan.runs[index].spec.train.num_threads;
+    low = low == 0 ? threads : std::min(low, threads);
+    high = std::max(high, threads);
+  }
+  if (indices.empty()) low = high = plan.threads_per_run;
+  const std::string threads =
+      low == high ? std::to_string(low) : std::to_string(low) + "-" + std::to_string(high);
+  return std::to_string(plan.jobs) + (plan.jobs == 1 ? " job x " : " jobs x ") + threads +
+         (high == 1 ? " thread" : " threads");
+}
+
 std::string fixed(double value, int digits) {
   if (!std::isfinite(value)) return "nan";
   char buffer[64];
@@ -234,8 +250,7 @@ SweepResult run_sweep(const SweepPlan& plan, const SweepOptions& options, std::o
       task ? "run #" + std::to_string(*task) + " of " + std::to_string(plan.runs.size())
            : std::to_string(result.total) + " runs";
   log << "sweep " << plan.name << ": " << of_what << " (" << result.skipped << " finished, "
-      << pending.size() << " to run), " << plan.jobs << (plan.jobs == 1 ? " job" : " jobs") << " x "
-      << plan.threads_per_run << (plan.threads_per_run == 1 ? " thread" : " threads")
+      << pending.size() << " to run), " << budget_text(plan, pending.empty() ? selected : pending)
       << "; sweep folder " << plan.sweep_dir << "\n";
   log << renumbering_note(folders);
   for (const int index : selected) {

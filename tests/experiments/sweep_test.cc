@@ -553,6 +553,16 @@ TEST_F(SweepTest, RunsDoNotInheritTheLaunchVariables) {
   EXPECT_THAT(out.output, HasSubstr("sweep tiny_sweep: run #0 of 1 finished"));
 }
 
+// The budget line gives the runs' own thread count: one the file sets, not the sweep's share of
+// the cores (a task's share is every core, which printed "1 job x 2 threads" for 1-thread runs).
+TEST_F(SweepTest, TheBudgetLineNamesTheThreadsTheFileSets) {
+  const auto file = write_tiny("one_thread.json", R"({"train.seed": [0]})", 1);
+  const auto out = testing::run_smarl("sweep " + file + " --task 0 --set train.num_threads=3");
+  EXPECT_EQ(out.exit_code, 0) << out.output;
+  EXPECT_THAT(out.output, HasSubstr("sweep tiny_sweep: run #0 of 1 (0 finished, 1 to run), "
+                                    "1 job x 3 threads; sweep folder"));
+}
+
 TEST_F(SweepTest, TheTaskIndexComesFromTheCommandLineOrTheSlurmArray) {
   EXPECT_EQ(parse_sweep_task("0", nullptr), 0);
   EXPECT_EQ(parse_sweep_task("17", "3"), 17);
