@@ -36,6 +36,28 @@ OptimizerStepInfo NetworkOptimizer::minimize(const torch::Tensor& loss) {
   return step();
 }
 
+double sum_of_squares(const torch::Tensor& tensor) {
+  SMARL_CHECK(tensor.scalar_type() == torch::kFloat32 || tensor.scalar_type() == torch::kFloat64,
+              "sum_of_squares takes float32 or float64, got " << tensor.scalar_type());
+  const auto values = tensor.to(torch::kCPU).contiguous();
+  const int64_t n = values.numel();
+  // Four partial sums, then ((s0 + s1) + (s2 + s3)): a fixed order, not a thread split.
+  auto sum = [n](const auto* x) {
+    double partial[4] = {0.0, 0.0, 0.0, 0.0};
+    int64_t i = 0;
+    for (; i + 4 <= n; i += 4) {
+      for (int j = 0; j < 4; ++j) {
+        const double v = static_cast<double>(x[i + j]);
+        partial[j] += v * v;
+      }
+    }
+    for (; i < n; ++i) partial[0] += static_cast<double>(x[i]) * static_cast<double>(x[i]);
+    return (partial[0] + partial[1]) + (partial[2] + partial[3]);
+  };
+  return values.scalar_type() == torch::kFloat32 ? sum(values.data_ptr<float>())
+                                                 : sum(values.data_ptr<double>());
+}
+
 OptimizerStepInfo NetworkOptimizer::step() {
   RECORD_USER_SCOPE("smarl/optimizer_step");
   torch::NoGradGuard no_grad;
@@ -64,21 +86,14 @@ OptimizerStepInfo NetworkOptimizer::step() {
     }
   }
   OptimizerStepInfo info;
-  // One fused reduction: the sum of squares is non-finite iff some entry is (or it overflows).
-  torch::Tensor sum_squares;
+  // Every rank holds the same averaged gradient bits and sums them in the same fixed order
+  // (sum_of_squares), so every rank gets the same norm, clips and skips alike, whatever its
+  // thread count: no broadcast of rank 0's norm (48 fewer collectives per DGPPO iteration).
+  double sum_squares = 0.0;
   for (const auto& p : parameters_) {
-    if (!p.grad().defined()) continue;
-    const auto s = p.grad().to(torch::kFloat64).pow(2).sum();
-    sum_squares = sum_squares.defined() ? sum_squares + s : s;
+    if (p.grad().defined()) sum_squares += sum_of_squares(p.grad());
   }
-  info.grad_norm = sum_squares.defined() ? std::sqrt(sum_squares.item<double>()) : 0.0;
-  if (ranks) {
-    // The ranks hold the same gradient, but a reduction's last bits may depend on each node's
-    // thread count: rank 0's norm decides the clipping and the skip everywhere.
-    auto norm = torch::tensor({info.grad_norm}, torch::kFloat64);
-    config_.communicator->broadcast({norm}, 0);
-    info.grad_norm = norm.item<double>();
-  }
+  info.grad_norm = std::sqrt(sum_squares);
   if (!std::isfinite(info.grad_norm)) {
     info.skipped = true;
     ++skipped_total_;

@@ -28,6 +28,10 @@ struct OptimizerStepInfo {
   bool skipped = false;    // a gradient entry was non-finite
 };
 
+// Σ x² over every entry in float64, summed in one fixed order whatever the thread count (so equal
+// tensors give equal bits on every rank); non-finite iff some entry is. float32 or float64.
+double sum_of_squares(const torch::Tensor& tensor);
+
 class NetworkOptimizer {
  public:
   NetworkOptimizer(std::vector<torch::Tensor> parameters, const NetworkOptimizerConfig& config);

@@ -27,8 +27,8 @@ void check_ranks_in_sync(core::Communicator& ranks, const std::vector<torch::Ten
 // its mean over the ranks, keys and their order unchanged: the
 // losses, clip fractions, entropies and safe-data fractions of each rank's own minibatches become
 // those of the whole iteration (ranks hold equal amounts of data), and figures the ranks share
-// (the broadcast gradient norms) stay as they are (bit for bit when the world size is a power of
-// two). Every rank must log the same keys in the same order; otherwise every rank stops
+// (the gradient norms, equal on every rank) stay as they are (bit for bit when the world size is a
+// power of two). Every rank must log the same keys in the same order; otherwise every rank stops
 // (stop_unless_ranks_agree).
 core::MetricsRow average_over_ranks(const core::MetricsRow& row, core::Communicator& ranks);
 

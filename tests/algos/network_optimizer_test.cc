@@ -1,9 +1,11 @@
 #include "algos/network_optimizer.h"
 
 #include <cmath>
+#include <limits>
 
 #include <gtest/gtest.h>
 
+#include "core/errors.h"
 #include "tests/testing/local_ranks.h"
 
 namespace smarl::algos {
@@ -24,6 +26,23 @@ TEST(NetworkOptimizer, ClipsByGlobalNormAndReportsThePreClipNorm) {
   EXPECT_NEAR(w[0].item<float>(), -0.1, 1e-6);
   EXPECT_NEAR(b[0].item<float>(), -0.1, 1e-6);
   EXPECT_EQ(optimizer.steps_taken(), 1);
+}
+
+// Σ x² in float64 by hand: 1 + 4 + ... + 49 = 140 over 7 entries (4 partial sums and a tail of 3);
+// 0.1f is not 0.1, and its square is taken in float64: (double)0.1f² · 1,000 summands.
+TEST(NetworkOptimizer, SumOfSquaresIsFloat64OverEveryEntry) {
+  EXPECT_EQ(sum_of_squares(torch::arange(1, 8, torch::kFloat32)), 140.0);
+  EXPECT_EQ(sum_of_squares(torch::arange(1, 8, torch::kFloat64).view({7, 1}).t()), 140.0);
+  const double tenth = static_cast<double>(0.1f);
+  EXPECT_NEAR(sum_of_squares(torch::full({1000}, 0.1f)), 1000 * tenth * tenth, 1e-12);
+  EXPECT_EQ(sum_of_squares(torch::zeros({0})), 0.0);
+  // float32's largest squared does not overflow float64; a NaN or an infinity is kept.
+  const float big = std::numeric_limits<float>::max();
+  EXPECT_DOUBLE_EQ(sum_of_squares(torch::full({2}, big)),
+                   2.0 * static_cast<double>(big) * static_cast<double>(big));
+  EXPECT_TRUE(std::isnan(sum_of_squares(torch::tensor({1.0f, NAN, 2.0f, 3.0f, 4.0f}))));
+  EXPECT_TRUE(std::isinf(sum_of_squares(torch::tensor({INFINITY}))));
+  EXPECT_THROW(sum_of_squares(torch::ones({2}, torch::kInt64)), core::InternalError);
 }
 
 TEST(NetworkOptimizer, NonFiniteGradientSkipsTheStepAndKeepsAdamState) {
