@@ -8,6 +8,7 @@ add_library(smarl_algos
   hcbfcrpo/hcbfcrpo.cc
   informarl/informarl.cc
   informarl_lagr/informarl_lagr.cc
+  minibatch_steps.cc
   network_optimizer.cc
   on_policy_core.cc
   rollout.cc

@@ -26,8 +26,8 @@ torch::Tensor ConstraintValue::scan(const Rollout& rollout) {
   return out.value.transpose(0, 1).to(torch::kCPU);  // [B,T+1,N,H]
 }
 
-void ConstraintValue::update(const Rollout& mb, const torch::Tensor& target,
-                             core::MetricsRow& row) {
+void ConstraintValue::add_update(const Rollout& mb, const torch::Tensor& target,
+                                 MinibatchSteps& steps) {
   RECORD_USER_SCOPE("smarl/update_vh");
   const auto graphs = on_device(mb.graphs, core_.device());
   const int64_t N = mb.costs.size(2);
@@ -36,12 +36,23 @@ void ConstraintValue::update(const Rollout& mb, const torch::Tensor& target,
       core_.chunk_len(mb.steps));
   const auto target_tm = target.transpose(0, 1).to(core_.device());  // [T,B_mb,N,H]
   const auto loss = 0.5 * (out.value - target_tm).pow(2).mean();
-  const auto info = optimizer_->minimize(loss);
-  row.set("Vh/loss", loss.item<double>())
-      .set("Vh/grad_norm", info.grad_norm)
-      .set("Vh/has_nan", info.skipped ? 1.0 : 0.0)
-      .set("Vh/max_target", target.max().item<double>())
-      .set("Vh/min_target", target.min().item<double>());
+  optimizer_->backward(loss);
+  const double loss_value = loss.item<double>();
+  const double max_target = target.max().item<double>(), min_target = target.min().item<double>();
+  steps.add(*optimizer_, [=](const OptimizerStepInfo& info, core::MetricsRow& row) {
+    row.set("Vh/loss", loss_value)
+        .set("Vh/grad_norm", info.grad_norm)
+        .set("Vh/has_nan", info.skipped ? 1.0 : 0.0)
+        .set("Vh/max_target", max_target)
+        .set("Vh/min_target", min_target);
+  });
+}
+
+void ConstraintValue::update(const Rollout& mb, const torch::Tensor& target,
+                             core::MetricsRow& row) {
+  MinibatchSteps steps;
+  add_update(mb, target, steps);
+  steps.step(row);
 }
 
 void ConstraintValue::save(const std::string& dir) const {

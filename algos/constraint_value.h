@@ -9,6 +9,7 @@
 
 #include <torch/torch.h>
 
+#include "algos/minibatch_steps.h"
 #include "algos/network_optimizer.h"
 #include "algos/on_policy_core.h"
 #include "core/metrics.h"
@@ -30,6 +31,8 @@ class ConstraintValue {
   // One gradient step of ½·mean (V_h − target)² on a minibatch; target [B_mb,T,N,H]. Logs
   // Vh/{loss, grad_norm, has_nan, max_target, min_target}.
   void update(const Rollout& minibatch, const torch::Tensor& target, core::MetricsRow& row);
+  // The same up to the backward pass, stepped by steps.step(row) (algos/minibatch_steps.h).
+  void add_update(const Rollout& minibatch, const torch::Tensor& target, MinibatchSteps& steps);
 
   std::vector<torch::Tensor> parameters() const { return net_->parameters(); }
   // Vh.pt and Vh_optimizer.pt in `dir`.

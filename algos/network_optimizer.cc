@@ -27,12 +27,14 @@ double NetworkOptimizer::learning_rate() const {
   return static_cast<const torch::optim::AdamOptions&>(adam_.param_groups().front().options()).lr();
 }
 
-OptimizerStepInfo NetworkOptimizer::minimize(const torch::Tensor& loss) {
+void NetworkOptimizer::backward(const torch::Tensor& loss) {
   zero_grad();
-  {
-    RECORD_USER_SCOPE("smarl/backward");
-    loss.backward();
-  }
+  RECORD_USER_SCOPE("smarl/backward");
+  loss.backward();
+}
+
+OptimizerStepInfo NetworkOptimizer::minimize(const torch::Tensor& loss) {
+  backward(loss);
   return step();
 }
 
@@ -58,33 +60,60 @@ double sum_of_squares(const torch::Tensor& tensor) {
                                                  : sum(values.data_ptr<double>());
 }
 
-OptimizerStepInfo NetworkOptimizer::step() {
+OptimizerStepInfo NetworkOptimizer::step() { return step_together({this}).front(); }
+
+std::vector<OptimizerStepInfo> NetworkOptimizer::step_together(
+    const std::vector<NetworkOptimizer*>& optimizers) {
   RECORD_USER_SCOPE("smarl/optimizer_step");
   torch::NoGradGuard no_grad;
-  const bool ranks = config_.communicator && config_.communicator->world_size() > 1;
-  if (ranks) {
-    // One all-reduce of [which parameters have a gradient, every gradient (zeros where none)]:
-    // a parameter no rank has a gradient for stays without one (Adam skips it, as in one
-    // process); the others get the mean over the ranks.
-    // Float32 like the gradients, so that the all-reduce runs in float32 (core/distributed.h).
-    auto defined = torch::zeros({static_cast<int64_t>(parameters_.size())}, torch::kFloat32);
-    std::vector<torch::Tensor> buffers = {defined};
-    for (size_t i = 0; i < parameters_.size(); ++i) {
-      auto& p = parameters_[i];
-      if (p.grad().defined()) {
-        defined[static_cast<int64_t>(i)] = 1.0;
-      } else {
-        p.mutable_grad() = torch::zeros_like(p);
-      }
-      buffers.push_back(p.grad());
-    }
-    config_.communicator->average(buffers);
-    for (size_t i = 0; i < parameters_.size(); ++i) {
-      if (defined[static_cast<int64_t>(i)].item<float>() == 0.0f) {
-        parameters_[i].mutable_grad() = torch::Tensor();
-      }
+  SMARL_CHECK(!optimizers.empty(), "step_together needs an optimiser");
+  const auto& communicator = optimizers.front()->config_.communicator;
+  for (size_t i = 0; i < optimizers.size(); ++i) {
+    SMARL_CHECK(optimizers[i]->config_.communicator == communicator,
+                "optimisers stepped together must share one communicator");
+    for (size_t j = 0; j < i; ++j) {
+      SMARL_CHECK(optimizers[j] != optimizers[i], "an optimiser stepped twice in one call");
     }
   }
+  if (communicator && communicator->world_size() > 1) {
+    // One average of every optimiser's buffers, float32 like the gradients, so that it runs in
+    // float32 (core/distributed.h).
+    std::vector<torch::Tensor> buffers, defined;
+    for (auto* optimizer : optimizers) defined.push_back(optimizer->append_gradients(buffers));
+    communicator->average(buffers);
+    for (size_t i = 0; i < optimizers.size(); ++i) optimizers[i]->drop_unused_gradients(defined[i]);
+  }
+  std::vector<OptimizerStepInfo> infos;
+  for (auto* optimizer : optimizers) infos.push_back(optimizer->clip_and_step());
+  return infos;
+}
+
+torch::Tensor NetworkOptimizer::append_gradients(std::vector<torch::Tensor>& buffers) {
+  // A parameter no rank has a gradient for stays without one (Adam skips it, as in one process);
+  // the others get the mean over the ranks.
+  auto defined = torch::zeros({static_cast<int64_t>(parameters_.size())}, torch::kFloat32);
+  buffers.push_back(defined);
+  auto flags = defined.accessor<float, 1>();
+  for (size_t i = 0; i < parameters_.size(); ++i) {
+    auto& p = parameters_[i];
+    if (p.grad().defined()) {
+      flags[static_cast<int64_t>(i)] = 1.0f;
+    } else {
+      p.mutable_grad() = torch::zeros_like(p);
+    }
+    buffers.push_back(p.grad());
+  }
+  return defined;
+}
+
+void NetworkOptimizer::drop_unused_gradients(const torch::Tensor& defined) {
+  const auto flags = defined.accessor<float, 1>();
+  for (size_t i = 0; i < parameters_.size(); ++i) {
+    if (flags[static_cast<int64_t>(i)] == 0.0f) parameters_[i].mutable_grad() = torch::Tensor();
+  }
+}
+
+OptimizerStepInfo NetworkOptimizer::clip_and_step() {
   OptimizerStepInfo info;
   // Every rank holds the same averaged gradient bits and sums them in the same fixed order
   // (sum_of_squares), so every rank gets the same norm, clips and skips alike, whatever its

@@ -37,11 +37,18 @@ class NetworkOptimizer {
   NetworkOptimizer(std::vector<torch::Tensor> parameters, const NetworkOptimizerConfig& config);
 
   void zero_grad();
+  // zero_grad(), then loss.backward() (the profile's smarl/backward span).
+  void backward(const torch::Tensor& loss);
   // Call after loss.backward(): average over the ranks, then clip and step, or skip if the
   // gradient is not finite (a parameter without a gradient counts as a zero one).
   OptimizerStepInfo step();
-  // zero_grad(), loss.backward() (the profile's smarl/backward span), step(): one gradient step.
+  // backward(loss), step(): one gradient step.
   OptimizerStepInfo minimize(const torch::Tensor& loss);
+  // step() of each, with ranks one gradient average for all of them (the average is element-wise,
+  // so the same numbers as stepping them in turn); every one must have the same communicator (or
+  // none) and none may appear twice. Infos in the order given.
+  static std::vector<OptimizerStepInfo> step_together(
+      const std::vector<NetworkOptimizer*>& optimizers);
 
   // The learning rate of the next steps: the configured one times `scale` (> 0).
   void set_lr_scale(double scale);
@@ -57,6 +64,13 @@ class NetworkOptimizer {
   const std::vector<torch::Tensor>& parameters() const { return parameters_; }
 
  private:
+  // The ranks' average: appends [which parameters have a gradient, every gradient (zeros where
+  // none)] to `buffers` and returns the first; drop_unused_gradients takes it after the average.
+  torch::Tensor append_gradients(std::vector<torch::Tensor>& buffers);
+  void drop_unused_gradients(const torch::Tensor& defined);
+  // The norm, then skip, or clip and Adam.
+  OptimizerStepInfo clip_and_step();
+
   std::vector<torch::Tensor> parameters_;
   NetworkOptimizerConfig config_;
   torch::optim::Adam adam_;

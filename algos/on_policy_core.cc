@@ -257,8 +257,8 @@ std::vector<torch::Tensor> OnPolicyCore::minibatches(int64_t num_envs, int64_t s
   return groups;
 }
 
-void OnPolicyCore::update_vl(const Rollout& mb, const torch::Tensor& target,
-                             core::MetricsRow& row) {
+void OnPolicyCore::add_vl_update(const Rollout& mb, const torch::Tensor& target,
+                                 MinibatchSteps& steps) {
   RECORD_USER_SCOPE("smarl/update_vl");
   const auto graphs = on_device(mb.graphs, device());
   const auto out = vl_->evaluate_sequence(graphs, mb.steps,
@@ -266,16 +266,20 @@ void OnPolicyCore::update_vl(const Rollout& mb, const torch::Tensor& target,
                                           chunk_len(mb.steps));
   const auto target_tm = target.transpose(0, 1).to(device());  // [T,B_mb]
   const auto loss = 0.5 * (out.value - target_tm).pow(2).mean();
-  const auto info = vl_optimizer_->minimize(loss);
-  row.set("Vl/loss", loss.item<double>())
-      .set("Vl/grad_norm", info.grad_norm)
-      .set("Vl/has_nan", info.skipped ? 1.0 : 0.0)
-      .set("Vl/max_target", target.max().item<double>())
-      .set("Vl/min_target", target.min().item<double>());
+  vl_optimizer_->backward(loss);
+  const double loss_value = loss.item<double>();
+  const double max_target = target.max().item<double>(), min_target = target.min().item<double>();
+  steps.add(*vl_optimizer_, [=](const OptimizerStepInfo& info, core::MetricsRow& row) {
+    row.set("Vl/loss", loss_value)
+        .set("Vl/grad_norm", info.grad_norm)
+        .set("Vl/has_nan", info.skipped ? 1.0 : 0.0)
+        .set("Vl/max_target", max_target)
+        .set("Vl/min_target", min_target);
+  });
 }
 
-void OnPolicyCore::update_policy(const Rollout& mb, const torch::Tensor& advantage,
-                                 core::MetricsRow& row) {
+void OnPolicyCore::add_policy_update(const Rollout& mb, const torch::Tensor& advantage,
+                                     MinibatchSteps& steps) {
   RECORD_USER_SCOPE("smarl/update_policy");
   const auto graphs = on_device(mb.graphs, device());
   torch::Generator* noise = config_.entropy_noise == "resample" ? &action_generator_ : nullptr;
@@ -285,22 +289,44 @@ void OnPolicyCore::update_policy(const Rollout& mb, const torch::Tensor& advanta
   const auto loss = ppo_policy_loss(out.log_prob, mb.log_probs.to(device()),
                                     advantage.transpose(0, 1).to(device()), out.entropy,
                                     PpoLossConfig{config_.clip_eps, config_.coef_ent});
-  const auto info = actor_optimizer_->minimize(loss.loss);
-  row.set("policy/lr", actor_optimizer_->learning_rate())
-      .set("policy/loss", loss.loss.item<double>())
-      .set("policy/grad_norm", info.grad_norm)
-      .set("policy/has_nan", info.skipped ? 1.0 : 0.0)
-      .set("policy/log_pi_min", loss.log_pi_min)
-      .set("policy/clip_frac", loss.clip_frac)
-      .set("policy/entropy", loss.entropy)
-      .set("policy/total_variation_dist", loss.total_variation);
+  actor_optimizer_->backward(loss.loss);
   // The drift diagnostics: how far μ's batch mean (for a plain actor early on, its
   // state-independent part; an equivariant actor has none) has moved from 0, and how much μ
   // varies across states (a policy that learns the task must grow the second).
   torch::NoGradGuard no_grad;
   const auto mu = out.mean.reshape({-1, out.mean.size(-1)});  // [T·B·N,A]
-  row.set("policy/mu_mean_norm", mu.mean(0).norm().item<double>())
-      .set("policy/mu_state_std", mu.std(0, /*unbiased=*/false).mean().item<double>());
+  const double mu_mean_norm = mu.mean(0).norm().item<double>();
+  const double mu_state_std = mu.std(0, /*unbiased=*/false).mean().item<double>();
+  const double loss_value = loss.loss.item<double>();
+  const double lr = actor_optimizer_->learning_rate();
+  const double log_pi_min = loss.log_pi_min, clip_frac = loss.clip_frac;
+  const double entropy = loss.entropy, total_variation = loss.total_variation;
+  steps.add(*actor_optimizer_, [=](const OptimizerStepInfo& info, core::MetricsRow& row) {
+    row.set("policy/lr", lr)
+        .set("policy/loss", loss_value)
+        .set("policy/grad_norm", info.grad_norm)
+        .set("policy/has_nan", info.skipped ? 1.0 : 0.0)
+        .set("policy/log_pi_min", log_pi_min)
+        .set("policy/clip_frac", clip_frac)
+        .set("policy/entropy", entropy)
+        .set("policy/total_variation_dist", total_variation)
+        .set("policy/mu_mean_norm", mu_mean_norm)
+        .set("policy/mu_state_std", mu_state_std);
+  });
+}
+
+void OnPolicyCore::update_vl(const Rollout& mb, const torch::Tensor& target,
+                             core::MetricsRow& row) {
+  MinibatchSteps steps;
+  add_vl_update(mb, target, steps);
+  steps.step(row);
+}
+
+void OnPolicyCore::update_policy(const Rollout& mb, const torch::Tensor& advantage,
+                                 core::MetricsRow& row) {
+  MinibatchSteps steps;
+  add_policy_update(mb, advantage, steps);
+  steps.step(row);
 }
 
 void OnPolicyCore::check_non_finite_streak() const {

@@ -13,6 +13,7 @@
 
 #include "algos/algorithm.h"
 #include "algos/dec_ocp_gae.h"
+#include "algos/minibatch_steps.h"
 #include "algos/network_optimizer.h"
 #include "algos/on_policy_config.h"
 #include "algos/ppo_loss.h"
@@ -81,11 +82,17 @@ class OnPolicyCore {
   // constructor runs them when the context gives num_envs.
   void check_batch_layout(int64_t num_envs, int64_t steps) const;
 
-  // ½·mean (Vl − target)² with the chunked zero-state recurrence; target [B_mb,T].
+  // One gradient step of ½·mean (Vl − target)² with the chunked zero-state recurrence; target
+  // [B_mb,T]. Logs Vl/{loss, grad_norm, has_nan, max_target, min_target}.
   void update_vl(const Rollout& minibatch, const torch::Tensor& target, core::MetricsRow& row);
-  // The clipped PPO step; advantage [B_mb,T,N], larger = better.
+  // The clipped PPO step; advantage [B_mb,T,N], larger = better. Logs policy/*.
   void update_policy(const Rollout& minibatch, const torch::Tensor& advantage,
                      core::MetricsRow& row);
+  // The same two updates up to their backward pass, stepped with the minibatch's other networks
+  // by steps.step(row) (algos/minibatch_steps.h), which logs the same keys.
+  void add_vl_update(const Rollout& minibatch, const torch::Tensor& target, MinibatchSteps& steps);
+  void add_policy_update(const Rollout& minibatch, const torch::Tensor& advantage,
+                         MinibatchSteps& steps);
 
   // Chunk length of the recurrent re-evaluation: T split into T // rnn_step equal chunks (an
   // error when they are unequal, where the reference crashes).

@@ -50,9 +50,11 @@ core::MetricsRow Crpo::update(const Rollout& rollout, int64_t, envs::VecEnv&) {
         crpo_advantage(cost.normalized, a_h, estimate, config_.cost_limit + config_.cost_tolerance);
     for (const auto& index : core_.minibatches(B, T)) {
       const Rollout mb = rollout.select_envs(index);
-      core_.update_vl(mb, cost.ql.index_select(0, index), row);
-      vh_.update(mb, qh.index_select(0, index), row);
-      core_.update_policy(mb, merged.advantage.index_select(0, index), row);
+      MinibatchSteps steps;  // independent losses: one optimiser step for the three
+      core_.add_vl_update(mb, cost.ql.index_select(0, index), steps);
+      vh_.add_update(mb, qh.index_select(0, index), steps);
+      core_.add_policy_update(mb, merged.advantage.index_select(0, index), steps);
+      steps.step(row);
     }
     row.set("crpo/violated_frac", merged.violated.to(torch::kFloat64).mean().item<double>())
         .set("crpo/constraint_max", estimate.max().item<double>());

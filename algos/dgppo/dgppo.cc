@@ -49,8 +49,8 @@ torch::Tensor Dgppo::barrier_values(const Rollout& rollout) {
   return values.transpose(0, 1);  // [B,T+1,N,H]
 }
 
-void Dgppo::update_vh(const Rollout& det_mb, const torch::Tensor& qh_det_mb,
-                      core::MetricsRow& row) {
+void Dgppo::add_vh_update(const Rollout& det_mb, const torch::Tensor& qh_det_mb,
+                          MinibatchSteps& steps) {
   RECORD_USER_SCOPE("smarl/update_vh");
   const auto states = det_mb.rnn_states.to(core_.device()).flatten(0, 1);
   const auto pred = vh_->forward_with_carry(on_device(det_mb.graphs, core_.device()),
@@ -58,10 +58,13 @@ void Dgppo::update_vh(const Rollout& det_mb, const torch::Tensor& qh_det_mb,
                         .value;  // [T·B_mb,N,H]
   const auto target = qh_det_mb.transpose(0, 1).flatten(0, 1).to(core_.device());
   const auto loss = 0.5 * (pred - target).pow(2).mean();
-  const auto info = vh_optimizer_->minimize(loss);
-  row.set("Vh/loss_Vh", loss.item<double>())
-      .set("Vh/grad_Vh_norm", info.grad_norm)
-      .set("Vh/grad_Vh_has_nan", info.skipped ? 1.0 : 0.0);
+  vh_optimizer_->backward(loss);
+  const double loss_value = loss.item<double>();
+  steps.add(*vh_optimizer_, [=](const OptimizerStepInfo& info, core::MetricsRow& row) {
+    row.set("Vh/loss_Vh", loss_value)
+        .set("Vh/grad_Vh_norm", info.grad_norm)
+        .set("Vh/grad_Vh_has_nan", info.skipped ? 1.0 : 0.0);
+  });
 }
 
 core::MetricsRow Dgppo::update(const Rollout& rollout, int64_t iteration, envs::VecEnv& env) {
@@ -112,17 +115,21 @@ core::MetricsRow Dgppo::update(const Rollout& rollout, int64_t iteration, envs::
     }
     advantage_s += advantage_clock.seconds();
     for (const auto& index : core_.minibatches(B, T)) {
+      // The three networks' losses are independent: their optimiser steps are taken together
+      // (one gradient average over the ranks), counted in time/update_policy.
+      MinibatchSteps steps;
       const core::Stopwatch vl_clock;
       const Rollout mb = rollout.select_envs(index);
-      core_.update_vl(mb, ql.index_select(0, index), row);
+      core_.add_vl_update(mb, ql.index_select(0, index), steps);
       vl_s += vl_clock.seconds();
 
       const core::Stopwatch vh_clock;
-      update_vh(det.select_envs(index), qh_det.index_select(0, index), row);
+      add_vh_update(det.select_envs(index), qh_det.index_select(0, index), steps);
       vh_s += vh_clock.seconds();
 
       const core::Stopwatch policy_clock;
-      core_.update_policy(mb, advantage.index_select(0, index), row);
+      core_.add_policy_update(mb, advantage.index_select(0, index), steps);
+      steps.step(row);
       policy_s += policy_clock.seconds();
     }
     row.set("eval/safe_data", safe_data);

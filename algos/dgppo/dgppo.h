@@ -36,7 +36,9 @@ class Dgppo : public OnPolicyAlgorithm {
   torch::Tensor vh_carry(const torch::Tensor& actor_state);
   // One Vh gradient step on a minibatch of the deterministic rollout against its targets
   // qh_det_mb [B_mb,T,N,H]; logs the loss, the gradient norm and a skipped step.
-  void update_vh(const Rollout& det_mb, const torch::Tensor& qh_det_mb, core::MetricsRow& row);
+  // ½·MSE of Vh on the deterministic minibatch up to its backward pass; logs Vh/{loss_Vh,
+  // grad_Vh_norm, grad_Vh_has_nan} once stepped.
+  void add_vh_update(const Rollout& det_mb, const torch::Tensor& qh_det_mb, MinibatchSteps& steps);
 
   DgppoConfig config_;
   models::AgentValueNet vh_{nullptr};

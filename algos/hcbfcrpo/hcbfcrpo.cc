@@ -31,8 +31,10 @@ core::MetricsRow Hcbfcrpo::update(const Rollout& rollout, int64_t iteration, env
     const CbfAdvantage merged = cbf_advantage(cost.normalized, barrier, weight, cbf);
     for (const auto& index : core_.minibatches(B, T)) {
       const Rollout mb = rollout.select_envs(index);
-      core_.update_vl(mb, cost.ql.index_select(0, index), row);
-      core_.update_policy(mb, merged.advantage.index_select(0, index), row);
+      MinibatchSteps steps;  // independent losses: one optimiser step for both
+      core_.add_vl_update(mb, cost.ql.index_select(0, index), steps);
+      core_.add_policy_update(mb, merged.advantage.index_select(0, index), steps);
+      steps.step(row);
     }
     row.set("eval/safe_data", merged.safe_fraction);
   }

@@ -38,8 +38,10 @@ core::MetricsRow Informarl::update(const Rollout& rollout, int64_t iteration, en
     const auto advantage = (-cost.normalized).unsqueeze(-1).expand({B, T, N});  // [B,T,N]
     for (const auto& index : core_.minibatches(B, T)) {
       const Rollout mb = rollout.select_envs(index);
-      core_.update_vl(mb, cost.ql.index_select(0, index), row);
-      core_.update_policy(mb, advantage.index_select(0, index), row);
+      MinibatchSteps steps;  // independent losses: one optimiser step for both
+      core_.add_vl_update(mb, cost.ql.index_select(0, index), steps);
+      core_.add_policy_update(mb, advantage.index_select(0, index), steps);
+      steps.step(row);
     }
   }
   row.set("cost_weight", weight);

@@ -62,11 +62,13 @@ core::MetricsRow InformarlLagr::update(const Rollout& rollout, int64_t, envs::Ve
     for (const auto& index : core_.minibatches(B, T)) {
       const Rollout mb = rollout.select_envs(index);
       const auto a_h_mb = a_h.index_select(0, index);
-      core_.update_vl(mb, cost.ql.index_select(0, index), row);
-      vh_.update(mb, qh.index_select(0, index), row);
-      core_.update_policy(
+      MinibatchSteps steps;  // independent losses: one optimiser step for the three
+      core_.add_vl_update(mb, cost.ql.index_select(0, index), steps);
+      vh_.add_update(mb, qh.index_select(0, index), steps);
+      core_.add_policy_update(
           mb, lagrangian_advantage(cost.normalized.index_select(0, index), a_h_mb, multipliers_),
-          row);
+          steps);
+      steps.step(row);
       // The multipliers with the just-updated policy's full-episode ratio.
       const auto ratio =
           (core_.full_episode_log_probs(mb) - mb.log_probs.transpose(0, 1)).exp();  // [B_mb,T,N]

@@ -507,9 +507,10 @@ TEST_F(DataParallel, BenchTrainProfileListsTheCostliestOpsBySelfTime) {
   }
   EXPECT_LE(shares, 1.0 + 1e-12);
   // smarl's own spans, apart from the ops, with the ops they ran. Iterations 1 and 2 are
-  // profiled; each is one epoch of one minibatch (2 envs x 16 steps = batch_size 32): one step of
-  // Vl, Vh and the actor, a training and a deterministic rollout of 16 steps, one constraint GAE
-  // and two λ-returns (the cost advantage's and the GAE's own).
+  // profiled; each is one epoch of one minibatch (2 envs x 16 steps = batch_size 32): one
+  // backward pass each of Vl, Vh and the actor and one optimiser step for the three, a training and
+  // a deterministic rollout of 16 steps, one constraint GAE and two λ-returns (the cost advantage's
+  // and the GAE's own).
   std::map<std::string, core::Json> scopes;
   double previous_total = std::numeric_limits<double>::infinity();
   for (const auto& scope : profile.at("scopes")) {
@@ -521,7 +522,7 @@ TEST_F(DataParallel, BenchTrainProfileListsTheCostliestOpsBySelfTime) {
     scopes[name] = scope;
   }
   for (const auto& op : ops) EXPECT_NE(op.at("name").get<std::string>().rfind("smarl/", 0), 0u);
-  const std::map<std::string, int64_t> expected_calls = {{"smarl/optimizer_step", 6},
+  const std::map<std::string, int64_t> expected_calls = {{"smarl/optimizer_step", 2},
                                                          {"smarl/backward", 6},
                                                          {"smarl/update_vl", 2},
                                                          {"smarl/update_vh", 2},
