@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include "algos/minibatch_steps.h"
 #include "core/errors.h"
 #include "tests/testing/local_ranks.h"
 
@@ -103,6 +104,75 @@ TEST(NetworkOptimizer, RanksStepWithTheirMeanGradient) {
     EXPECT_TRUE(optimizer.step().skipped);
     EXPECT_TRUE(torch::equal(w.detach(), before));
   });
+}
+
+// Two networks stepped together on two ranks take one average for both, and each gets what
+// stepping it alone gives: its own mean gradient, norm and clipping. Net a: rank 0 (1, 2), rank 1
+// (3, 2) -> mean (2, 2), norm √8 > 2, clipped by 2/√8. Net b: rank 0 (4), rank 1 unused (zero)
+// -> mean 2, norm 2, not clipped; its second parameter no rank uses keeps no gradient.
+TEST(NetworkOptimizer, StepTogetherAveragesEveryNetworkOnceAndStepsEachAsAlone) {
+  testing::run_local_ranks("optimizer_together", 2, [](std::shared_ptr<core::Communicator> ranks) {
+    auto a = torch::zeros({2}, torch::requires_grad());
+    auto b = torch::zeros({1}, torch::requires_grad());
+    auto unused = torch::zeros({1}, torch::requires_grad());
+    NetworkOptimizer first({a}, NetworkOptimizerConfig{0.1, 2.0, ranks});
+    NetworkOptimizer second({b, unused}, NetworkOptimizerConfig{0.1, 2.0, ranks});
+    first.backward(ranks->rank() == 0 ? 1 * a[0] + 2 * a[1] : 3 * a[0] + 2 * a[1]);
+    if (ranks->rank() == 0) second.backward(4 * b[0]);
+    const double before = ranks->seconds_in_collectives();
+    const auto infos = NetworkOptimizer::step_together({&first, &second});
+    EXPECT_GT(ranks->seconds_in_collectives(), before);
+    ASSERT_EQ(infos.size(), 2u);
+    EXPECT_NEAR(infos[0].grad_norm, std::sqrt(8.0), 1e-6);
+    EXPECT_NEAR(a.grad()[0].item<float>(), 2 * 2 / std::sqrt(8.0), 1e-6);
+    EXPECT_NEAR(infos[1].grad_norm, 2.0, 1e-6);
+    EXPECT_NEAR(b.grad()[0].item<float>(), 2.0, 1e-6);
+    EXPECT_FALSE(unused.grad().defined());
+    EXPECT_NEAR(a[0].item<float>(), -0.1, 1e-6);  // Adam's first step: lr against the gradient
+    EXPECT_NEAR(b[0].item<float>(), -0.1, 1e-6);
+    EXPECT_EQ(first.steps_taken(), 1);
+    EXPECT_EQ(second.steps_taken(), 1);
+  });
+}
+
+TEST(NetworkOptimizer, StepTogetherRefusesAnOptimiserTwiceAndAnEmptyList) {
+  auto w = torch::zeros({1}, torch::requires_grad());
+  NetworkOptimizer optimizer({w}, NetworkOptimizerConfig{0.1, 2.0});
+  EXPECT_THROW(NetworkOptimizer::step_together({&optimizer, &optimizer}), core::InternalError);
+  EXPECT_THROW(NetworkOptimizer::step_together({}), core::InternalError);
+  MinibatchSteps steps;
+  steps.add(optimizer, [](const OptimizerStepInfo&, core::MetricsRow&) {});
+  EXPECT_THROW(steps.add(optimizer, [](const OptimizerStepInfo&, core::MetricsRow&) {}),
+               core::InternalError);
+}
+
+// The records run after every step, in the order added, so the row's keys come in the order of
+// stepping the networks one by one.
+TEST(MinibatchSteps, StepsEveryOptimiserThenRecordsInTheOrderAdded) {
+  auto u = torch::zeros({1}, torch::requires_grad());
+  auto v = torch::zeros({1}, torch::requires_grad());
+  NetworkOptimizer first({u}, NetworkOptimizerConfig{0.1, 2.0});
+  NetworkOptimizer second({v}, NetworkOptimizerConfig{0.1, 2.0});
+  MinibatchSteps steps;
+  first.backward(3 * u[0]);
+  steps.add(first, [&](const OptimizerStepInfo& info, core::MetricsRow& row) {
+    EXPECT_EQ(second.steps_taken(), 1);  // both stepped before any record
+    row.set("first/grad_norm", info.grad_norm);
+  });
+  second.backward(-1 * v[0]);
+  steps.add(second, [](const OptimizerStepInfo& info, core::MetricsRow& row) {
+    row.set("second/grad_norm", info.grad_norm);
+  });
+  core::MetricsRow row;
+  steps.step(row);
+  EXPECT_TRUE(steps.empty());
+  ASSERT_EQ(row.items().size(), 2u);
+  EXPECT_EQ(row.items()[0].first, "first/grad_norm");
+  EXPECT_DOUBLE_EQ(row.items()[0].second, 3.0);
+  EXPECT_EQ(row.items()[1].first, "second/grad_norm");
+  EXPECT_DOUBLE_EQ(row.items()[1].second, 1.0);
+  EXPECT_NEAR(u.item<float>(), -0.1, 1e-6);
+  EXPECT_NEAR(v.item<float>(), 0.1, 1e-6);
 }
 
 }  // namespace
