@@ -210,9 +210,11 @@ TEST(ExperimentFiles, EveryComparisonAblationAndGeneralisationRunSharesOneRecipe
   size_t checked = 0;
   std::set<std::string> algos;
   for (const auto& name : list_experiments()) {
+    // (A *_lr_linear file is the recipe with one key changed, pinned by the next test.)
+    const bool variant = name.size() > 10 && name.compare(name.size() - 10, 10, "_lr_linear") == 0;
     const bool shares = name.rfind("compare/", 0) == 0 || name.rfind("ablations/", 0) == 0 ||
                         name.rfind("generalise/", 0) == 0;
-    if (!shares) continue;
+    if (!shares || variant) continue;
     for (const auto& run : expand_sweep(core::read_json_with_extends(find_experiment_file(name)))) {
       const auto spec = parse_experiment(run, registries);
       EXPECT_EQ(shared_of(spec), want) << name << " " << run["algo"].dump();
@@ -222,6 +224,30 @@ TEST(ExperimentFiles, EveryComparisonAblationAndGeneralisationRunSharesOneRecipe
   }
   EXPECT_EQ(algos, (std::set<std::string>{"crpo", "dgppo", "hcbfcrpo", "informarl", "informarl_lagr"}));
   EXPECT_GE(checked, 13u * 21u);
+}
+
+// generalise/LidarSpread_relative_lr_linear is generalise/LidarSpread_relative with the linear
+// learning-rate decay and nothing else changed: the same runs, seeds, envs and keys but one.
+TEST(ExperimentFiles, TheLinearDecayStudyChangesOnlyTheLearningRateSchedule) {
+  const Registries registries = make_builtin_registries();
+  const auto base = plan_sweep(find_experiment_file("generalise/LidarSpread_relative"),
+                               SweepOptions{}, registries);
+  const auto decay = plan_sweep(find_experiment_file("generalise/LidarSpread_relative_lr_linear"),
+                                SweepOptions{}, registries);
+  ASSERT_EQ(decay.runs.size(), 6u);
+  ASSERT_EQ(base.runs.size(), decay.runs.size());
+  for (size_t i = 0; i < decay.runs.size(); ++i) {
+    const auto& a = base.runs[i].spec;
+    const auto& b = decay.runs[i].spec;
+    EXPECT_EQ(a.algo_id, b.algo_id);
+    EXPECT_EQ(b.algo_config.at("lr_schedule"), "linear") << decay.runs[i].label;
+    Json changed = b.algo_config;
+    changed["lr_schedule"] = a.algo_config.at("lr_schedule");
+    EXPECT_EQ(a.algo_config.at("lr_schedule"), "constant");
+    EXPECT_EQ(changed, a.algo_config) << decay.runs[i].label;
+    EXPECT_EQ(core::config_to_json(a.train), core::config_to_json(b.train));
+    EXPECT_EQ(a.env_config, b.env_config);
+  }
 }
 
 // The paper's "baselines with twice the samples still lose": budget/LidarSpread_baselines_2x runs
