@@ -226,27 +226,29 @@ TEST(ExperimentFiles, EveryComparisonAblationAndGeneralisationRunSharesOneRecipe
   EXPECT_GE(checked, 13u * 21u);
 }
 
-// generalise/LidarSpread_relative_lr_linear is generalise/LidarSpread_relative with the linear
-// learning-rate decay and nothing else changed: the same runs, seeds, envs and keys but one.
-TEST(ExperimentFiles, TheLinearDecayStudyChangesOnlyTheLearningRateSchedule) {
+// generalise/<env>_relative_lr_linear is generalise/<env>_relative with the linear learning-rate
+// decay and nothing else changed: the same runs, seeds, envs and keys but one.
+TEST(ExperimentFiles, TheLinearDecayStudiesChangeOnlyTheLearningRateSchedule) {
   const Registries registries = make_builtin_registries();
-  const auto base = plan_sweep(find_experiment_file("generalise/LidarSpread_relative"),
-                               SweepOptions{}, registries);
-  const auto decay = plan_sweep(find_experiment_file("generalise/LidarSpread_relative_lr_linear"),
-                                SweepOptions{}, registries);
-  ASSERT_EQ(decay.runs.size(), 6u);
-  ASSERT_EQ(base.runs.size(), decay.runs.size());
-  for (size_t i = 0; i < decay.runs.size(); ++i) {
-    const auto& a = base.runs[i].spec;
-    const auto& b = decay.runs[i].spec;
-    EXPECT_EQ(a.algo_id, b.algo_id);
-    EXPECT_EQ(b.algo_config.at("lr_schedule"), "linear") << decay.runs[i].label;
-    Json changed = b.algo_config;
-    changed["lr_schedule"] = a.algo_config.at("lr_schedule");
-    EXPECT_EQ(a.algo_config.at("lr_schedule"), "constant");
-    EXPECT_EQ(changed, a.algo_config) << decay.runs[i].label;
-    EXPECT_EQ(core::config_to_json(a.train), core::config_to_json(b.train));
-    EXPECT_EQ(a.env_config, b.env_config);
+  for (const std::string env : {"LidarSpread", "MPESpread"}) {
+    const auto base = plan_sweep(find_experiment_file("generalise/" + env + "_relative"),
+                                 SweepOptions{}, registries);
+    const auto decay = plan_sweep(find_experiment_file("generalise/" + env + "_relative_lr_linear"),
+                                  SweepOptions{}, registries);
+    ASSERT_EQ(decay.runs.size(), 6u) << env;
+    ASSERT_EQ(base.runs.size(), decay.runs.size()) << env;
+    for (size_t i = 0; i < decay.runs.size(); ++i) {
+      const auto& a = base.runs[i].spec;
+      const auto& b = decay.runs[i].spec;
+      EXPECT_EQ(a.algo_id, b.algo_id);
+      EXPECT_EQ(b.algo_config.at("lr_schedule"), "linear") << env << " " << decay.runs[i].label;
+      EXPECT_EQ(a.algo_config.at("lr_schedule"), "constant");
+      Json changed = b.algo_config;
+      changed["lr_schedule"] = a.algo_config.at("lr_schedule");
+      EXPECT_EQ(changed, a.algo_config) << env << " " << decay.runs[i].label;
+      EXPECT_EQ(core::config_to_json(a.train), core::config_to_json(b.train)) << env;
+      EXPECT_EQ(a.env_config, b.env_config) << env;
+    }
   }
 }
 
