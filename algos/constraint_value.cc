@@ -36,16 +36,7 @@ void ConstraintValue::add_update(const Rollout& mb, const torch::Tensor& target,
       core_.chunk_len(mb.steps));
   const auto target_tm = target.transpose(0, 1).to(core_.device());  // [T,B_mb,N,H]
   const auto loss = 0.5 * (out.value - target_tm).pow(2).mean();
-  optimizer_->backward(loss);
-  const double loss_value = loss.item<double>();
-  const double max_target = target.max().item<double>(), min_target = target.min().item<double>();
-  steps.add(*optimizer_, [=](const OptimizerStepInfo& info, core::MetricsRow& row) {
-    row.set("Vh/loss", loss_value)
-        .set("Vh/grad_norm", info.grad_norm)
-        .set("Vh/has_nan", info.skipped ? 1.0 : 0.0)
-        .set("Vh/max_target", max_target)
-        .set("Vh/min_target", min_target);
-  });
+  add_value_fit(steps, *optimizer_, loss, target, "Vh");
 }
 
 void ConstraintValue::update(const Rollout& mb, const torch::Tensor& target,

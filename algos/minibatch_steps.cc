@@ -20,4 +20,18 @@ void MinibatchSteps::step(core::MetricsRow& row) {
   records_.clear();
 }
 
+void add_value_fit(MinibatchSteps& steps, NetworkOptimizer& optimizer, const torch::Tensor& loss,
+                   const torch::Tensor& target, const std::string& network) {
+  optimizer.backward(loss);
+  const double loss_value = loss.item<double>();
+  const double max_target = target.max().item<double>(), min_target = target.min().item<double>();
+  steps.add(optimizer, [=](const OptimizerStepInfo& info, core::MetricsRow& row) {
+    row.set(network + "/loss", loss_value)
+        .set(network + "/grad_norm", info.grad_norm)
+        .set(network + "/has_nan", info.skipped ? 1.0 : 0.0)
+        .set(network + "/max_target", max_target)
+        .set(network + "/min_target", min_target);
+  });
+}
+
 }  // namespace smarl::algos

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <functional>
+#include <string>
 #include <vector>
 
 #include "algos/network_optimizer.h"
@@ -30,5 +31,10 @@ class MinibatchSteps {
   std::vector<NetworkOptimizer*> optimizers_;
   std::vector<Record> records_;
 };
+
+// A value network's fit: optimizer.backward(loss), then adds it to `steps` logging
+// <network>/{loss, grad_norm, has_nan, max_target, min_target} (target: the regression targets).
+void add_value_fit(MinibatchSteps& steps, NetworkOptimizer& optimizer, const torch::Tensor& loss,
+                   const torch::Tensor& target, const std::string& network);
 
 }  // namespace smarl::algos

@@ -117,7 +117,7 @@ OptimizerStepInfo NetworkOptimizer::clip_and_step() {
   OptimizerStepInfo info;
   // Every rank holds the same averaged gradient bits and sums them in the same fixed order
   // (sum_of_squares), so every rank gets the same norm, clips and skips alike, whatever its
-  // thread count: no broadcast of rank 0's norm (48 fewer collectives per DGPPO iteration).
+  // thread count: no broadcast of rank 0's norm.
   double sum_squares = 0.0;
   for (const auto& p : parameters_) {
     if (p.grad().defined()) sum_squares += sum_of_squares(p.grad());

@@ -266,16 +266,7 @@ void OnPolicyCore::add_vl_update(const Rollout& mb, const torch::Tensor& target,
                                           chunk_len(mb.steps));
   const auto target_tm = target.transpose(0, 1).to(device());  // [T,B_mb]
   const auto loss = 0.5 * (out.value - target_tm).pow(2).mean();
-  vl_optimizer_->backward(loss);
-  const double loss_value = loss.item<double>();
-  const double max_target = target.max().item<double>(), min_target = target.min().item<double>();
-  steps.add(*vl_optimizer_, [=](const OptimizerStepInfo& info, core::MetricsRow& row) {
-    row.set("Vl/loss", loss_value)
-        .set("Vl/grad_norm", info.grad_norm)
-        .set("Vl/has_nan", info.skipped ? 1.0 : 0.0)
-        .set("Vl/max_target", max_target)
-        .set("Vl/min_target", min_target);
-  });
+  add_value_fit(steps, *vl_optimizer_, loss, target, "Vl");
 }
 
 void OnPolicyCore::add_policy_update(const Rollout& mb, const torch::Tensor& advantage,
