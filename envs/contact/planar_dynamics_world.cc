@@ -1,5 +1,7 @@
 #include "envs/contact/planar_dynamics_world.h"
 
+#include <BulletCollision/CollisionDispatch/btSimulationIslandManager.h>
+#include <BulletDynamics/ConstraintSolver/btConstraintSolver.h>
 #include <BulletDynamics/Dynamics/btRigidBody.h>
 
 namespace smarl::envs::contact {
@@ -41,11 +43,22 @@ PlanarDynamicsWorld::PlanarDynamicsWorld(btDispatcher* dispatcher,
                                          btCollisionConfiguration* configuration)
     : btDiscreteDynamicsWorld(dispatcher, broadphase, solver, configuration) {}
 
+void PlanarDynamicsWorld::apply_damping(int i, btRigidBody& body, btScalar dt) {
+  if (static_cast<int>(damping_.size()) <= i) damping_.resize(i + 1);
+  DampingFactors& f = damping_[i];
+  const btScalar linear = body.getLinearDamping(), angular = body.getAngularDamping();
+  if (f.linear_damping != linear || f.angular_damping != angular || f.dt != dt) {
+    f = {linear, angular, dt, btPow(btScalar(1) - linear, dt), btPow(btScalar(1) - angular, dt)};
+  }
+  body.setLinearVelocity(body.getLinearVelocity() * f.linear);
+  body.setAngularVelocity(body.getAngularVelocity() * f.angular);
+}
+
 void PlanarDynamicsWorld::predictUnconstraintMotion(btScalar dt) {
   for (int i = 0; i < m_nonStaticRigidBodies.size(); ++i) {
     btRigidBody& body = *m_nonStaticRigidBodies[i];
     if (body.isStaticOrKinematicObject()) continue;
-    body.applyDamping(dt);
+    apply_damping(i, body, dt);
     integrate(body, dt, body.getInterpolationWorldTransform());
   }
 }
@@ -75,6 +88,45 @@ void PlanarDynamicsWorld::integrateTransforms(btScalar dt) {
     integrate(body, dt, predicted);
     body.proceedToTransform(predicted);
   }
+}
+
+bool PlanarDynamicsWorld::islands_change_nothing() const {
+  if (m_islandManager->getSplitIslands() || m_constraints.size() != 0 ||
+      m_predictiveManifolds.size() != 0) {
+    return false;
+  }
+  for (int i = 0; i < m_nonStaticRigidBodies.size(); ++i) {
+    const btRigidBody& body = *m_nonStaticRigidBodies[i];
+    if (body.isKinematicObject() || body.getActivationState() != DISABLE_DEACTIVATION) return false;
+  }
+  return true;
+}
+
+// Bullet's pass numbers the moving bodies for the union-find, resets every object's companion id
+// (the solver resets those of the bodies it is given, here every object) and hit fraction (1 for
+// every body: createPredictiveContacts above, and never changed without sweeps).
+void PlanarDynamicsWorld::calculateSimulationIslands() {
+  if (!islands_change_nothing()) btDiscreteDynamicsWorld::calculateSimulationIslands();
+}
+
+// What btDiscreteDynamicsWorld::solveConstraints does with unsplit islands and no joints: one
+// solveGroup of every collision object and every manifold in the dispatcher's order. (Bullet
+// then solves its empty batch once more, which touches no body.)
+void PlanarDynamicsWorld::solveConstraints(btContactSolverInfo& info) {
+  if (!islands_change_nothing()) {
+    btDiscreteDynamicsWorld::solveConstraints(info);
+    return;
+  }
+  btDispatcher* dispatcher = getDispatcher();
+  const int num_objects = getNumCollisionObjects();
+  const int num_manifolds = dispatcher->getNumManifolds();
+  m_constraintSolver->prepareSolve(num_objects, num_manifolds);
+  if (num_objects > 0) {
+    m_constraintSolver->solveGroup(&m_collisionObjects[0], num_objects,
+                                   dispatcher->getInternalManifoldPointer(), num_manifolds, nullptr,
+                                   0, info, m_debugDrawer, dispatcher);
+  }
+  m_constraintSolver->allSolved(info, m_debugDrawer);
 }
 
 }  // namespace smarl::envs::contact

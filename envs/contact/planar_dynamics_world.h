@@ -8,12 +8,19 @@
 //   exponential-map integrator returns for it, without its quaternion round trip (perf: the
 //   integrator was ~10% of a Transport substep, called three times per body per substep).
 // A turning body takes Bullet's own integrator; once any body has a CCD motion threshold, every
-// body takes Bullet's own predictive and integration passes. Kept as in Bullet: the update
-// of every static AABB at every step (setForceUpdateAllAabbs(true)); it moves the static proxies
-// into the broadphase's dynamic tree each step, and without it the pairs come in another order,
-// the solver visits the contacts in another order and the trajectory changes in its last bits
-// (1.3e-4 after 83 ReverseTransport steps).
+// body takes Bullet's own predictive and integration passes.
+// - Simulation islands, when the world does not split them (setSplitIslands(false), which
+//   PlanarWorld sets): Bullet then hands every body and every manifold, in the dispatcher's order,
+//   to one solveGroup call, and the union-find and sleeping bookkeeping before it changes nothing
+//   while no body can sleep (every moving body DISABLE_DEACTIVATION), none is kinematic and there
+//   are no joints; those passes were ~7% of a Transport substep (perf). Otherwise Bullet's own.
+// - Damping: Bullet's applyDamping raises (1 - damping) to the power dt for every body at every
+//   substep (powf ~2.5%); the factors are kept per body while its damping and dt stay the same.
+//   Bodies must have Bullet's additional damping off (btRigidBody keeps that flag hidden;
+//   PlanarWorld never turns it on).
 #pragma once
+
+#include <vector>
 
 #include <BulletDynamics/Dynamics/btDiscreteDynamicsWorld.h>
 
@@ -28,9 +35,21 @@ class PlanarDynamicsWorld : public btDiscreteDynamicsWorld {
   void predictUnconstraintMotion(btScalar dt) override;
   void createPredictiveContacts(btScalar dt) override;
   void integrateTransforms(btScalar dt) override;
+  void calculateSimulationIslands() override;
+  void solveConstraints(btContactSolverInfo& info) override;
 
  private:
   bool any_swept() const;
+  // One solve of everything, without islands, steps the same as Bullet's island passes.
+  bool islands_change_nothing() const;
+  // Bullet's applyDamping with the powers kept: body is m_nonStaticRigidBodies[i].
+  void apply_damping(int i, btRigidBody& body, btScalar dt);
+
+  struct DampingFactors {
+    btScalar linear_damping = -1, angular_damping = -1, dt = -1;  // the key
+    btScalar linear = 1, angular = 1;                             // the powers
+  };
+  std::vector<DampingFactors> damping_;  // per m_nonStaticRigidBodies entry
 };
 
 }  // namespace smarl::envs::contact

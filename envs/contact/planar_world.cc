@@ -5,6 +5,7 @@
 #include <limits>
 #include <mutex>
 
+#include <BulletCollision/CollisionDispatch/btSimulationIslandManager.h>
 #include <BulletCollision/CollisionDispatch/btSphereBoxCollisionAlgorithm.h>
 #include <LinearMath/btQuickprof.h>
 #include <btBulletDynamicsCommon.h>
@@ -77,18 +78,32 @@ struct PlanarWorld::Impl {
   float last_dt = 0.0f;
 
   explicit Impl(BulletPipeline pipeline) {
-    if (pipeline == BulletPipeline::kStock) {
-      solver = std::make_unique<btSequentialImpulseConstraintSolver>();
-      world = std::make_unique<btDiscreteDynamicsWorld>(&dispatcher, &broadphase, solver.get(),
-                                                        &configuration);
-    } else {
+    if (pipeline == BulletPipeline::kPlanar) {
       auto planar = std::make_unique<FrictionlessContactSolver>();
       frictionless_solver = planar.get();
       solver = std::move(planar);
       world = std::make_unique<PlanarDynamicsWorld>(&dispatcher, &broadphase, solver.get(),
                                                     &configuration);
+    } else {
+      solver = std::make_unique<btSequentialImpulseConstraintSolver>();
+      world = std::make_unique<btDiscreteDynamicsWorld>(&dispatcher, &broadphase, solver.get(),
+                                                        &configuration);
     }
     world->setGravity(btVector3(0, 0, 0));
+    if (pipeline != BulletPipeline::kBulletDefaults) {
+      // One solve of all the world's contacts, in the dispatcher's order, instead of one per
+      // simulation island in island order. Bullet batches the islands of a world this small into
+      // one solve anyway (m_minimumSolverBatchSize: 128 rows), so the solver gets the same rows and
+      // iterations and only visits them in another order. Bullet's island passes then do nothing,
+      // and PlanarDynamicsWorld leaves them out (~7% of a substep).
+      world->getSimulationIslandManager()->setSplitIslands(false);
+      // Static bodies' AABBs when they are added or set (set_state), not at every step: Bullet's
+      // default recomputes them and moves the static proxies into the broadphase's dynamic tree.
+      // Both change the order in which the solver visits the contacts, so the trajectory differs
+      // from Bullet's defaults at the solver's tolerance (2.1e-4 at most in the 200-step gold
+      // trajectory; docs/envs.md): the same physics, solved in another order.
+      world->setForceUpdateAllAabbs(false);
+    }
     // Disc-box pairs (agents against boxes, walls and the hollow box's sides, also as compound
     // children) through Bullet's analytic sphere-box test, the exact closest point on the box,
     // instead of the default GJK iteration: GJK and its simplex solver were ~28% of a Transport
@@ -122,6 +137,7 @@ struct PlanarWorld::Impl {
     info.m_angularDamping = m.angular_damping;
     info.m_friction = m.friction;
     info.m_restitution = m.restitution;
+    info.m_additionalDamping = false;  // PlanarDynamicsWorld keeps the damping powers (its header)
     Body body;
     body.shapes = std::move(shapes);
     body.body = std::make_unique<btRigidBody>(info);

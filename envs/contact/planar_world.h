@@ -2,6 +2,9 @@
 // in the z = 0 plane (linear factor (1, 1, 0); angular factor (0, 0, 1) or 0), stepped with a fixed
 // step stepSimulation(dt, 0). One world belongs to one env instance and is reused across episodes.
 //
+// Settings: simulation islands are not split and static bodies' AABBs are computed when they are
+// added or set, not at every step (see the constructor in planar_world.cc).
+//
 // Determinism: restart() removes every body, resets the broadphase (its tree, proxy ids and pair
 // cache) and the constraint solver, and re-adds the bodies in creation order, so contact manifolds,
 // warm-start impulses and pair orders never leak from one episode into the next: a restarted world
@@ -41,9 +44,13 @@ struct BodyState {
 
 // How a PlanarWorld steps. kPlanar: PlanarDynamicsWorld and FrictionlessContactSolver, which
 // skip the work a planar frictionless world without CCD never needs; kStock: Bullet's own
-// btDiscreteDynamicsWorld and btSequentialImpulseConstraintSolver. Both step the same trajectory
-// bit for bit (tests/envs/planar_world_test.cc); kStock is there for that test and bench bullet.
-enum class BulletPipeline { kPlanar, kStock };
+// btDiscreteDynamicsWorld and btSequentialImpulseConstraintSolver with the world settings kPlanar
+// uses (simulation islands not split, static AABBs not recomputed at every step). The two step the
+// same trajectory bit for bit (tests/envs/planar_world_test.cc); kStock is there for that test and
+// bench bullet. kBulletDefaults: Bullet's own classes with Bullet's default settings, which solve
+// the same contacts in another order (islands sorted, pairs in another order): a trajectory that
+// differs from kPlanar's at the solver's tolerance (the test bounds it), for that comparison only.
+enum class BulletPipeline { kPlanar, kStock, kBulletDefaults };
 
 class PlanarWorld {
  public:

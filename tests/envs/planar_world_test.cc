@@ -1,13 +1,16 @@
 // The planar Bullet pipeline (PlanarDynamicsWorld + FrictionlessContactSolver) against Bullet's own
-// world and solver: the same scenes, the same forces, the same states and contact forces bit for
-// bit. The scenes are the three contact tasks' bodies (a turning box, a hollow box, a pinned bar,
-// discs, arena walls) pushed into contact for hundreds of substeps, with a restart in between:
+// world and solver with the same world settings: the same scenes, the same forces, the same states
+// and contact forces bit for bit; and against Bullet's default settings, within the solver's
+// tolerance. The scenes are the three contact tasks' bodies (a turning box, a hollow box, a pinned
+// bar, discs, arena walls) pushed into contact for hundreds of substeps, with a restart in between:
 // without friction (normal rows only), with friction on every body (Bullet's rows only; it changes
 // the trajectory), and with frictionless box and frictional discs (both kinds in one solve).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <functional>
 #include <memory>
@@ -224,6 +227,42 @@ TEST_P(PlanarPipeline, MixedPairsInOneSolveStillMatch) {
   EXPECT_GT(planar.normal_only_rows, 0);
   expect_same_motion(planar, stock);
   EXPECT_GT(friction_effect(stock), 1e-4f);  // the discs' rows acted (disc-disc contacts)
+}
+
+// PlanarWorld's settings (islands not split, static AABBs not recomputed each step) solve the same
+// contacts as Bullet's default settings, in another order. Projected Gauss-Seidel stops after a
+// fixed number of iterations, so the order shows in the trajectory at the solver's tolerance:
+// measured over 2 x 400 substeps, largest position / velocity difference 1.1e-5 m / 1.1e-4 m/s on
+// Transport's bodies and 1.9e-8 / 9e-7 on Wheel's, but 2.5e-3 m / 0.098 m/s on ReverseTransport's,
+// whose three discs (radius 0.15) are pushed together inside a 0.6 x 0.6 hollow box: jammed
+// contacts, where 10 iterations leave the impulses far from converged and the row order changes
+// a disc's velocity in single substeps. The bounds are twice the worst scene's; a lost or doubled
+// contact would let bodies pass through each other (centimetres).
+TEST_P(PlanarPipeline, StaysWithinTheSolversToleranceOfBulletsDefaultSettings) {
+  const Trajectory planar = run_scene(BulletPipeline::kPlanar, Friction{});
+  const Trajectory defaults = run_scene(BulletPipeline::kBulletDefaults, Friction{});
+  ASSERT_EQ(planar.states.size(), defaults.states.size());
+  float position = 0.0f, velocity = 0.0f, angle = 0.0f;
+  for (size_t i = 0; i < planar.states.size(); ++i) {
+    const float d = std::abs(planar.states[i] - defaults.states[i]);
+    switch (i % 6) {  // x, y, angle, vx, vy, omega
+      case 0:
+      case 1:
+        position = std::max(position, d);
+        break;
+      case 2:
+        angle = std::max(angle, d);
+        break;
+      default:
+        velocity = std::max(velocity, d);
+    }
+  }
+  std::printf("largest difference to Bullet's defaults: position %.3g, angle %.3g, velocity %.3g\n",
+              position, angle, velocity);
+  EXPECT_LT(position, 5e-3f);
+  EXPECT_LT(angle, 1e-2f);
+  EXPECT_LT(velocity, 0.2f);
+  EXPECT_GT(defaults.max_contact_force, 0.1f);  // the scene has contacts to solve
 }
 
 std::string scene_name(const ::testing::TestParamInfo<int>& info) {

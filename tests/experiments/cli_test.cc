@@ -203,16 +203,17 @@ TEST_F(Cli, BenchModelsProfileCountsEachNetworksOps) {
 }
 
 // bench bullet: the bare world with Bullet's default (GJK) and with the analytic sphere-box pairs,
-// and PlanarWorld through Bullet's own world and solver and through the planar pipeline.
+// and PlanarWorld through Bullet's own world and solver (with Bullet's default world settings and
+// with PlanarWorld's) and through the planar pipeline.
 TEST_F(Cli, BenchBulletTimesTheBareWorldAndPlanarWorldThroughEachPipeline) {
   const auto out = run_smarl("bench bullet --agents 3 --min-time 0.01");
   ASSERT_EQ(out.exit_code, 0) << out.output;
   const auto rows = printed_json(out.output).at("results");
-  ASSERT_EQ(rows.size(), 4u);
-  const char* worlds[4] = {"bare", "bare", "PlanarWorld", "PlanarWorld"};
-  const char* pipelines[4] = {"stock", "stock", "stock", "planar"};
-  const char* pairs[4] = {"gjk", "analytic", "analytic", "analytic"};
-  for (int i = 0; i < 4; ++i) {
+  ASSERT_EQ(rows.size(), 5u);
+  const char* worlds[5] = {"bare", "bare", "PlanarWorld", "PlanarWorld", "PlanarWorld"};
+  const char* pipelines[5] = {"stock", "stock", "bullet_defaults", "stock", "planar"};
+  const char* pairs[5] = {"gjk", "analytic", "analytic", "analytic", "analytic"};
+  for (int i = 0; i < 5; ++i) {
     EXPECT_EQ(rows[i].at("N").get<int>(), 3);
     EXPECT_EQ(rows[i].at("world").get<std::string>(), worlds[i]);
     EXPECT_EQ(rows[i].at("pipeline").get<std::string>(), pipelines[i]);

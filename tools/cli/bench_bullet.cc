@@ -182,20 +182,26 @@ class PlanarBareWorld : public Substepper {
 
 struct BulletCase {
   const char* world;  // "bare" or "PlanarWorld"
-  const char* pipeline;
+  const char* pipeline;  // "stock" (bare: Bullet's defaults), "bullet_defaults" or "planar"
   const char* sphere_box;
 };
 constexpr BulletCase kCases[] = {{"bare", "stock", "gjk"},
                                  {"bare", "stock", "analytic"},
+                                 {"PlanarWorld", "bullet_defaults", "analytic"},
                                  {"PlanarWorld", "stock", "analytic"},
                                  {"PlanarWorld", "planar", "analytic"}};
+
+envs::contact::BulletPipeline pipeline_of(const BulletCase& c) {
+  using envs::contact::BulletPipeline;
+  const std::string name = c.pipeline;
+  if (name == "planar") return BulletPipeline::kPlanar;
+  return name == "bullet_defaults" ? BulletPipeline::kBulletDefaults : BulletPipeline::kStock;
+}
 
 std::unique_ptr<Substepper> make_world(const BulletCase& c, int num_discs) {
   using envs::contact::BulletPipeline;
   if (std::string(c.world) == "PlanarWorld") {
-    return std::make_unique<PlanarBareWorld>(num_discs, std::string(c.pipeline) == "planar"
-                                                            ? BulletPipeline::kPlanar
-                                                            : BulletPipeline::kStock);
+    return std::make_unique<PlanarBareWorld>(num_discs, pipeline_of(c));
   }
   return std::make_unique<BareWorld>(num_discs, std::string(c.sphere_box) == "analytic");
 }
