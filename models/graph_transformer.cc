@@ -38,13 +38,9 @@ GraphTransformerLayerImpl::GraphTransformerLayerImpl(int64_t input_dim, int64_t 
   key_value->bias.zero_();
 }
 
-GraphTransformerLayerImpl::Attention GraphTransformerLayerImpl::attend(
-    const torch::Tensor& x, const core::GraphBatch& graph) {
-  const int64_t B = x.size(0), N = graph.num_agents(), K = graph.num_slots();
+GraphTransformerLayerImpl::WeightProducts GraphTransformerLayerImpl::compute_weight_products()
+    const {
   const int64_t H = heads_, d = out_dim_, F = input_dim_, E = edge_dim_;
-  SMARL_CHECK(x.dim() == 3 && x.size(2) == input_dim_,
-              "GraphTransformer expects x [B,V," << input_dim_ << "], got " << x.sizes());
-  const auto senders = gather_senders(x, graph.senders).view({B * N, K, F});
   // q'_h = K_hᵀ q_h / sqrt(d) = x_i M_h + c_h with M_h = W_q,hᵀ K_h / sqrt(d) [F,F] and
   // c_h = K_hᵀ b_q,h / sqrt(d): the query and key kernels are multiplied first (H products of
   // [F,d] x [d,F], whatever the batch), then one [B·N,F] x [F,H·F] product gives every head's q'.
@@ -55,8 +51,48 @@ GraphTransformerLayerImpl::Attention GraphTransformerLayerImpl::attend(
   const auto query_kernel = query->weight.view({H, d, F}).transpose(1, 2);            // [H,F,d]
   const auto kernel = torch::bmm(query_kernel, key_kernel).mul_(scale);               // [H,F,F]
   const auto bias = torch::bmm(query->bias.view({H, 1, d}), key_kernel).mul_(scale);  // [H,1,F]
-  const auto queries = torch::addmm(bias.view({H * F}), x.narrow(1, 0, N).reshape({B * N, F}),
-                                    kernel.permute({1, 0, 2}).reshape({F, H * F}))
+  // Per head the rows [V_hᵀ; W_e,hᵀ; b_v,h] of [F+E+1, d], stacked over the heads and divided by
+  // H, so that one product projects and averages the heads.
+  const auto value_kernel = key_value->weight.narrow(0, H * d, H * d).view({H, d, F});
+  const auto edge_kernel = edge->weight.view({H, d, E});
+  const auto value_bias = key_value->bias.narrow(0, H * d, H * d).view({H, d, 1});
+  return {kernel.permute({1, 0, 2}).reshape({F, H * F}), bias.view({H * F}),
+          torch::cat({value_kernel, edge_kernel, value_bias}, 2)
+                  .permute({0, 2, 1})
+                  .reshape({H * (F + E + 1), d}) *
+              (1.0 / static_cast<double>(H))};
+}
+
+GraphTransformerLayerImpl::WeightStamp GraphTransformerLayerImpl::weight_stamp() const {
+  WeightStamp stamp;
+  for (const torch::Tensor* w :
+       {&query->weight, &query->bias, &key_value->weight, &key_value->bias, &edge->weight}) {
+    stamp.data.push_back(w->data_ptr());
+    stamp.versions.push_back(static_cast<int64_t>(w->_version()));
+  }
+  return stamp;
+}
+
+GraphTransformerLayerImpl::WeightProducts GraphTransformerLayerImpl::weight_products() {
+  if (torch::GradMode::is_enabled()) return compute_weight_products();
+  std::lock_guard<std::mutex> lock(cache_mutex_);
+  WeightStamp stamp = weight_stamp();
+  if (!cached_products_.query_kernel.defined() || !(stamp == cached_stamp_)) {
+    cached_products_ = compute_weight_products();
+    cached_stamp_ = std::move(stamp);
+  }
+  return cached_products_;
+}
+
+GraphTransformerLayerImpl::Attention GraphTransformerLayerImpl::attend(
+    const torch::Tensor& x, const core::GraphBatch& graph, const WeightProducts& products) {
+  const int64_t B = x.size(0), N = graph.num_agents(), K = graph.num_slots();
+  const int64_t H = heads_, F = input_dim_, E = edge_dim_;
+  SMARL_CHECK(x.dim() == 3 && x.size(2) == input_dim_,
+              "GraphTransformer expects x [B,V," << input_dim_ << "], got " << x.sizes());
+  const auto senders = gather_senders(x, graph.senders).view({B * N, K, F});
+  const auto queries = torch::addmm(products.query_bias, x.narrow(1, 0, N).reshape({B * N, F}),
+                                    products.query_kernel)
                            .view({B * N, H, F});
   // pooled [B·N,H,F+E+1] = [Σ_k α x_s | Σ_k α e | Σ_k α], α the masked softmax of q'·x_s.
   const auto attended = slot_attention(queries, senders, graph.edges.reshape({B * N, K, E}),
@@ -67,24 +103,20 @@ GraphTransformerLayerImpl::Attention GraphTransformerLayerImpl::attend(
 torch::Tensor GraphTransformerLayerImpl::attention(const torch::Tensor& x,
                                                    const core::GraphBatch& graph) {
   const int64_t B = x.size(0), N = graph.num_agents(), K = graph.num_slots();
-  return attend(x, graph).alpha.view({B, N, heads_, K}).permute({0, 1, 3, 2}).contiguous();
+  return attend(x, graph, weight_products())
+      .alpha.view({B, N, heads_, K})
+      .permute({0, 1, 3, 2})
+      .contiguous();
 }
 
 torch::Tensor GraphTransformerLayerImpl::forward(const torch::Tensor& x,
                                                  const core::GraphBatch& graph, bool agents_only) {
   const int64_t B = x.size(0), N = graph.num_agents();
   const int64_t H = heads_, d = out_dim_, F = input_dim_, E = edge_dim_;
-  const auto pooled = attend(x, graph).pooled;  // [B·N,H,F+E+1]
-  // Per head the rows [V_hᵀ; W_e,hᵀ; b_v,h] of [F+E+1, d], stacked over the heads and divided by
-  // H, so that one product projects and averages the heads.
-  const auto value_kernel = key_value->weight.narrow(0, H * d, H * d).view({H, d, F});
-  const auto edge_kernel = edge->weight.view({H, d, E});
-  const auto value_bias = key_value->bias.narrow(0, H * d, H * d).view({H, d, 1});
-  const auto kernel = torch::cat({value_kernel, edge_kernel, value_bias}, 2)
-                          .permute({0, 2, 1})
-                          .reshape({H * (F + E + 1), d}) *
-                      (1.0 / static_cast<double>(H));
-  const auto message = torch::mm(pooled.view({B * N, H * (F + E + 1)}), kernel).view({B, N, d});
+  const WeightProducts products = weight_products();
+  const auto pooled = attend(x, graph, products).pooled;  // [B·N,H,F+E+1]
+  const auto message =
+      torch::mm(pooled.view({B * N, H * (F + E + 1)}), products.value_kernel).view({B, N, d});
   if (agents_only) return torch::relu(update(x.narrow(1, 0, N)) + message);
   // Only the first N rows receive a message: added in place to the update's agent rows (its
   // product's backward needs x and W, not the output), then ReLU in place, without a padded copy.
@@ -95,7 +127,8 @@ torch::Tensor GraphTransformerLayerImpl::forward(const torch::Tensor& x,
 
 int64_t GraphTransformerLayerImpl::macs(const core::GraphShape& s, bool agents_only) const {
   const int64_t slots = s.num_agents * s.num_slots;
-  // (+ the heads' [F,d] x [d,F] kernel products, once per call, whatever the batch)
+  // (+ the heads' [F,d] x [d,F] kernel products: once per call with gradients, once per weight
+  // change without)
   return s.num_agents * input_dim_ * heads_ * input_dim_                        // q' = x M + c
          + slots * heads_ * input_dim_                                          // logits
          + slots * heads_ * (input_dim_ + edge_dim_ + 1)                        // Σ α x, e, 1

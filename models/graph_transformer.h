@@ -21,6 +21,8 @@
 #pragma once
 
 #include <cstdint>
+#include <mutex>
+#include <vector>
 
 #include <torch/torch.h>
 
@@ -60,7 +62,34 @@ class GraphTransformerLayerImpl : public torch::nn::Module {
     torch::Tensor alpha;   // [B·N,H,K]
     torch::Tensor pooled;  // [B·N,H,F+E+1]: Σ_k α x_s, Σ_k α e, Σ_k α per head
   };
-  Attention attend(const torch::Tensor& x, const core::GraphBatch& graph);
+  // The products of the weights alone, the same whatever the inputs: the query kernel
+  // [F,H·F] and bias [H·F] of q' = x M + c, and the value kernel [H·(F+E+1),d] that projects and
+  // averages the heads.
+  struct WeightProducts {
+    torch::Tensor query_kernel, query_bias, value_kernel;
+  };
+  WeightProducts compute_weight_products() const;
+  // compute_weight_products(), kept while no weight changes when gradients are off (rollouts,
+  // value recomputation, evaluation: the small batches of a rollout step paid the products at
+  // every call). With gradients on they are recomputed, in the autograd graph. A change is seen
+  // through the weights' storage and version counters, which in-place ops, copy_, set_ and
+  // optimiser steps move; a write through Tensor::data() or a raw pointer does not.
+  WeightProducts weight_products();
+
+  // Identifies the weights' values: their storage and in-place version counters.
+  struct WeightStamp {
+    std::vector<const void*> data;
+    std::vector<int64_t> versions;
+    bool operator==(const WeightStamp& o) const { return data == o.data && versions == o.versions; }
+  };
+  WeightStamp weight_stamp() const;
+
+  Attention attend(const torch::Tensor& x, const core::GraphBatch& graph,
+                   const WeightProducts& products);
+
+  std::mutex cache_mutex_;
+  WeightStamp cached_stamp_;
+  WeightProducts cached_products_;
 
   int64_t input_dim_, edge_dim_, out_dim_, heads_;
 };

@@ -116,6 +116,33 @@ TEST(GraphTransformerLayer, MatchesPerNodeLoopInFloat32) {
             1e-5);
 }
 
+// Without gradients the layer keeps the products of its weights (the query and value kernels)
+// between calls: the same output bit for bit as with gradients, before and after an in-place weight
+// update (an optimiser step), which must show in the next output.
+TEST(GraphTransformerLayer, KeptWeightProductsFollowEveryWeightUpdate) {
+  torch::manual_seed(5);
+  GraphTransformerLayer layer(7, 4, 16, 3);
+  const auto g = random_graph(testing::lidar_spread_shape(4), torch::kFloat32);
+  auto without_grad = [&] {
+    torch::NoGradGuard no_grad;
+    return layer->forward(g.nodes, g);
+  };
+  const auto first = without_grad();
+  EXPECT_TRUE(torch::equal(first, without_grad()));  // from the kept products
+  EXPECT_TRUE(torch::equal(first, layer->forward(g.nodes, g).detach()));
+  for (torch::Tensor* w : {&layer->query->weight, &layer->query->bias, &layer->key_value->weight,
+                           &layer->key_value->bias, &layer->edge->weight}) {
+    const auto before = without_grad();
+    {
+      torch::NoGradGuard no_grad;
+      w->add_(0.05);  // as an optimiser's step does
+    }
+    const auto after = without_grad();
+    EXPECT_GT(max_abs_diff(after, before), 1e-6);
+    EXPECT_TRUE(torch::equal(after, layer->forward(g.nodes, g).detach()));
+  }
+}
+
 TEST(GraphTransformerLayer, IsolatedAgentGetsReluOfItsUpdate) {
   torch::manual_seed(4);
   GraphTransformerLayer layer(kSmall.node_dim, kSmall.edge_dim, 5, 2);
