@@ -9,6 +9,7 @@
 #include "core/errors.h"
 #include "experiments/registries.h"
 #include "tools/cli/command.h"
+#include "tools/keep_freed_memory.h"
 
 namespace {
 
@@ -58,6 +59,7 @@ int run(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  smarl::tools::keep_freed_memory();
   try {
     return run(argc, argv);
   } catch (const smarl::core::Error& e) {
