@@ -65,12 +65,21 @@ GraphTransformerLayerImpl::WeightProducts GraphTransformerLayerImpl::compute_wei
 
 GraphTransformerLayerImpl::WeightStamp GraphTransformerLayerImpl::weight_stamp() const {
   WeightStamp stamp;
-  for (const torch::Tensor* w :
-       {&query->weight, &query->bias, &key_value->weight, &key_value->bias, &edge->weight}) {
-    stamp.data.push_back(w->data_ptr());
-    stamp.versions.push_back(static_cast<int64_t>(w->_version()));
+  const torch::Tensor* weights[5] = {&query->weight, &query->bias, &key_value->weight,
+                                     &key_value->bias, &edge->weight};
+  for (size_t i = 0; i < 5; ++i) {
+    stamp.storages[i] = weights[i]->storage();
+    stamp.offsets[i] = weights[i]->storage_offset();
+    stamp.versions[i] = static_cast<int64_t>(weights[i]->_version());
   }
   return stamp;
+}
+
+bool GraphTransformerLayerImpl::WeightStamp::operator==(const WeightStamp& o) const {
+  for (size_t i = 0; i < storages.size(); ++i) {
+    if (!storages[i] || !storages[i].is_alias_of(o.storages[i])) return false;
+  }
+  return offsets == o.offsets && versions == o.versions;
 }
 
 GraphTransformerLayerImpl::WeightProducts GraphTransformerLayerImpl::weight_products() {
@@ -80,6 +89,7 @@ GraphTransformerLayerImpl::WeightProducts GraphTransformerLayerImpl::weight_prod
   if (!cached_products_.query_kernel.defined() || !(stamp == cached_stamp_)) {
     cached_products_ = compute_weight_products();
     cached_stamp_ = std::move(stamp);
+    ++no_grad_weight_products_;
   }
   return cached_products_;
 }

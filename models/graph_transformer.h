@@ -20,9 +20,9 @@
 // masked softmax and the three sums over slots are one fused op (models/slot_attention.h).
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <mutex>
-#include <vector>
 
 #include <torch/torch.h>
 
@@ -48,6 +48,9 @@ class GraphTransformerLayerImpl : public torch::nn::Module {
 
   int64_t out_dim() const { return out_dim_; }
   int64_t heads() const { return heads_; }
+  // How many times the weight products were formed without gradients (kept products are not
+  // formed again; for tests).
+  int64_t no_grad_weight_products() const { return no_grad_weight_products_; }
   // Multiply-accumulates of one forward on one graph of `shape` (softmax not counted).
   int64_t macs(const core::GraphShape& shape, bool agents_only) const;
 
@@ -72,15 +75,17 @@ class GraphTransformerLayerImpl : public torch::nn::Module {
   // compute_weight_products(), kept while no weight changes when gradients are off (rollouts,
   // value recomputation, evaluation: the small batches of a rollout step paid the products at
   // every call). With gradients on they are recomputed, in the autograd graph. A change is seen
-  // through the weights' storage and version counters, which in-place ops, copy_, set_ and
-  // optimiser steps move; a write through Tensor::data() or a raw pointer does not.
+  // through the weights' storages (set_data, set_, Module::to, torch::load replace them) and
+  // version counters (in-place ops, copy_, optimiser steps move them); a write through
+  // Tensor::data() or a raw pointer is not seen.
   WeightProducts weight_products();
 
-  // Identifies the weights' values: their storage and in-place version counters.
+  // Identifies the weights' values: their storages (held, so that a freed one's address cannot
+  // come back as another's), offsets and in-place version counters.
   struct WeightStamp {
-    std::vector<const void*> data;
-    std::vector<int64_t> versions;
-    bool operator==(const WeightStamp& o) const { return data == o.data && versions == o.versions; }
+    std::array<c10::Storage, 5> storages;
+    std::array<int64_t, 5> offsets{}, versions{};
+    bool operator==(const WeightStamp& o) const;
   };
   WeightStamp weight_stamp() const;
 
@@ -90,6 +95,7 @@ class GraphTransformerLayerImpl : public torch::nn::Module {
   std::mutex cache_mutex_;
   WeightStamp cached_stamp_;
   WeightProducts cached_products_;
+  int64_t no_grad_weight_products_ = 0;
 
   int64_t input_dim_, edge_dim_, out_dim_, heads_;
 };

@@ -22,10 +22,16 @@ add_executable(smarl
 target_link_libraries(smarl PRIVATE smarl_experiments smarl_models CLI11::CLI11 benchmark::benchmark)
 smarl_executable(smarl)
 # Its one per-file definition keeps it off the shared precompiled header.
+# The release-rate call needs gperftools' header (libgoogle-perftools-dev, which tools/setup.sh
+# installs); a tcmalloc found without it links but keeps its default release rate.
+set(smarl_with_tcmalloc 0)
 if(SMARL_USE_TCMALLOC)
-  set(smarl_with_tcmalloc 1)
-else()
-  set(smarl_with_tcmalloc 0)
+  find_path(SMARL_GPERFTOOLS_INCLUDE gperftools/malloc_extension.h)
+  if(SMARL_GPERFTOOLS_INCLUDE)
+    set(smarl_with_tcmalloc 1)
+  else()
+    message(STATUS "smarl: no gperftools/malloc_extension.h: tcmalloc keeps its default release rate")
+  endif()
 endif()
 set_source_files_properties(keep_freed_memory.cc PROPERTIES
   COMPILE_DEFINITIONS "SMARL_WITH_TCMALLOC=${smarl_with_tcmalloc}" SKIP_PRECOMPILE_HEADERS ON)

@@ -15,9 +15,9 @@
 //   while no body can sleep (every moving body DISABLE_DEACTIVATION), none is kinematic and there
 //   are no joints; those passes were ~7% of a Transport substep (perf). Otherwise Bullet's own.
 // - Damping: Bullet's applyDamping raises (1 - damping) to the power dt for every body at every
-//   substep (powf ~2.5%); the factors are kept per body while its damping and dt stay the same.
-//   Bodies must have Bullet's additional damping off (btRigidBody keeps that flag hidden;
-//   PlanarWorld never turns it on).
+//   substep (powf and applyDamping ~2.6% of a Transport substep); the factors are kept per body
+//   while its damping and dt stay the same. Bodies must have Bullet's additional damping off
+//   (btRigidBody keeps that flag hidden; PlanarWorld never turns it on).
 #pragma once
 
 #include <vector>
@@ -30,13 +30,13 @@ class PlanarDynamicsWorld : public btDiscreteDynamicsWorld {
  public:
   PlanarDynamicsWorld(btDispatcher* dispatcher, btBroadphaseInterface* broadphase,
                       btConstraintSolver* solver, btCollisionConfiguration* configuration);
+  void solveConstraints(btContactSolverInfo& info) override;  // public in Bullet's world too
 
  protected:
   void predictUnconstraintMotion(btScalar dt) override;
   void createPredictiveContacts(btScalar dt) override;
   void integrateTransforms(btScalar dt) override;
   void calculateSimulationIslands() override;
-  void solveConstraints(btContactSolverInfo& info) override;
 
  private:
   bool any_swept() const;

@@ -93,8 +93,9 @@ struct PlanarWorld::Impl {
     if (pipeline != BulletPipeline::kBulletDefaults) {
       // One solve of all the world's contacts, in the dispatcher's order, instead of one per
       // simulation island in island order. Bullet batches the islands of a world this small into
-      // one solve anyway (m_minimumSolverBatchSize: 128 rows), so the solver gets the same rows and
-      // iterations and only visits them in another order. Bullet's island passes then do nothing,
+      // one solve anyway (until a batch holds m_minimumSolverBatchSize = 128 manifolds and
+      // joints), so the solver gets the same rows and iterations and only visits them in another
+      // order. Bullet's island passes then do nothing,
       // and PlanarDynamicsWorld leaves them out (~7% of a substep).
       world->getSimulationIslandManager()->setSplitIslands(false);
       // Static bodies' AABBs when they are added or set (set_state), not at every step: Bullet's

@@ -231,13 +231,18 @@ TEST_P(PlanarPipeline, MixedPairsInOneSolveStillMatch) {
 
 // PlanarWorld's settings (islands not split, static AABBs not recomputed each step) solve the same
 // contacts as Bullet's default settings, in another order. Projected Gauss-Seidel stops after a
-// fixed number of iterations, so the order shows in the trajectory at the solver's tolerance:
-// measured over 2 x 400 substeps, largest position / velocity difference 1.1e-5 m / 1.1e-4 m/s on
-// Transport's bodies and 1.9e-8 / 9e-7 on Wheel's, but 2.5e-3 m / 0.098 m/s on ReverseTransport's,
-// whose three discs (radius 0.15) are pushed together inside a 0.6 x 0.6 hollow box: jammed
-// contacts, where 10 iterations leave the impulses far from converged and the row order changes
-// a disc's velocity in single substeps. The bounds are twice the worst scene's; a lost or doubled
-// contact would let bodies pass through each other (centimetres).
+// fixed number of iterations, so the order shows in the trajectory at the solver's tolerance.
+// Measured over 2 x 400 substeps (largest position / angle / velocity difference): Transport's
+// bodies 1.1e-5 m / 3.7e-5 / 1.1e-4 m/s, Wheel's 1.9e-8 / 1.5e-8 / 9e-7, ReverseTransport's
+// 2.5e-3 / 0 / 0.098: its three discs (radius 0.15) are pushed together inside a 0.6 x 0.6
+// hollow box, jammed contacts where 10 iterations leave the impulses far from converged and the
+// row order changes a disc's velocity in single substeps. Each scene is bounded by twice its own
+// figure (a lost or doubled contact would let bodies pass through each other: centimetres), and
+// each difference must be non-zero: the two settings did solve in another order.
+struct ToleranceBounds {
+  float position, angle, velocity;
+};
+
 TEST_P(PlanarPipeline, StaysWithinTheSolversToleranceOfBulletsDefaultSettings) {
   const Trajectory planar = run_scene(BulletPipeline::kPlanar, Friction{});
   const Trajectory defaults = run_scene(BulletPipeline::kBulletDefaults, Friction{});
@@ -259,9 +264,15 @@ TEST_P(PlanarPipeline, StaysWithinTheSolversToleranceOfBulletsDefaultSettings) {
   }
   std::printf("largest difference to Bullet's defaults: position %.3g, angle %.3g, velocity %.3g\n",
               position, angle, velocity);
-  EXPECT_LT(position, 5e-3f);
-  EXPECT_LT(angle, 1e-2f);
-  EXPECT_LT(velocity, 0.2f);
+  // Transport, ReverseTransport (its hollow box only translates: angle 0), Wheel.
+  static const ToleranceBounds kBounds[] = {
+      {2.2e-5f, 7.4e-5f, 2.2e-4f}, {5e-3f, 0.0f, 0.2f}, {4e-8f, 3e-8f, 2e-6f}};
+  const ToleranceBounds& bound = kBounds[GetParam()];
+  EXPECT_LT(position, bound.position);
+  EXPECT_LE(angle, bound.angle);
+  EXPECT_LT(velocity, bound.velocity);
+  EXPECT_GT(position, 0.0f);
+  EXPECT_GT(velocity, 0.0f);
   EXPECT_GT(defaults.max_contact_force, 0.1f);  // the scene has contacts to solve
 }
 

@@ -129,7 +129,9 @@ TEST(GraphTransformerLayer, KeptWeightProductsFollowEveryWeightUpdate) {
   };
   const auto first = without_grad();
   EXPECT_TRUE(torch::equal(first, without_grad()));  // from the kept products
+  EXPECT_EQ(layer->no_grad_weight_products(), 1);
   EXPECT_TRUE(torch::equal(first, layer->forward(g.nodes, g).detach()));
+  EXPECT_EQ(layer->no_grad_weight_products(), 1);  // with gradients nothing is kept
   for (torch::Tensor* w : {&layer->query->weight, &layer->query->bias, &layer->key_value->weight,
                            &layer->key_value->bias, &layer->edge->weight}) {
     const auto before = without_grad();
@@ -141,6 +143,21 @@ TEST(GraphTransformerLayer, KeptWeightProductsFollowEveryWeightUpdate) {
     EXPECT_GT(max_abs_diff(after, before), 1e-6);
     EXPECT_TRUE(torch::equal(after, layer->forward(g.nodes, g).detach()));
   }
+  EXPECT_EQ(layer->no_grad_weight_products(), 6);  // once more per update
+  // New storages (Module::to, torch::load): float64 and back, with no-grad calls in between.
+  const auto float32 = without_grad();
+  layer->to(torch::kFloat64);
+  const auto g64 = random_graph(testing::lidar_spread_shape(4), torch::kFloat64);
+  torch::Tensor float64;
+  {
+    torch::NoGradGuard no_grad;
+    float64 = layer->forward(g64.nodes, g64);
+  }
+  EXPECT_EQ(float64.scalar_type(), torch::kFloat64);
+  EXPECT_TRUE(torch::equal(float64, layer->forward(g64.nodes, g64).detach()));
+  layer->to(torch::kFloat32);
+  EXPECT_TRUE(torch::equal(without_grad(), layer->forward(g.nodes, g).detach()));
+  EXPECT_LT(max_abs_diff(without_grad(), float32), 1e-6);  // float32 -> float64 -> float32
 }
 
 TEST(GraphTransformerLayer, IsolatedAgentGetsReluOfItsUpdate) {

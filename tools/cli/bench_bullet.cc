@@ -5,12 +5,14 @@
 // reward, no graph, no thread pool. `smarl bench env --env Transport --episodes K` reports the
 // env's microseconds per Bullet substep per env in the same unit.
 //
-// Four cases: a bare Bullet world ("bare": btDiscreteDynamicsWorld and its solver, Bullet's
-// defaults) with its default collision configuration (sphere-box pairs through GJK) and with its
-// analytic sphere-box algorithm registered; the contact envs' PlanarWorld (analytic pairs, small
-// pools, box margin 0.001, no gyroscopic solve; envs/contact/planar_world.h) through Bullet's own
-// world and solver ("stock") and through PlanarDynamicsWorld and FrictionlessContactSolver
-// ("planar", what the envs use). The last two step the same trajectory bit for bit.
+// Five cases: a bare Bullet world ("bare": btDiscreteDynamicsWorld and its solver, Bullet's
+// defaults, pipeline "stock") with its default collision configuration (sphere-box pairs through
+// GJK) and with its analytic sphere-box algorithm registered; the contact envs' PlanarWorld
+// (analytic pairs, small pools, box margin 0.001, no gyroscopic solve; envs/contact/planar_world.h)
+// through Bullet's own world and solver with Bullet's default world settings ("bullet_defaults")
+// and with PlanarWorld's (islands not split, static AABBs not recomputed each step: "stock"), and
+// through PlanarDynamicsWorld and FrictionlessContactSolver ("planar", what the envs use). The
+// last two step the same trajectory bit for bit.
 #include <array>
 #include <iostream>
 #include <memory>
