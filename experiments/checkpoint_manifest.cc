@@ -73,7 +73,14 @@ std::optional<std::string> checkpoint_damage(const std::string& dir) {
     const fs::path file = fs::path(dir) / relative;
     if (!fs::is_regular_file(file)) return name + ": missing";
     try {
-      const uint64_t bytes = fs::file_size(file), want = expected.at("bytes").get<uint64_t>();
+      // A size must be a JSON unsigned integer: a number too large for one parses as a float,
+      // whose conversion to uint64_t is undefined (found by the fuzz target:
+      // tests/data/fuzz/checkpoint_manifest/regression_huge_size.json).
+      const core::Json& size = expected.at("bytes");
+      if (!size.is_number_unsigned()) {
+        return std::string(kCheckpointManifest) + ": a bad entry for " + name;
+      }
+      const uint64_t bytes = fs::file_size(file), want = size.get<uint64_t>();
       if (bytes != want) {
         return name + ": " + std::to_string(bytes) + " bytes, the manifest says " +
                std::to_string(want);
