@@ -135,10 +135,18 @@ void write_dir_atomic(const std::string& path,
 }
 
 std::string read_file(const std::string& path) {
+  // A folder opens as a stream on Linux, and reading it throws std::ios_base::failure from
+  // inside the stream buffer (found by the experiment reader's fuzz target: "extends": "").
+  std::error_code ec;
+  if (fs::is_directory(path, ec)) throw IoError(path + ": is a folder, not a file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw IoError(path + ": cannot open file");
   std::ostringstream content;
-  content << in.rdbuf();
+  try {
+    content << in.rdbuf();
+  } catch (const std::ios_base::failure& e) {
+    throw IoError(path + ": cannot read file: " + e.what());
+  }
   return content.str();
 }
 

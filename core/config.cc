@@ -4,6 +4,7 @@
 #include <fstream>
 #include <set>
 
+#include "core/atomic_file.h"
 #include "core/install_paths.h"
 
 namespace smarl::core {
@@ -65,10 +66,11 @@ void ConfigReader::type_error(const std::string& path, const char* expected, con
 }
 
 Json read_json_file(const std::string& file) {
-  std::ifstream in(file);
-  if (!in) throw IoError(file + ": cannot open file");
+  // read_file refuses folders (which open as streams on Linux and throw std::ios_base::failure
+  // when read: a fuzz finding) and turns read errors into IoError.
+  const std::string text = read_file(file);
   try {
-    return Json::parse(in, nullptr, true, /*ignore_comments=*/true);
+    return Json::parse(text, nullptr, true, /*ignore_comments=*/true);
   } catch (const Json::exception& e) {
     // parse_error, and out_of_range for a number too large for a double (found by fuzzing:
     // tests/data/fuzz/experiment_reader/regression_number_overflow.txt).
@@ -123,7 +125,7 @@ Json read_with_extends(const fs::path& file, std::vector<fs::path>& chain) {
           base.rfind(shipped, 0) == 0
               ? fs::path(data_path("experiments")) / base.substr(shipped.size())
               : file.parent_path() / base;
-      if (!fs::exists(base_path)) {
+      if (!fs::is_regular_file(base_path)) {
         throw ConfigError("extends", "no such file: " + base_path.string(), file.string());
       }
       deep_merge(merged, read_with_extends(base_path, chain));

@@ -173,6 +173,16 @@ TEST_F(ConfigFiles, ExtendsCycleAndMissingBaseAreErrors) {
   const auto c = write("c.json", R"({"extends": "missing.json"})");
   EXPECT_THAT([&] { read_json_with_extends(c); },
               ::testing::ThrowsMessage<ConfigError>(HasSubstr("no such file")));
+  // A folder is no file: "" and "base" name folders (a fuzz finding: reading a folder threw
+  // std::ios_base::failure, not a one-line error).
+  for (const char* folder : {R"({"extends": ""})", R"({"extends": "base"})"}) {
+    const auto d = write("d.json", folder);
+    EXPECT_THAT([&] { read_json_with_extends(d); },
+                ::testing::ThrowsMessage<ConfigError>(HasSubstr("no such file")))
+        << folder;
+  }
+  EXPECT_THAT([&] { read_json_file((dir_ / "base").string()); },
+              ::testing::ThrowsMessage<IoError>(HasSubstr("is a folder")));
 }
 
 TEST_F(ConfigFiles, ExtendsWithTheSmarlPrefixReadsTheShippedExperiments) {
