@@ -1,7 +1,6 @@
 #include "core/config.h"
 
 #include <filesystem>
-#include <fstream>
 #include <set>
 
 #include "core/atomic_file.h"

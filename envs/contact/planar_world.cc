@@ -95,8 +95,8 @@ struct PlanarWorld::Impl {
       // simulation island in island order. Bullet batches the islands of a world this small into
       // one solve anyway (until a batch holds m_minimumSolverBatchSize = 128 manifolds and
       // joints), so the solver gets the same rows and iterations and only visits them in another
-      // order. Bullet's island passes then do nothing,
-      // and PlanarDynamicsWorld leaves them out (~7% of a substep).
+      // order. Bullet's island passes then do nothing, and PlanarDynamicsWorld leaves them out
+      // (~7% of a substep).
       world->getSimulationIslandManager()->setSplitIslands(false);
       // Static bodies' AABBs when they are added or set (set_state), not at every step: Bullet's
       // default recomputes them and moves the static proxies into the broadphase's dynamic tree.

@@ -31,7 +31,7 @@ TEST(CheckpointManifest, PathsOutsideTheFolderAreDamage) {
   EXPECT_EQ(checkpoint_damage(dir.string()), std::nullopt);
   const auto manifest = core::read_json_file((dir / kCheckpointManifest).string());
   const core::Json actor = manifest["files"]["actor.pt"];
-  for (const std::string outside :
+  for (const std::string& outside :
        std::vector<std::string>{"../checkpoint/actor.pt", (dir / "actor.pt").string(),
                                 "sub/../../checkpoint/actor.pt"}) {
     core::Json edited = manifest;

@@ -201,7 +201,6 @@ envs::contact::BulletPipeline pipeline_of(const BulletCase& c) {
 }
 
 std::unique_ptr<Substepper> make_world(const BulletCase& c, int num_discs) {
-  using envs::contact::BulletPipeline;
   if (std::string(c.world) == "PlanarWorld") {
     return std::make_unique<PlanarBareWorld>(num_discs, pipeline_of(c));
   }
