@@ -2,6 +2,7 @@ add_library(smarl_envs
   agent_neighbourhood.cc
   batch_buffers.cc
   builtin_envs.cc
+  contact/compound_pair_algorithm.cc
   contact/contact_render.cc
   contact/contact_vec_env.cc
   contact/frictionless_contact_solver.cc

@@ -7,10 +7,12 @@
 
 #include <BulletCollision/CollisionDispatch/btSimulationIslandManager.h>
 #include <BulletCollision/CollisionDispatch/btSphereBoxCollisionAlgorithm.h>
+#include <LinearMath/btPoolAllocator.h>
 #include <LinearMath/btQuickprof.h>
 #include <btBulletDynamicsCommon.h>
 
 #include "core/errors.h"
+#include "envs/contact/compound_pair_algorithm.h"
 #include "envs/contact/frictionless_contact_solver.h"
 #include "envs/contact/planar_dynamics_world.h"
 
@@ -67,6 +69,7 @@ struct PlanarWorld::Impl {
 
   btDefaultCollisionConfiguration configuration{small_pools()};
   btSphereBoxCollisionAlgorithm::CreateFunc sphere_box, box_sphere;
+  CompoundPairAlgorithm::CreateFunc compound_other{false}, other_compound{true};
   btCollisionDispatcher dispatcher{&configuration};
   btDbvtBroadphase broadphase;
   // Made in the constructor from the members above.
@@ -116,6 +119,18 @@ struct PlanarWorld::Impl {
                                            &sphere_box);
     dispatcher.registerCollisionCreateFunc(BOX_SHAPE_PROXYTYPE, SPHERE_SHAPE_PROXYTYPE,
                                            &box_sphere);
+    if (pipeline == BulletPipeline::kPlanar) {
+      // The hollow box's pairs (a compound against a convex body) through CompoundPairAlgorithm:
+      // Bullet's compound algorithm with each transform and AABB formed once (its header; the
+      // same trajectory bit for bit, which kStock, keeping Bullet's, checks in the tests).
+      SMARL_CHECK(static_cast<int>(sizeof(CompoundPairAlgorithm)) <=
+                      configuration.getCollisionAlgorithmPool()->getElementSize(),
+                  "CompoundPairAlgorithm does not fit Bullet's collision algorithm pool");
+      for (int convex = 0; convex < CONCAVE_SHAPES_START_HERE; ++convex) {
+        dispatcher.registerCollisionCreateFunc(COMPOUND_SHAPE_PROXYTYPE, convex, &compound_other);
+        dispatcher.registerCollisionCreateFunc(convex, COMPOUND_SHAPE_PROXYTYPE, &other_compound);
+      }
+    }
   }
   ~Impl() {
     if (!detached) {

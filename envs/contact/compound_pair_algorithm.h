@@ -1,0 +1,60 @@
+// Bullet's compound-shape collision algorithm without its repeated work, for a compound without a
+// child AABB tree (PlanarWorld's hollow box: 4 box children) against a convex body.
+//
+// For every pair and substep, btCompoundCollisionAlgorithm forms each child's world transform and
+// AABB, and the other body's AABB, once per child while it looks for overlaps, and then again
+// (other AABB included) for every child that has an algorithm while it drops the ones that no
+// longer overlap. In ReverseTransport, whose agents are inside the hollow box, that compound pass
+// was 38% of a Bullet step (perf, call graph). This algorithm forms each of them once per pair and
+// substep and otherwise does what Bullet's does, in the same order: the same manifold refreshes,
+// child algorithms made and dropped at the same moments (so the same manifolds, in the same order
+// in the dispatcher), the same child calls. The bodies move bit for bit as with Bullet's algorithm
+// (tests/envs/planar_world_test.cc, kPlanar against kStock).
+//
+// Where that does not hold it calls Bullet's own processCollision: a compound with a child AABB
+// tree, a changed compound (Bullet rebuilds its child algorithms), a closest-points query (a
+// positive distance threshold), more than kMaxChildren children, or a child-pair callback set.
+#pragma once
+
+#include <cstdint>
+
+#include <BulletCollision/CollisionDispatch/btCollisionCreateFunc.h>
+#include <BulletCollision/CollisionDispatch/btCompoundCollisionAlgorithm.h>
+
+namespace smarl::envs::contact {
+
+class CompoundPairAlgorithm : public btCompoundCollisionAlgorithm {
+ public:
+  static constexpr int kMaxChildren = 8;
+
+  CompoundPairAlgorithm(const btCollisionAlgorithmConstructionInfo& info,
+                        const btCollisionObjectWrapper* body0,
+                        const btCollisionObjectWrapper* body1, bool swapped);
+
+  void processCollision(const btCollisionObjectWrapper* body0,
+                        const btCollisionObjectWrapper* body1,
+                        const btDispatcherInfo& dispatch_info, btManifoldResult* result) override;
+
+  // Pairs processed by this algorithm's own path (not Bullet's) on the calling thread, a counter
+  // for tests.
+  static int64_t own_path_calls_on_this_thread();
+
+  // Register with btCollisionDispatcher::registerCollisionCreateFunc for (compound, other) and
+  // (other, compound) in place of Bullet's compound create functions.
+  struct CreateFunc : btCollisionAlgorithmCreateFunc {
+    // compound_is_body1: the pair is (other, compound), Bullet's SwappedCreateFunc.
+    explicit CreateFunc(bool compound_is_body1) : compound_is_body1(compound_is_body1) {}
+    btCollisionAlgorithm* CreateCollisionAlgorithm(btCollisionAlgorithmConstructionInfo& info,
+                                                   const btCollisionObjectWrapper* body0,
+                                                   const btCollisionObjectWrapper* body1) override;
+    bool compound_is_body1;
+  };
+
+ private:
+  // Bullet's refresh of every child manifold that has contact points, before the children's tests.
+  void refresh_child_manifolds(btManifoldResult* result);
+
+  btManifoldArray manifolds_;  // scratch of refresh_child_manifolds, kept to reuse its storage
+};
+
+}  // namespace smarl::envs::contact
