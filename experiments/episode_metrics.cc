@@ -39,6 +39,20 @@ EpisodeMetrics compute_episode_metrics(const torch::Tensor& rewards_in,
   const auto safe = agent_max.lt(0.0).to(torch::kFloat64);  // [E,N]
   m.safe_rate = safe.mean().item<double>();
   m.safe_rate_std = safe.std(/*unbiased=*/false).item<double>();
+
+  const auto unsafe = costs.amax(3).ge(0.0);                        // [E,T,N]
+  const auto ever_unsafe = unsafe.any(1).flatten();                 // [E·N]
+  const auto first = unsafe.to(torch::kUInt8).argmax(1).flatten();  // [E·N] first max: first true
+  const auto first_of_unsafe = first.masked_select(ever_unsafe).to(torch::kInt64);
+  for (int64_t edge = 0; edge < T; edge = edge == 0 ? 1 : 2 * edge) {
+    m.first_unsafe_step_edges.push_back(edge);
+  }
+  m.first_unsafe_step_edges.push_back(T);
+  for (size_t k = 0; k + 1 < m.first_unsafe_step_edges.size(); ++k) {
+    const auto in_bin = first_of_unsafe.ge(m.first_unsafe_step_edges[k])
+                            .logical_and(first_of_unsafe.lt(m.first_unsafe_step_edges[k + 1]));
+    m.first_unsafe_step_counts.push_back(in_bin.sum().item<int64_t>());
+  }
   return m;
 }
 

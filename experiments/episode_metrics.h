@@ -37,6 +37,13 @@ struct EpisodeMetrics {
   // evaluate_policy).
   std::vector<double> unsafe_frac_by_cost;  // [H]
   std::vector<std::string> cost_names;      // [H] or empty
+  // When the unsafe agents first broke a constraint: the (episode, agent) pairs with some h >= 0
+  // (those safe_rate counts as unsafe) by the first such step t (0: the state after the first
+  // action), counted in the bins [edges[k], edges[k+1]) of first_unsafe_step_edges: 0, 1, 2, 4,
+  // 8, ... (powers of two), T. Violations at the first steps come from the start states; late
+  // ones from the policy.
+  std::vector<int64_t> first_unsafe_step_edges;   // [bins + 1]
+  std::vector<int64_t> first_unsafe_step_counts;  // [bins], sums to the unsafe pairs
   int64_t episodes = 0;
 
   // "eval/reward", "eval/violation", "eval/max_h", "eval/safe_rate", ... (prefix + name; the

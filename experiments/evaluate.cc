@@ -64,6 +64,9 @@ EvalResult evaluate_policy(algos::Algorithm& algorithm, envs::VecEnv& env,
                                               idle, algos::CollectOptions{});
     const auto idle_returns = still.rewards.sum(0).to(torch::kFloat64);  // [E]
     for (int e = 0; e < episodes; ++e) result.episode_idle_rewards.push_back(idle_returns[e].item<double>());
+    result.idle_safe_rate =
+        compute_episode_metrics(still.rewards.transpose(0, 1), still.costs.transpose(0, 1))
+            .safe_rate;
     const double idle_cost = -idle_returns.sum().item<double>();
     if (idle_cost > 0) result.normalized_cost = -returns.sum().item<double>() / idle_cost;
   }

@@ -36,6 +36,9 @@ struct EvalResult {
   // without idle_baseline or when the idle episodes cost nothing.
   std::vector<double> episode_idle_rewards;
   double normalized_cost = std::numeric_limits<double>::quiet_NaN();
+  // With idle_baseline: safe_rate of those idle episodes (what standing still scores; 1 where the
+  // start states are safe and nothing moves on its own). NaN without idle_baseline.
+  double idle_safe_rate = std::numeric_limits<double>::quiet_NaN();
 };
 
 // The seeds of the fixed evaluation episodes: the same at every evaluation of a run.

@@ -128,21 +128,25 @@ EvalRunResult evaluate_run(const std::string& run_dir, const EvalRunOptions& opt
   result.eval.metrics.add_to(row, "");
 
   Json doc = {{"run", run_dir},
-                    {"checkpoint", result.checkpoint},
-                    {"env", result.env_config},
-                    {"episodes", options.episodes},
-                    {"stochastic", options.stochastic},
-                    {"seed", options.seed},
-                    {"metrics", row.to_json()},
-                    {"episode_rewards", result.eval.episode_rewards},
-                    {"episode_max_h", result.eval.episode_max_h},
-                    {"episode_safe_rates", result.eval.episode_safe_rates},
-                    {"episode_goal_rates", result.eval.episode_goal_rates},
-                    {"episode_idle_rewards", result.eval.episode_idle_rewards}};
+              {"checkpoint", result.checkpoint},
+              {"env", result.env_config},
+              {"episodes", options.episodes},
+              {"stochastic", options.stochastic},
+              {"seed", options.seed},
+              {"metrics", row.to_json()},
+              {"episode_rewards", result.eval.episode_rewards},
+              {"episode_max_h", result.eval.episode_max_h},
+              {"episode_safe_rates", result.eval.episode_safe_rates},
+              {"episode_goal_rates", result.eval.episode_goal_rates},
+              {"episode_idle_rewards", result.eval.episode_idle_rewards},
+              {"first_unsafe_steps",
+               {{"bin_edges", result.eval.metrics.first_unsafe_step_edges},
+                {"unsafe_agents", result.eval.metrics.first_unsafe_step_counts}}}};
   // Always present (null where the idle episodes cost nothing), so a reader can tell an
   // evaluation from before the figure existed.
   doc["metrics"]["normalized_cost"] =
       std::isfinite(result.eval.normalized_cost) ? Json(result.eval.normalized_cost) : Json(nullptr);
+  doc["metrics"]["idle_safe_rate"] = result.eval.idle_safe_rate;
   result.json_path = eval_json_path(run_dir, result.checkpoint, result.num_agents, options);
   core::write_file_atomic(result.json_path, doc.dump(2) + "\n");
   for (size_t v = 0; v < result.eval.videos.size(); ++v) {

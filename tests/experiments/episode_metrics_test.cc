@@ -13,6 +13,27 @@
 namespace smarl::experiments {
 namespace {
 
+// First unsafe steps, T = 5: bins [0,1) [1,2) [2,4) [4,5). Episode 0: agent 0 unsafe at t = 2
+// and again at 4 (counted once, at 2), agent 1 never (h just below 0). Episode 1: agent 0 from
+// t = 0, agent 1 at h = 0.0 exactly at t = 1 (unsafe, as for safe_rate).
+TEST(EpisodeMetrics, FirstUnsafeStepsByPowerOfTwoBins) {
+  auto costs = torch::full({2, 5, 2, 1}, -1e-7, torch::kFloat64);
+  costs[0][2][0][0] = 0.3;
+  costs[0][4][0][0] = 0.1;
+  costs[1][0][0][0] = 0.2;
+  costs[1][1][1][0] = 0.0;
+  const auto m = compute_episode_metrics(torch::zeros({2, 5}), costs);
+  EXPECT_EQ(m.first_unsafe_step_edges, (std::vector<int64_t>{0, 1, 2, 4, 5}));
+  EXPECT_EQ(m.first_unsafe_step_counts, (std::vector<int64_t>{1, 1, 1, 0}));
+  EXPECT_DOUBLE_EQ(m.safe_rate, 0.25);  // the one pair no bin counts
+  // T = 128: edges 0, 1, 2, 4, ..., 64, 128; every pair unsafe at its last step only.
+  const auto late = compute_episode_metrics(
+      torch::zeros({1, 128}),
+      torch::cat({torch::full({1, 127, 3, 1}, -1.0), torch::ones({1, 1, 3, 1})}, 1));
+  EXPECT_EQ(late.first_unsafe_step_edges, (std::vector<int64_t>{0, 1, 2, 4, 8, 16, 32, 64, 128}));
+  EXPECT_EQ(late.first_unsafe_step_counts, (std::vector<int64_t>{0, 0, 0, 0, 0, 0, 0, 3}));
+}
+
 // 2 episodes x 3 steps x 2 agents x 2 costs, values chosen so every metric is easy to check.
 TEST(EpisodeMetrics, HandComputed) {
   const auto rewards = torch::tensor({-1.0, -2.0, -3.0, 0.5, 0.5, 1.0}).reshape({2, 3});
@@ -158,6 +179,9 @@ TEST(EvaluatePolicy, NormalizedCostIsTheTaskCostOverTheIdleEpisodes) {
   EXPECT_EQ(eval.episode_rewards, (std::vector<double>{3.0, -15.0}));
   EXPECT_EQ(eval.episode_idle_rewards, (std::vector<double>{-3.0, -21.0}));
   EXPECT_DOUBLE_EQ(eval.normalized_cost, 0.5);
+  // Standing still at (0, 1) and (3, 4) with cost x - 0.5: only env 0's agent 0 is safe.
+  EXPECT_TRUE(std::isnan(plain.idle_safe_rate));
+  EXPECT_DOUBLE_EQ(eval.idle_safe_rate, 0.25);
   EXPECT_EQ(eval.episode_goal_rates, plain.episode_goal_rates);  // read before the idle pass
   // The env is left where the idle episodes end: at the starts (0, 1) and (3, 4), goal rates 1/2
   // and 0 (the policy's episodes end at goal rates 0 and 1/2).

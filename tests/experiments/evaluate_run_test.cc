@@ -86,6 +86,17 @@ TEST_F(EvaluateRun, AsTrainedItReproducesTheTrainersFinalEvaluation) {
   EXPECT_EQ(written["episode_goal_rates"].size(), 3u);
   EXPECT_EQ(written["metrics"]["goal_rate"].get<double>(), *result.eval.metrics.goal_rate);
   EXPECT_EQ(written["env"]["num_agents"], 2);
+  // The idle episodes' safe rate, and the unsafe (episode, agent) pairs by first unsafe step:
+  // the counts add up to the pairs safe_rate calls unsafe.
+  EXPECT_EQ(written["metrics"]["idle_safe_rate"].get<double>(), result.eval.idle_safe_rate);
+  EXPECT_GE(result.eval.idle_safe_rate, 0.0);
+  const auto& onset = written["first_unsafe_steps"];
+  EXPECT_EQ(onset["bin_edges"].get<std::vector<int64_t>>(),
+            result.eval.metrics.first_unsafe_step_edges);
+  int64_t unsafe_pairs = 0;
+  for (const auto& count : onset["unsafe_agents"]) unsafe_pairs += count.get<int64_t>();
+  EXPECT_DOUBLE_EQ(static_cast<double>(unsafe_pairs),
+                   (1.0 - result.eval.metrics.safe_rate) * 3 * 2);
 }
 
 TEST_F(EvaluateRun, MoreAgentsKeepTheTrainedDensitiesOnRequest) {

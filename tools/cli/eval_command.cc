@@ -41,7 +41,8 @@ void print_result(const std::string& env_id, const experiments::EvalRunResult& r
   } else {
     std::printf("normalized cost: n/a (the episodes cost nothing with every action 0)\n");
   }
-  std::printf("safe rate: %.2f%% +- %.2f%%\n", 100 * m.safe_rate, 100 * m.safe_rate_std);
+  std::printf("safe rate: %.2f%% +- %.2f%% (standing still: %.2f%%)\n", 100 * m.safe_rate,
+              100 * m.safe_rate_std, 100 * r.eval.idle_safe_rate);
   if (!m.cost_names.empty()) {
     std::printf("unsafe agents by constraint:");
     for (size_t c = 0; c < m.cost_names.size(); ++c) {
