@@ -40,7 +40,8 @@ EpisodeMetrics compute_episode_metrics(const torch::Tensor& rewards_in,
   m.safe_rate = safe.mean().item<double>();
   m.safe_rate_std = safe.std(/*unbiased=*/false).item<double>();
 
-  const auto unsafe = costs.amax(3).ge(0.0);                        // [E,T,N]
+  // Unsafe as safe_rate has it (not h < 0, so a NaN cost counts too).
+  const auto unsafe = costs.amax(3).lt(0.0).logical_not();          // [E,T,N]
   const auto ever_unsafe = unsafe.any(1).flatten();                 // [E·N]
   const auto first = unsafe.to(torch::kUInt8).argmax(1).flatten();  // [E·N] first max: first true
   const auto first_of_unsafe = first.masked_select(ever_unsafe).to(torch::kInt64);

@@ -146,7 +146,8 @@ EvalRunResult evaluate_run(const std::string& run_dir, const EvalRunOptions& opt
   // evaluation from before the figure existed.
   doc["metrics"]["normalized_cost"] =
       std::isfinite(result.eval.normalized_cost) ? Json(result.eval.normalized_cost) : Json(nullptr);
-  doc["metrics"]["idle_safe_rate"] = result.eval.idle_safe_rate;
+  doc["metrics"]["idle_safe_rate"] =
+      std::isfinite(result.eval.idle_safe_rate) ? Json(result.eval.idle_safe_rate) : Json(nullptr);
   result.json_path = eval_json_path(run_dir, result.checkpoint, result.num_agents, options);
   core::write_file_atomic(result.json_path, doc.dump(2) + "\n");
   for (size_t v = 0; v < result.eval.videos.size(); ++v) {

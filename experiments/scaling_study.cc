@@ -22,6 +22,7 @@ namespace {
 // What one evaluation of one run at one count gives the table.
 struct CountFigures {
   double safe_rate = 0, normalized_cost = 0, reward = 0, goal_rate = 0;
+  double idle_safe_rate = 0, goal_rate_agent_radius = 0;
   std::string area_size, num_obstacles;
 };
 
@@ -37,6 +38,8 @@ CountFigures figures_of(const Json& doc) {
   f.normalized_cost = number_or_nan(metrics, "normalized_cost");
   f.reward = number_or_nan(metrics, "reward");
   f.goal_rate = number_or_nan(metrics, "goal_rate");
+  f.idle_safe_rate = number_or_nan(metrics, "idle_safe_rate");
+  f.goal_rate_agent_radius = number_or_nan(metrics, "goal_rate_agent_radius");
   f.area_size = env_config_value(doc.at("env"), "area_size");
   f.num_obstacles = env_config_value(doc.at("env"), "num_obstacles");
   return f;
@@ -159,17 +162,21 @@ ScalingStudy run_scaling_study(const std::string& dir, const ScalingOptions& opt
       point.seeds = static_cast<int>(per_count[c].size());
       point.area_size = per_count[c].front().area_size;
       point.num_obstacles = per_count[c].front().num_obstacles;
-      std::vector<double> safe, cost, reward, goal;
+      std::vector<double> safe, cost, reward, goal, idle_safe, goal_agent;
       for (const auto& f : per_count[c]) {
         safe.push_back(f.safe_rate);
         cost.push_back(f.normalized_cost);
         reward.push_back(f.reward);
         goal.push_back(f.goal_rate);
+        idle_safe.push_back(f.idle_safe_rate);
+        goal_agent.push_back(f.goal_rate_agent_radius);
       }
       point.safe_rate = seed_stat(safe);
       point.normalized_cost = seed_stat(cost);
       point.reward = seed_stat(reward);
       point.goal_rate = seed_stat(goal);
+      point.idle_safe_rate = seed_stat(idle_safe);
+      point.goal_rate_agent_radius = seed_stat(goal_agent);
       row.points.push_back(point);
     }
     study.rows.push_back(std::move(row));
@@ -184,31 +191,37 @@ void write_scaling_files(const ScalingStudy& study, const std::string& dir, cons
   std::ostringstream md, csv;
   md << "# Scaling study\n\nMade with `" << origin.command << "` on " << origin.made_at
      << "; machine: " << origin.machine << ".\n\n"
-     << "Each finished run evaluated with `smarl eval` at every agent count, at the trained agent and "
-        "obstacle densities where `--keep-density` was on. Mean ± sample std over seeds. Normalised "
+     << "Each finished run evaluated with `smarl eval` at every agent count, at the trained agent "
+        "and "
+        "obstacle densities where `--keep-density` was on. Mean ± sample std over seeds. "
+        "Normalised "
         "cost: the task cost over the same episodes' task cost with every action 0 (1 = no better "
-        "than standing still; docs/glossary.md).\n";
+        "than standing still; docs/glossary.md). Standing still: the safe rate of those episodes "
+        "with every action 0. Goal rate: within dist2goal; at r: within the agent radius.\n";
   csv << "config,algo,env,trained_agents,agents,area_size,num_obstacles,episodes,seeds,"
          "safe_rate_mean,safe_rate_std,normalized_cost_mean,normalized_cost_std,reward_mean,"
-         "reward_std,goal_rate_mean,goal_rate_std\n";
+         "reward_std,goal_rate_mean,goal_rate_std,idle_safe_rate_mean,idle_safe_rate_std,"
+         "goal_rate_agent_radius_mean,goal_rate_agent_radius_std\n";
   Json rows = Json::array();
   for (const auto& row : study.rows) {
     const std::string algo = row.label.substr(0, row.label.find(' '));
     md << "\n## " << row.label << " (" << row.env_id << ", trained on " << row.trained_agents
        << " agents, " << row.runs.size() << " seed" << (row.runs.size() == 1 ? "" : "s") << ")\n\n"
        << "| agents | area | obstacles | episodes | safe rate | normalised cost | reward "
-          "| goal rate |\n"
-       << "|---|---|---|---|---|---|---|---|\n";
+          "| goal rate | standing still: safe rate | goal rate at r |\n"
+       << "|---|---|---|---|---|---|---|---|---|---|\n";
     Json points = Json::array();
     for (const auto& p : row.points) {
       md << "| " << p.agents << " | " << p.area_size << " | " << p.num_obstacles << " | "
          << p.episodes << " | " << format_stat(p.safe_rate) << " | "
          << format_stat(p.normalized_cost) << " | " << format_stat(p.reward) << " | "
-         << format_stat(p.goal_rate) << " |\n";
+         << format_stat(p.goal_rate) << " | " << format_stat(p.idle_safe_rate) << " | "
+         << format_stat(p.goal_rate_agent_radius) << " |\n";
       csv << csv_field(row.label) << "," << csv_field(algo) << "," << csv_field(row.env_id) << ","
           << row.trained_agents << "," << p.agents << "," << csv_field(p.area_size) << ","
           << csv_field(p.num_obstacles) << "," << p.episodes << "," << p.seeds;
-      for (const SeedStat* stat : {&p.safe_rate, &p.normalized_cost, &p.reward, &p.goal_rate}) {
+      for (const SeedStat* stat : {&p.safe_rate, &p.normalized_cost, &p.reward, &p.goal_rate,
+                                   &p.idle_safe_rate, &p.goal_rate_agent_radius}) {
         csv << "," << format_full(stat->mean) << "," << format_full(stat->std);
       }
       csv << "\n";
@@ -218,7 +231,9 @@ void write_scaling_files(const ScalingStudy& study, const std::string& dir, cons
                         {"safe_rate", stat_json(p.safe_rate)},
                         {"normalized_cost", stat_json(p.normalized_cost)},
                         {"reward", stat_json(p.reward)},
-                        {"goal_rate", stat_json(p.goal_rate)}});
+                        {"goal_rate", stat_json(p.goal_rate)},
+                        {"idle_safe_rate", stat_json(p.idle_safe_rate)},
+                        {"goal_rate_agent_radius", stat_json(p.goal_rate_agent_radius)}});
     }
     md << "\nRuns:\n\n";
     for (const auto& run : row.runs) {

@@ -36,6 +36,9 @@ struct ScalingPoint {
   int episodes = 0;                      // per run at this count
   std::string area_size, num_obstacles;  // as the env config has them ("-" where it has none)
   SeedStat safe_rate, normalized_cost, reward, goal_rate;
+  // The same episodes with every action 0 (n/a in evaluations saved before it existed), and the
+  // goal rate within the agent radius.
+  SeedStat idle_safe_rate, goal_rate_agent_radius;
   int seeds = 0;
 };
 
@@ -62,7 +65,8 @@ ScalingStudy run_scaling_study(const std::string& dir, const ScalingOptions& opt
 // DIR/scaling.md (origin, one table per configuration, the runs), DIR/scaling.csv (config, algo,
 // env, trained_agents, agents, area_size, num_obstacles, seeds, safe_rate_mean, safe_rate_std,
 // normalized_cost_mean, normalized_cost_std, reward_mean, reward_std, goal_rate_mean,
-// goal_rate_std) and DIR/scaling.json (the same, read by tools/scaling_plot.py).
+// goal_rate_std, idle_safe_rate_mean, idle_safe_rate_std, goal_rate_agent_radius_mean,
+// goal_rate_agent_radius_std) and DIR/scaling.json (the same, read by tools/scaling_plot.py).
 void write_scaling_files(const ScalingStudy& study, const std::string& dir, const ReportOrigin& origin);
 
 // tools/scaling_plot.py DIR/scaling.json -> DIR/scaling.png: safe rate and normalised cost against

@@ -10,10 +10,10 @@
 namespace smarl::envs::contact {
 
 namespace {
-thread_local int64_t own_path_calls = 0;
+thread_local CompoundPairAlgorithm::Calls calls;
 }  // namespace
 
-int64_t CompoundPairAlgorithm::own_path_calls_on_this_thread() { return own_path_calls; }
+CompoundPairAlgorithm::Calls CompoundPairAlgorithm::calls_on_this_thread() { return calls; }
 
 CompoundPairAlgorithm::CompoundPairAlgorithm(const btCollisionAlgorithmConstructionInfo& info,
                                              const btCollisionObjectWrapper* body0,
@@ -58,7 +58,8 @@ void CompoundPairAlgorithm::processCollision(const btCollisionObjectWrapper* bod
     return;
   }
   if (n == 0) return;
-  ++own_path_calls;
+  ++calls.own_path;
+  if (m_isSwapped) ++calls.compound_second;
   refresh_child_manifolds(result);
 
   // The other body's AABB and each child's world transform and AABB, once. With a zero distance

@@ -9,11 +9,12 @@
 // substep and otherwise does what Bullet's does, in the same order: the same manifold refreshes,
 // child algorithms made and dropped at the same moments (so the same manifolds, in the same order
 // in the dispatcher), the same child calls. The bodies move bit for bit as with Bullet's algorithm
-// (tests/envs/planar_world_test.cc, kPlanar against kStock).
+// (tests/envs/planar_world_test.cc, kPlanar against kStock). One difference no convex pair sees:
+// the child wrappers carry no pre-transform (Bullet's do; only soft bodies read it).
 //
 // Where that does not hold it calls Bullet's own processCollision: a compound with a child AABB
 // tree, a changed compound (Bullet rebuilds its child algorithms), a closest-points query (a
-// positive distance threshold), more than kMaxChildren children, or a child-pair callback set.
+// non-zero distance threshold), more than kMaxChildren children, or a child-pair callback set.
 #pragma once
 
 #include <cstdint>
@@ -35,9 +36,12 @@ class CompoundPairAlgorithm : public btCompoundCollisionAlgorithm {
                         const btCollisionObjectWrapper* body1,
                         const btDispatcherInfo& dispatch_info, btManifoldResult* result) override;
 
-  // Pairs processed by this algorithm's own path (not Bullet's) on the calling thread, a counter
-  // for tests.
-  static int64_t own_path_calls_on_this_thread();
+  // Pairs processed by this algorithm's own path (not Bullet's) on the calling thread, and those
+  // of them with the compound as the pair's second body: counters for tests.
+  struct Calls {
+    int64_t own_path = 0, compound_second = 0;
+  };
+  static Calls calls_on_this_thread();
 
   // Register with btCollisionDispatcher::registerCollisionCreateFunc for (compound, other) and
   // (other, compound) in place of Bullet's compound create functions.

@@ -286,47 +286,72 @@ INSTANTIATE_TEST_SUITE_P(ContactTaskBodies, PlanarPipeline, ::testing::Values(0,
 // CompoundPairAlgorithm (kPlanar) against Bullet's compound algorithm (kStock) beyond the task
 // scenes: a hollow box that turns (rotated children) in a small arena, knocked into the walls
 // (compound against static boxes) by discs inside and outside it (compound against spheres),
-// so that child algorithms are made and dropped as children come into and out of overlap.
-TEST(CompoundPairAlgorithm, StepsBitwiseLikeBulletsCompoundAlgorithm) {
+// so that child algorithms are made and dropped as children come into and out of overlap. Bullet
+// orders a pair by creation, so with the outside disc made before the box that disc's pair has
+// the compound second (Bullet's swapped case).
+void expect_compound_pairs_like_bullets(bool disc_first) {
+  const int box = disc_first ? 1 : 0, outside = disc_first ? 0 : 3;
+  const int inside[2] = {disc_first ? 2 : 1, disc_first ? 3 : 2};
   Scene s;
-  s.build = [](PlanarWorld& w, const Friction&) {
+  s.build = [=](PlanarWorld& w, const Friction&) {
+    const auto disc = [&w](float radius) {
+      w.add_disc(radius, Motion::kTranslating, material(1.0f, 0.0f));
+    };
+    if (disc_first) disc(0.06f);
     w.add_hollow_box(V2(0.25f, 0.2f), 0.03f, Motion::kFree, material(4.0f, 0.0f));
-    for (int i = 0; i < 2; ++i) w.add_disc(0.08f, Motion::kTranslating, material(1.0f, 0.0f));
-    w.add_disc(0.06f, Motion::kTranslating, material(1.0f, 0.0f));  // outside the box
+    disc(0.08f);
+    disc(0.08f);
+    if (!disc_first) disc(0.06f);
     w.add_arena_walls(0.5f, 0.1f);
   };
-  s.start = [](PlanarWorld& w) {
-    w.set_state(0, BodyState{V2(0.1f, 0.05f), 0.3f, V2(0.8f, 0.3f), 1.5f});
-    w.set_state(1, BodyState{V2(0.05f, 0.0f), 0.0f, V2(1.0f, 0.5f), 0.0f});
-    w.set_state(2, BodyState{V2(0.2f, 0.1f), 0.0f, V2(-0.5f, 1.0f), 0.0f});
-    w.set_state(3, BodyState{V2(-0.4f, -0.4f), 0.0f, V2(0.3f, 0.0f), 0.0f});
+  s.start = [=](PlanarWorld& w) {
+    w.set_state(box, BodyState{V2(0.1f, 0.05f), 0.3f, V2(0.8f, 0.3f), 1.5f});
+    w.set_state(inside[0], BodyState{V2(0.05f, 0.0f), 0.0f, V2(1.0f, 0.5f), 0.0f});
+    w.set_state(inside[1], BodyState{V2(0.2f, 0.1f), 0.0f, V2(-0.5f, 1.0f), 0.0f});
+    w.set_state(outside, BodyState{V2(-0.4f, -0.4f), 0.0f, V2(0.3f, 0.0f), 0.0f});
   };
-  s.pushed = {1, 2, 3};
-  const int64_t calls_before = CompoundPairAlgorithm::own_path_calls_on_this_thread();
+  s.pushed = {inside[0], inside[1], outside};
+  const CompoundPairAlgorithm::Calls before = CompoundPairAlgorithm::calls_on_this_thread();
   const Trajectory planar = run(s, BulletPipeline::kPlanar, Friction{}, 400);
-  const int64_t planar_calls =
-      CompoundPairAlgorithm::own_path_calls_on_this_thread() - calls_before;
+  const CompoundPairAlgorithm::Calls after = CompoundPairAlgorithm::calls_on_this_thread();
   const Trajectory stock = run(s, BulletPipeline::kStock, Friction{}, 400);
-  EXPECT_EQ(CompoundPairAlgorithm::own_path_calls_on_this_thread() - calls_before, planar_calls);
+  EXPECT_EQ(CompoundPairAlgorithm::calls_on_this_thread().own_path, after.own_path);  // kStock
   // 3 discs and the walls the box's AABB reaches, at every one of 800 substeps.
-  EXPECT_GT(planar_calls, 3 * 800);
+  EXPECT_GT(after.own_path - before.own_path, 3 * 800);
+  // The outside disc's pair (at the substeps where its AABB overlaps the box's: 764 of 800) when
+  // it was made first; never otherwise.
+  if (disc_first) {
+    EXPECT_GT(after.compound_second - before.compound_second, 400);
+  } else {
+    EXPECT_EQ(after.compound_second, before.compound_second);
+  }
   expect_same_motion(planar, stock);
 
   // The scene did what it is for: the box turned, and walls and discs pushed on it.
   const int bodies = 8;  // box, 3 discs, 4 walls
   float turned = 0.0f, wall_force = 0.0f, disc_force = 0.0f;
   for (size_t step = 0; step < stock.states.size() / (6 * bodies); ++step) {
-    turned = std::max(turned, std::abs(stock.states[step * 6 * bodies + 2] - 0.3f));
-    for (int other = 1; other < bodies; ++other) {
-      // Pairs of body 0 come first in each step's block: (0, 1), (0, 2), ..., (0, 7).
-      const size_t at = step * bodies * (bodies - 1) * 2 + 2 * (other - 1);
+    turned = std::max(turned, std::abs(stock.states[(step * bodies + box) * 6 + 2] - 0.3f));
+    for (int other = 0; other < bodies; ++other) {
+      if (other == box) continue;
+      // Per step, per body b, the pairs (b, c) for every c != b in order, 2 floats each.
+      const size_t at = (step * bodies + box) * (bodies - 1) * 2 + 2 * (other - (other > box));
       const float f = std::hypot(stock.contact_forces[at], stock.contact_forces[at + 1]);
-      (other < 4 ? disc_force : wall_force) = std::max(other < 4 ? disc_force : wall_force, f);
+      float& largest = other < 4 ? disc_force : wall_force;
+      largest = std::max(largest, f);
     }
   }
   EXPECT_GT(turned, 0.1f);
   EXPECT_GT(wall_force, 0.1f);
   EXPECT_GT(disc_force, 0.1f);
+}
+
+TEST(CompoundPairAlgorithm, StepsBitwiseLikeBulletsCompoundAlgorithm) {
+  expect_compound_pairs_like_bullets(/*disc_first=*/false);
+}
+
+TEST(CompoundPairAlgorithm, StepsBitwiseLikeBulletsWithTheCompoundSecondInAPair) {
+  expect_compound_pairs_like_bullets(/*disc_first=*/true);
 }
 
 // The solver on its own: a disc pushed into a static box, each contact point one normal row and

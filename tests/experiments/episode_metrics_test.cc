@@ -26,6 +26,18 @@ TEST(EpisodeMetrics, FirstUnsafeStepsByPowerOfTwoBins) {
   EXPECT_EQ(m.first_unsafe_step_edges, (std::vector<int64_t>{0, 1, 2, 4, 5}));
   EXPECT_EQ(m.first_unsafe_step_counts, (std::vector<int64_t>{1, 1, 1, 0}));
   EXPECT_DOUBLE_EQ(m.safe_rate, 0.25);  // the one pair no bin counts
+  // The last, shorter bin [4, 5): episode 0's agent 1 unsafe at the last step only; a NaN cost
+  // (unsafe for safe_rate) at t = 3 of episode 1's agent 1 changes nothing there (first at 1).
+  costs[0][4][1][0] = 1.0;
+  costs[1][3][1][0] = std::nan("");
+  const auto more = compute_episode_metrics(torch::zeros({2, 5}), costs);
+  EXPECT_EQ(more.first_unsafe_step_counts, (std::vector<int64_t>{1, 1, 1, 1}));
+  EXPECT_DOUBLE_EQ(more.safe_rate, 0.0);
+  // A NaN is counted where it comes first.
+  auto nan_first = torch::full({1, 2, 1, 1}, -1.0, torch::kFloat64);
+  nan_first[0][1][0][0] = std::nan("");
+  EXPECT_EQ(compute_episode_metrics(torch::zeros({1, 2}), nan_first).first_unsafe_step_counts,
+            (std::vector<int64_t>{0, 1}));
   // T = 128: edges 0, 1, 2, 4, ..., 64, 128; every pair unsafe at its last step only.
   const auto late = compute_episode_metrics(
       torch::zeros({1, 128}),

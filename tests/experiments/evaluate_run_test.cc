@@ -209,6 +209,9 @@ TEST_F(EvaluateRun, ScalingStudyEvaluatesEachCountOnceAndTabulatesIt) {
     EXPECT_DOUBLE_EQ(point.safe_rate.mean, direct.eval.metrics.safe_rate);
     EXPECT_DOUBLE_EQ(point.normalized_cost.mean, direct.eval.normalized_cost);
     EXPECT_DOUBLE_EQ(point.reward.mean, direct.eval.metrics.reward);
+    EXPECT_DOUBLE_EQ(point.idle_safe_rate.mean, direct.eval.idle_safe_rate);
+    EXPECT_DOUBLE_EQ(point.goal_rate_agent_radius.mean,
+                     *direct.eval.metrics.goal_rate_agent_radius);
     EXPECT_TRUE(std::isnan(point.safe_rate.std));  // one seed
   }
   EXPECT_EQ(row.points[0].area_size, "1.5");
