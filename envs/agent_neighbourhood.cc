@@ -1,6 +1,7 @@
 #include "envs/agent_neighbourhood.h"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 
 #include "core/errors.h"
@@ -81,6 +82,15 @@ int NeighbourhoodLayout::write_agent_and_goal_slots(const AgentNeighbours& neigh
     float* e = &edges[slot * kEdgeDim];
     e[0] = fi[0] - goals[goal].x();
     e[1] = fi[1] - goals[goal].y();
+    const float clip = config_.goal_edge_clip;
+    if (clip > 0.0f) {
+      const float norm = std::sqrt(e[0] * e[0] + e[1] * e[1]);
+      if (norm > clip) {
+        const float scale = clip / norm;
+        e[0] *= scale;
+        e[1] *= scale;
+      }
+    }
     e[2] = fi[2];
     e[3] = fi[3];
   }

@@ -27,6 +27,8 @@ struct NeighbourhoodConfig {
   float comm_radius = 0.5f;  // R_c: a neighbour is strictly closer
   // AgentNeighbours::nearest_agent is capped here, where every cost that reads it saturates.
   float cost_reach = 0.6f;
+  // > 0: goal edges' position part p_i - g scaled to at most this norm (direction kept).
+  float goal_edge_clip = 0.0f;
 };
 
 // One env's neighbour lists, rewritten by NeighbourhoodLayout::update.
@@ -71,7 +73,8 @@ class NeighbourhoodLayout {
   // Fills agent i's first Ka + Kg slots of a graph with E = 4 edge columns and returns Ka + Kg.
   // features [N * 4]: each agent's [x, y, vx, vy] as its edges see it. Agent slots: the neighbours,
   // edge f_i - f_j; unfilled ones masked, pointing at i, features left as they are (zero).
-  // Goal slots: always active, sender goal_node_offset + goal, edge [p_i - g, v_i].
+  // Goal slots: always active, sender goal_node_offset + goal, edge [p_i - g, v_i] (p_i - g
+  // scaled to norm goal_edge_clip where it is longer and the clip is on).
   // senders, mask: [K] and edges: [K * 4] of agent i's row.
   int write_agent_and_goal_slots(const AgentNeighbours& neighbours, int agent,
                                  const float* features, const std::vector<Eigen::Vector2f>& goals,

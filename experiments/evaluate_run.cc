@@ -28,6 +28,8 @@ std::string format(const char* pattern, double value) {
 }
 
 // A short stable name for a list of overrides (FNV-1a of their text).
+}  // namespace
+
 std::string overrides_tag(const std::vector<std::string>& overrides) {
   std::string text;
   for (const auto& assignment : overrides) text += assignment + "\n";
@@ -36,8 +38,6 @@ std::string overrides_tag(const std::vector<std::string>& overrides) {
   std::snprintf(buffer, sizeof(buffer), "%08llx", static_cast<unsigned long long>(hash >> 32));
   return buffer;
 }
-
-}  // namespace
 
 std::string env_config_value(const core::Json& env, const char* key) {
   if (!env.contains(key)) return "-";

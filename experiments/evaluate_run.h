@@ -58,6 +58,9 @@ EvalSetup prepare_evaluation(const std::string& run_dir, const EvalRunOptions& o
 // floats with 4 significant digits, anything else as JSON, "-" when the key is absent.
 std::string env_config_value(const core::Json& env, const char* key);
 
+// 8 hex digits naming a list of env overrides ("key=value", in order): the <h> of _set<h> below.
+std::string overrides_tag(const std::vector<std::string>& overrides);
+
 // The JSON file evaluate_run writes for checkpoint `checkpoint` at `num_agents` agents:
 // RUN/eval/ckpt<K>_n<N>_ep<E>[_obs<M>][_density][_set<h>][_stochastic][_seed<S>].json (the seed
 // only when it is not EvalRunOptions' default).

@@ -137,6 +137,7 @@ ScalingStudy run_scaling_study(const std::string& dir, const ScalingOptions& opt
         eval.episodes = episodes_at(counts[c]);
         eval.agents = counts[c];
         eval.keep_density = options.keep_density;
+        eval.env_overrides = options.env_overrides;
         ++done;
         const Json env = eval_env_config(trained_env, eval);
         const std::string file = eval_json_path(run.run_dir, *checkpoint, env.value("num_agents", counts[c]), eval);
@@ -187,7 +188,8 @@ ScalingStudy run_scaling_study(const std::string& dir, const ScalingOptions& opt
   return study;
 }
 
-void write_scaling_files(const ScalingStudy& study, const std::string& dir, const ReportOrigin& origin) {
+void write_scaling_files(const ScalingStudy& study, const std::string& dir,
+                         const ReportOrigin& origin, const std::string& stem) {
   std::ostringstream md, csv;
   md << "# Scaling study\n\nMade with `" << origin.command << "` on " << origin.made_at
      << "; machine: " << origin.machine << ".\n\n"
@@ -251,13 +253,19 @@ void write_scaling_files(const ScalingStudy& study, const std::string& dir, cons
       md << "- `" << fs::relative(run, fs::weakly_canonical(dir)).string() << "`\n";
     }
   }
-  core::write_file_atomic(dir + "/scaling.md", md.str());
-  core::write_file_atomic(dir + "/scaling.csv", csv.str());
-  core::write_file_atomic(dir + "/scaling.json", Json{{"rows", rows}}.dump(2) + "\n");
+  core::write_file_atomic(dir + "/" + stem + ".md", md.str());
+  core::write_file_atomic(dir + "/" + stem + ".csv", csv.str());
+  core::write_file_atomic(dir + "/" + stem + ".json", Json{{"rows", rows}}.dump(2) + "\n");
 }
 
-PlotOutcome draw_scaling_plot(const std::string& dir, const std::string& python) {
-  return run_plot_script("tools/scaling_plot.py", dir + "/scaling.json", python);
+PlotOutcome draw_scaling_plot(const std::string& dir, const std::string& python,
+                              const std::string& stem) {
+  return run_plot_script("tools/scaling_plot.py", dir + "/" + stem + ".json", python);
+}
+
+std::string scaling_files_stem(const ScalingOptions& options) {
+  return options.env_overrides.empty() ? "scaling"
+                                       : "scaling_set" + overrides_tag(options.env_overrides);
 }
 
 }  // namespace smarl::experiments

@@ -29,7 +29,13 @@ struct ScalingOptions {
   // one of `agents`.
   std::map<int, int> episodes_at;
   bool keep_density = true;  // scale the arena and obstacles with N (EvalRunOptions::keep_density)
+  // "key=value" on the env of every evaluation (EvalRunOptions::env_overrides, smarl eval --set).
+  std::vector<std::string> env_overrides;
 };
+
+// The study's file names without extension: "scaling", or "scaling_set<h>" with env overrides
+// (h: overrides_tag), so a study with overrides keeps the plain one's files.
+std::string scaling_files_stem(const ScalingOptions& options);
 
 struct ScalingPoint {
   int agents = 0;
@@ -67,10 +73,13 @@ ScalingStudy run_scaling_study(const std::string& dir, const ScalingOptions& opt
 // normalized_cost_mean, normalized_cost_std, reward_mean, reward_std, goal_rate_mean,
 // goal_rate_std, idle_safe_rate_mean, idle_safe_rate_std, goal_rate_agent_radius_mean,
 // goal_rate_agent_radius_std) and DIR/scaling.json (the same, read by tools/scaling_plot.py).
-void write_scaling_files(const ScalingStudy& study, const std::string& dir, const ReportOrigin& origin);
+// With another stem (scaling_files_stem), DIR/<stem>.md, .csv and .json.
+void write_scaling_files(const ScalingStudy& study, const std::string& dir,
+                         const ReportOrigin& origin, const std::string& stem = "scaling");
 
-// tools/scaling_plot.py DIR/scaling.json -> DIR/scaling.png: safe rate and normalised cost against
+// tools/scaling_plot.py DIR/<stem>.json -> DIR/<stem>.png: safe rate and normalised cost against
 // the agent count (log scale), one line per configuration with a ± std band.
-PlotOutcome draw_scaling_plot(const std::string& dir, const std::string& python);
+PlotOutcome draw_scaling_plot(const std::string& dir, const std::string& python,
+                              const std::string& stem = "scaling");
 
 }  // namespace smarl::experiments

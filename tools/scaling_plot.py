@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Plot of a `smarl scaling` study: safe rate and normalised cost against the agent count.
 
-Usage: tools/scaling_plot.py DIR/scaling.json
-Writes DIR/scaling.png: two panels (safe rate; normalised cost, 1 = no better than standing still),
+Usage: tools/scaling_plot.py DIR/<stem>.json
+Writes DIR/<stem>.png (scaling.json -> scaling.png): two panels (safe rate; normalised cost, 1 = no better than standing still),
 the agent count on a log-2 axis, one line per configuration at the mean over its seeds with a band
 of ± one sample std where two or more seeds have the point. Metric names: docs/glossary.md.
 Exits 4 (printing nothing) when matplotlib cannot be imported, so that `smarl scaling` can say so.
@@ -62,7 +62,7 @@ def main():
     handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=max(1, min(3, len(labels))), fontsize=8)
     fig.tight_layout(rect=(0, 0.12, 1, 1))
-    fig.savefig(os.path.join(os.path.dirname(os.path.abspath(path)), "scaling.png"), dpi=110)
+    fig.savefig(os.path.splitext(os.path.abspath(path))[0] + ".png", dpi=110)
 
 
 if __name__ == "__main__":

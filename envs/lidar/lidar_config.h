@@ -24,6 +24,11 @@ struct LidarConfigT {
   // policy cannot depend on where in the arena it is (docs/deviations.md; the scalability study's
   // arenas grow with N).
   bool absolute_positions = true;
+  // > 0: the position part p_i - g of every agent-goal edge scaled to at most this norm, its
+  // direction kept (docs/deviations.md); 0: unclipped, as the reference (spec/envs.md §6.1). An
+  // arena grown with N at constant density puts an agent's own goal (LidarTarget) up to sqrt(N / n)
+  // times farther than in training; the clip keeps that edge in the trained range.
+  double goal_edge_clip = 0.0;
 
   template <class V>
   void visit(V& v) {
@@ -36,6 +41,7 @@ struct LidarConfigT {
     v("full_observation", full_observation);
     v("max_steps", max_steps, core::Range<int>{1, 1000000});
     v("absolute_positions", absolute_positions);
+    v("goal_edge_clip", goal_edge_clip, core::Range<double>{0.0, 1e4});
   }
 };
 

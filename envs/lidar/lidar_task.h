@@ -24,6 +24,7 @@ struct LidarParams {
   int max_neighbors = 16;
   int max_steps = 128;
   bool absolute_positions = true;  // node features' x, y columns (LidarConfigT::absolute_positions)
+  float goal_edge_clip = 0.0f;     // LidarConfigT::goal_edge_clip
   float dt = 0.03f;
   float car_radius = 0.05f;  // r
   float obs_len_min = 0.1f;  // obstacle sides ~ U[obs_len_min, obs_len_max)

@@ -51,8 +51,10 @@ LidarVecEnv::LidarVecEnv(std::string id, std::unique_ptr<LidarTask> task, const 
   state_dim_ = task_->state_dim();
   num_goals_ = task_->num_goals(params_);
   // The agent cost saturates at -1 once the nearest agent is 2r + 0.5 away (h <= -0.5).
-  layout_ = NeighbourhoodLayout(neighbourhood_config(params_, num_goals_, task_->goal_slots(),
-                                                     2.0f * params_.car_radius + 0.5f));
+  NeighbourhoodConfig neighbourhood = neighbourhood_config(params_, num_goals_, task_->goal_slots(),
+                                                           2.0f * params_.car_radius + 0.5f);
+  neighbourhood.goal_edge_clip = params_.goal_edge_clip;
+  layout_ = NeighbourhoodLayout(neighbourhood);
   lidar_slots_ = params_.num_obstacles > 0 ? params_.top_k_rays : 0;
   directions_ = lidar_directions(params_.n_rays);
 

@@ -79,6 +79,7 @@ class LidarVecEnv : public VecEnv {
     p.max_neighbors = config.max_neighbors;
     p.max_steps = config.max_steps;
     p.absolute_positions = config.absolute_positions;
+    p.goal_edge_clip = static_cast<float>(config.goal_edge_clip);
     return p;
   }
 

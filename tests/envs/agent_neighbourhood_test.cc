@@ -75,6 +75,48 @@ TEST(AgentNeighbourhood, AssignedAndAllFittingGoalSlots) {
   for (int t = 0; t < 3; ++t) EXPECT_EQ(all.goal_in_slot(near, 3, t), t);
 }
 
+// Goal edges [p_i - g, v_i], and with goal_edge_clip 1 the position part of a longer one scaled to
+// norm 1, its direction and the velocity part kept: a0 at (0, 0) with goal (3, 4) (distance 5)
+// gets (-0.6, -0.8); a1 at (0.3, 0) with goal (0, 0.4) (0.5) keeps (0.3, -0.4).
+TEST(AgentNeighbourhood, GoalEdgesAndTheirClip) {
+  const std::vector<V2> agents{{0, 0}, {0.3f, 0}, {0.3f, 0.45f}, {2, 2}, {2.55f, 2}};
+  const std::vector<V2> goals{{3, 4}, {0, 0.4f}, {0, 0}, {0, 0}, {0, 0}};
+  const std::vector<float> features{
+      0, 0, 0.5f, -0.25f, 0.3f, 0, 0.1f,  0.2f, 0.3f, 0.45f,
+      0, 0, 2,    2,      0,    0, 2.55f, 2,    0,    0};  // [x, y, vx, vy] per agent
+  NeighborGrid goal_grid;
+  goal_grid.build(goals, 0.5f);
+  for (const float clip : {0.0f, 1.0f}) {
+    NeighbourhoodConfig config = five_agents(GoalSlots::kAssigned, 5);
+    config.goal_edge_clip = clip;
+    const NeighbourhoodLayout layout(config);
+    AgentNeighbours near;
+    layout.update(agents, goal_grid, near);
+    const int K = layout.agent_slots() + layout.goal_slots();
+    std::vector<int64_t> senders(K);
+    bool mask[8];
+    std::vector<float> edges(K * 4, 0.0f);
+    for (int agent = 0; agent < 2; ++agent) {
+      ASSERT_EQ(layout.write_agent_and_goal_slots(near, agent, features.data(), goals, 5,
+                                                  senders.data(), mask, edges.data()),
+                K);
+      const float* goal_edge = &edges[(K - 1) * 4];  // the one goal slot, last
+      EXPECT_EQ(senders[K - 1], 5 + agent);
+      EXPECT_TRUE(mask[K - 1]);
+      if (agent == 0) {
+        EXPECT_FLOAT_EQ(goal_edge[0], clip > 0 ? -0.6f : -3.0f);
+        EXPECT_FLOAT_EQ(goal_edge[1], clip > 0 ? -0.8f : -4.0f);
+        EXPECT_FLOAT_EQ(goal_edge[2], 0.5f);
+        EXPECT_FLOAT_EQ(goal_edge[3], -0.25f);
+      } else {
+        EXPECT_FLOAT_EQ(goal_edge[0], 0.3f);
+        EXPECT_FLOAT_EQ(goal_edge[1], -0.4f);
+        EXPECT_FLOAT_EQ(goal_edge[2], 0.1f);
+      }
+    }
+  }
+}
+
 TEST(AgentNeighbourhood, WrongNumberOfPositionsIsAnError) {
   const NeighbourhoodLayout layout(five_agents(GoalSlots::kAll, 0));
   NeighborGrid goal_grid;

@@ -259,6 +259,28 @@ TEST_F(EvaluateRun, ScalingStudyEvaluatesEachCountOnceAndTabulatesIt) {
               HasSubstr("| agents | area | obstacles | episodes | safe rate | normalised cost |"));
   EXPECT_THAT(md, HasSubstr("--episodes 2 --episodes-at 4=1`"));
   EXPECT_GT(fs::file_size(dir + "/scaling.png"), 10000u);  // Debian's python3-matplotlib is a dependency
+
+  // --set: every evaluation with the override, into files of their own; the plain study's stay.
+  const auto clipped = testing::run_smarl("scaling " + dir +
+                                          " --agents 4 --episodes 1 --set env.goal_edge_clip=0.5");
+  ASSERT_EQ(clipped.exit_code, 0) << clipped.output;
+  ScalingOptions with_clip;
+  with_clip.env_overrides = {"goal_edge_clip=0.5"};
+  const std::string stem = scaling_files_stem(with_clip);
+  EXPECT_EQ(stem, "scaling_set" + overrides_tag({"goal_edge_clip=0.5"}));
+  EXPECT_THAT(clipped.output, HasSubstr(stem + ".md"));
+  EXPECT_THAT(core::read_file(dir + "/" + stem + ".md"),
+              HasSubstr("--set env.goal_edge_clip=0.5`"));
+  EXPECT_GT(fs::file_size(dir + "/" + stem + ".png"), 10000u);
+  EXPECT_EQ(core::read_file(dir + "/scaling.md"), md);
+  EvalRunOptions eval;
+  eval.episodes = 1;
+  eval.agents = 4;
+  eval.keep_density = true;
+  eval.env_overrides = with_clip.env_overrides;
+  const auto doc = core::read_json_file(eval_json_path(*run_, 1, 4, eval));
+  EXPECT_EQ(doc["env"]["goal_edge_clip"].get<double>(), 0.5);
+  EXPECT_NE(testing::run_smarl("scaling " + dir + " --agents 4 --set train.seed=3").exit_code, 0);
 }
 
 }  // namespace

@@ -1,6 +1,6 @@
 // smarl scaling DIR --agents N... [--episodes E] [--episodes-at N=E...] [--no-keep-density]
-// [--python PY] : every finished run under DIR evaluated at each agent count (trained densities
-// kept), and the table and plot of safe rate and normalised cost against N
+// [--set env.K=V...] [--python PY] : every finished run under DIR evaluated at each agent count
+// (trained densities kept), and the table and plot of safe rate and normalised cost against N
 // (experiments/scaling_study.h).
 #include <iostream>
 #include <memory>
@@ -23,6 +23,7 @@ struct ScalingCommandOptions {
   std::vector<std::string> episodes_at;  // "N=E"
   bool no_keep_density = false;
   std::string python;
+  std::vector<std::string> overrides;  // "env.key=value"
 };
 
 // "4096=8" -> {4096, 8}; anything else is a ConfigError naming the option.
@@ -60,10 +61,21 @@ Command add_scaling_command(CLI::App& root) {
       "Episodes at one agent count instead of --episodes (several: --episodes-at 4096=8)");
   app->add_flag("--no-keep-density", o->no_keep_density,
                 "Keep the trained arena and obstacles instead of the trained densities");
+  app->add_option("--set", o->overrides,
+                  "Override an env value of every evaluation: env.key=value (repeatable; the "
+                  "files are then scaling_set<h>.*)");
   app->add_option("--python", o->python,
                   "Python with matplotlib for the plot (default: /usr/bin/python3, else python3)");
   return {app, [o](Registries& registries) {
             o->study.keep_density = !o->no_keep_density;
+            for (const auto& assignment : o->overrides) {
+              if (assignment.rfind("env.", 0) != 0) {
+                throw core::ConfigError(
+                    "--set", assignment + ": scaling changes only the env (env.key=value)");
+              }
+              o->study.env_overrides.push_back(assignment.substr(4));
+            }
+            const std::string stem = experiments::scaling_files_stem(o->study);
             for (const auto& item : o->episodes_at)
               o->study.episodes_at.insert(parse_count_episodes(item));
             const auto study = experiments::run_scaling_study(
@@ -77,19 +89,21 @@ Command add_scaling_command(CLI::App& root) {
               command += " --episodes-at " + std::to_string(count) + "=" + std::to_string(episodes);
             }
             if (o->no_keep_density) command += " --no-keep-density";
-            experiments::write_scaling_files(study, o->dir, experiments::report_origin_now(command));
+            for (const auto& assignment : o->overrides) command += " --set " + assignment;
+            experiments::write_scaling_files(study, o->dir, experiments::report_origin_now(command),
+                                             stem);
             for (const auto& run : study.skipped) {
               std::cout << "note: " << run << " is unfinished or has no checkpoint; left out\n";
             }
             std::cout << "scaling: " << study.rows.size() << " configurations, " << study.evaluated
                       << " evaluations run, " << study.reused << " read back\n"
-                      << o->dir << "/scaling.md\n"
-                      << o->dir << "/scaling.csv\n";
-            const auto plot = experiments::draw_scaling_plot(o->dir, o->python);
+                      << o->dir << "/" << stem << ".md\n"
+                      << o->dir << "/" << stem << ".csv\n";
+            const auto plot = experiments::draw_scaling_plot(o->dir, o->python, stem);
             if (plot.status == experiments::PlotOutcome::kDrawn) {
-              std::cout << o->dir << "/scaling.png\n";
+              std::cout << o->dir << "/" << stem << ".png\n";
             }
-            return plot_exit_code(plot, "scaling.png");
+            return plot_exit_code(plot, stem + ".png");
           }};
 }
 
