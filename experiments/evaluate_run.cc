@@ -27,8 +27,9 @@ std::string format(const char* pattern, double value) {
   return buffer;
 }
 
-// A short stable name for a list of overrides (FNV-1a of their text).
 }  // namespace
+
+// A short stable name for a list of overrides (FNV-1a of their text).
 
 std::string overrides_tag(const std::vector<std::string>& overrides) {
   std::string text;

@@ -25,9 +25,10 @@ struct LidarConfigT {
   // arenas grow with N).
   bool absolute_positions = true;
   // > 0: the position part p_i - g of every agent-goal edge scaled to at most this norm, its
-  // direction kept (docs/deviations.md); 0: unclipped, as the reference (spec/envs.md §6.1). An
+  // direction kept (docs/deviations.md); 0: unclipped, as the reference (spec/envs.md §6.2). An
   // arena grown with N at constant density puts an agent's own goal (LidarTarget) up to sqrt(N / n)
-  // times farther than in training; the clip keeps that edge in the trained range.
+  // times farther than in training; the clip keeps that edge in the trained range. Meant with
+  // absolute_positions false: otherwise the goal's and agent's node features still carry them.
   double goal_edge_clip = 0.0;
 
   template <class V>

@@ -302,6 +302,32 @@ LidarScene shifted(const LidarScene& s, V2 d) {
 // positions (our option, docs/deviations.md) they are the same before and after a step, with
 // reward and cost, and every node's position columns are 0; with them (the reference) the agent
 // rows differ by the shift.
+// env.goal_edge_clip reaches the LiDAR graph: agent 0's own goal 1.3·√2 ≈ 1.84 away gets the edge
+// position part (−1.3, −1.3) scaled to norm 0.5, agent 1's 0.1 away keeps (−0.1, 0); the velocity
+// part stays, and without the clip the edge is the plain difference.
+TEST(LidarGraph, GoalEdgeClipScalesTheOwnGoalEdge) {
+  const LidarScene scene = di_scene({{0.1f, 0.1f, 0.2f, -0.1f}, {0.5f, 0.5f, 0.0f, 0.3f}},
+                                    {V2(1.4f, 1.4f), V2(0.6f, 0.5f)}, {kFarBox});
+  for (const double clip : {0.0, 0.5}) {
+    LidarConfig config = config_with(2, 1);
+    config.goal_edge_clip = clip;
+    LidarTarget env(config, kOne);
+    env.set_scene(0, scene);
+    const auto graph = env.graph();
+    const int goal_slot = 1;                                       // after the one agent slot
+    ASSERT_EQ(graph.senders[0][0][goal_slot].item<int64_t>(), 2);  // goal node of agent 0
+    const auto e0 = graph.edges[0][0][goal_slot], e1 = graph.edges[0][1][goal_slot];
+    const float a = clip > 0 ? -0.5f / std::sqrt(2.0f) : -1.3f;
+    EXPECT_NEAR(e0[0].item<float>(), a, 1e-6f);
+    EXPECT_NEAR(e0[1].item<float>(), a, 1e-6f);
+    EXPECT_FLOAT_EQ(e0[2].item<float>(), 0.2f);
+    EXPECT_FLOAT_EQ(e0[3].item<float>(), -0.1f);
+    EXPECT_NEAR(e1[0].item<float>(), -0.1f, 1e-6f);
+    EXPECT_NEAR(e1[1].item<float>(), 0.0f, 1e-6f);
+    EXPECT_FLOAT_EQ(e1[3].item<float>(), 0.3f);
+  }
+}
+
 TEST(LidarGraph, WithoutAbsolutePositionsTheGraphIsTheSameWhereverTheSceneIs) {
   LidarConfig config = config_with(3, 2);
   config.area_size = 3.0;

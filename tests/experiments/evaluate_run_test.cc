@@ -281,6 +281,9 @@ TEST_F(EvaluateRun, ScalingStudyEvaluatesEachCountOnceAndTabulatesIt) {
   const auto doc = core::read_json_file(eval_json_path(*run_, 1, 4, eval));
   EXPECT_EQ(doc["env"]["goal_edge_clip"].get<double>(), 0.5);
   EXPECT_NE(testing::run_smarl("scaling " + dir + " --agents 4 --set train.seed=3").exit_code, 0);
+  const auto counted = testing::run_smarl("scaling " + dir + " --agents 4 --set env.num_agents=8");
+  EXPECT_NE(counted.exit_code, 0);
+  EXPECT_THAT(counted.output, HasSubstr("at each agent count"));
 }
 
 }  // namespace

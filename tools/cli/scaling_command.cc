@@ -73,6 +73,11 @@ Command add_scaling_command(CLI::App& root) {
                 throw core::ConfigError(
                     "--set", assignment + ": scaling changes only the env (env.key=value)");
               }
+              const std::string key = assignment.substr(4, assignment.find('=') - 4);
+              if (key == "num_agents" || key == "area_size" || key == "num_obstacles") {
+                throw core::ConfigError("--set", assignment + ": the study sets " + key +
+                                                     " at each agent count (--agents)");
+              }
               o->study.env_overrides.push_back(assignment.substr(4));
             }
             const std::string stem = experiments::scaling_files_stem(o->study);
