@@ -13,6 +13,11 @@
 
 namespace smarl::cli {
 
+// --set values of a command that changes only the env: "env.key=value" -> "key=value" (for
+// EvalRunOptions::env_overrides); anything else is a ConfigError naming the command.
+std::vector<std::string> env_overrides_of(const std::vector<std::string>& assignments,
+                                          const std::string& command);
+
 // Runs a parsed command; returns the process exit code.
 using RunFn = std::function<int(Registries& registries)>;
 

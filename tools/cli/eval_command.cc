@@ -61,6 +61,19 @@ void print_result(const std::string& env_id, const experiments::EvalRunResult& r
 
 }  // namespace
 
+std::vector<std::string> env_overrides_of(const std::vector<std::string>& assignments,
+                                          const std::string& command) {
+  std::vector<std::string> overrides;
+  for (const auto& assignment : assignments) {
+    if (assignment.rfind("env.", 0) != 0) {
+      throw core::ConfigError(
+          "--set", assignment + ": " + command + " changes only the env (env.key=value)");
+    }
+    overrides.push_back(assignment.substr(4));
+  }
+  return overrides;
+}
+
 Command add_eval_command(CLI::App& root) {
   auto o = std::make_shared<EvalCommandOptions>();
   CLI::App* app = root.add_subcommand("eval", "Evaluate a trained run on fixed episodes");
@@ -89,13 +102,7 @@ Command add_eval_command(CLI::App& root) {
             experiments::EvalRunOptions options = o->eval;
             options.video_episodes = o->video ? o->video_episodes : 0;
             options.seed = static_cast<uint64_t>(o->seed);
-            for (const auto& assignment : o->overrides) {
-              if (assignment.rfind("env.", 0) != 0) {
-                throw core::ConfigError("--set",
-                                        assignment + ": eval changes only the env (env.key=value)");
-              }
-              options.env_overrides.push_back(assignment.substr(4));
-            }
+            options.env_overrides = env_overrides_of(o->overrides, "eval");
             const std::string env_id = experiments::load_run_spec(o->run, registries).env_id;
             std::vector<int> counts = o->agents.empty() ? std::vector<int>{0} : o->agents;
             std::vector<experiments::EvalRunResult> results;

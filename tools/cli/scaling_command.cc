@@ -68,17 +68,13 @@ Command add_scaling_command(CLI::App& root) {
                   "Python with matplotlib for the plot (default: /usr/bin/python3, else python3)");
   return {app, [o](Registries& registries) {
             o->study.keep_density = !o->no_keep_density;
-            for (const auto& assignment : o->overrides) {
-              if (assignment.rfind("env.", 0) != 0) {
-                throw core::ConfigError(
-                    "--set", assignment + ": scaling changes only the env (env.key=value)");
-              }
-              const std::string key = assignment.substr(4, assignment.find('=') - 4);
+            o->study.env_overrides = env_overrides_of(o->overrides, "scaling");
+            for (const auto& override : o->study.env_overrides) {
+              const std::string key = override.substr(0, override.find('='));
               if (key == "num_agents" || key == "area_size" || key == "num_obstacles") {
-                throw core::ConfigError("--set", assignment + ": the study sets " + key +
+                throw core::ConfigError("--set", "env." + override + ": the study sets " + key +
                                                      " at each agent count (--agents)");
               }
-              o->study.env_overrides.push_back(assignment.substr(4));
             }
             const std::string stem = experiments::scaling_files_stem(o->study);
             for (const auto& item : o->episodes_at)
