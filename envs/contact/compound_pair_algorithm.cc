@@ -1,5 +1,6 @@
 #include "envs/contact/compound_pair_algorithm.h"
 
+#include <cstring>
 #include <new>
 
 #include <BulletCollision/CollisionDispatch/btCollisionObjectWrapper.h>
@@ -11,9 +12,68 @@ namespace smarl::envs::contact {
 
 namespace {
 thread_local CompoundPairAlgorithm::Calls calls;
+// The collision-detection passes open on this thread, and the current one's number (changed when a
+// pass opens and when it closes, so frames formed in one pass are never taken in another).
+thread_local int open_passes = 0;
+thread_local uint64_t pass_number = 0;
+// processCollision calls of this class on the thread's stack: a compound child of a compound runs
+// one inside its parent's child loop, and must not replace the parent's frames in the cache.
+thread_local int nesting = 0;
+
+bool same_bits(const btTransform& a, const btTransform& b) {
+  for (int r = 0; r < 3; ++r) {
+    if (std::memcmp(&a.getBasis()[r][0], &b.getBasis()[r][0], 3 * sizeof(btScalar)) != 0) {
+      return false;
+    }
+  }
+  return std::memcmp(&a.getOrigin()[0], &b.getOrigin()[0], 3 * sizeof(btScalar)) == 0;
+}
 }  // namespace
 
 CompoundPairAlgorithm::Calls CompoundPairAlgorithm::calls_on_this_thread() { return calls; }
+
+CompoundPairAlgorithm::CollisionPass::CollisionPass() {
+  ++open_passes;
+  ++pass_number;
+}
+
+CompoundPairAlgorithm::CollisionPass::~CollisionPass() {
+  --open_passes;
+  ++pass_number;
+}
+
+const CompoundPairAlgorithm::ChildFrames& CompoundPairAlgorithm::child_frames(
+    const btCollisionObjectWrapper* compound_wrap, int n, ChildFrames& scratch) {
+  // A few compounds per world; the oldest entry makes room.
+  constexpr int kEntries = 4;
+  thread_local ChildFrames entries[kEntries];
+  thread_local int next_entry = 0;
+  const auto* compound = static_cast<const btCompoundShape*>(compound_wrap->getCollisionShape());
+  const btTransform& compound_transform = compound_wrap->getWorldTransform();
+  const bool cached = open_passes > 0 && nesting == 1;
+  if (cached) {
+    for (const ChildFrames& e : entries) {
+      if (e.pass == pass_number && e.object == compound_wrap->getCollisionObject() &&
+          e.shape == compound && e.children == n &&
+          same_bits(e.compound_transform, compound_transform)) {
+        ++calls.child_frames_reused;
+        return e;
+      }
+    }
+  }
+  ChildFrames& e = cached ? entries[next_entry] : scratch;
+  if (cached) next_entry = (next_entry + 1) % kEntries;
+  e.pass = cached ? pass_number : 0;  // a pass's number is never 0
+  e.object = compound_wrap->getCollisionObject();
+  e.shape = compound;
+  e.children = n;
+  e.compound_transform = compound_transform;
+  for (int i = 0; i < n; ++i) {
+    e.transform[i] = compound_transform * compound->getChildTransform(i);
+    compound->getChildShape(i)->getAabb(e.transform[i], e.min[i], e.max[i]);
+  }
+  return e;
+}
 
 CompoundPairAlgorithm::CompoundPairAlgorithm(const btCollisionAlgorithmConstructionInfo& info,
                                              const btCollisionObjectWrapper* body0,
@@ -59,21 +119,26 @@ void CompoundPairAlgorithm::processCollision(const btCollisionObjectWrapper* bod
   }
   if (n == 0) return;
   ++calls.own_path;
+  struct Nested {
+    Nested() { ++nesting; }
+    ~Nested() { --nesting; }
+  } nested;
   if (m_isSwapped) ++calls.compound_second;
   refresh_child_manifolds(result);
 
-  // The other body's AABB and each child's world transform and AABB, once. With a zero distance
-  // threshold Bullet's overlap test and its later "still overlapping" test see these same values.
+  // The other body's AABB and each child's world transform and AABB, once (the children's shared
+  // with the compound's other pairs of this pass). With a zero distance threshold Bullet's overlap
+  // test and its later "still overlapping" test see these same values.
   btVector3 other_min, other_max;
   other_wrap->getCollisionShape()->getAabb(other_wrap->getWorldTransform(), other_min, other_max);
-  const btTransform& compound_transform = compound_wrap->getWorldTransform();
-  btTransform child_transform[kMaxChildren];
-  btVector3 child_min[kMaxChildren], child_max[kMaxChildren];
+  ChildFrames scratch;
+  const ChildFrames& frames = child_frames(compound_wrap, n, scratch);
+  const btTransform* child_transform = frames.transform;
+  const btVector3* child_min = frames.min;
+  const btVector3* child_max = frames.max;
   const btCollisionObject* compound_object = compound_wrap->getCollisionObject();
   for (int i = 0; i < n; ++i) {
     const btCollisionShape* child = compound->getChildShape(i);
-    child_transform[i] = compound_transform * compound->getChildTransform(i);
-    child->getAabb(child_transform[i], child_min[i], child_max[i]);
     if (!TestAabbAgainstAabb2(child_min[i], child_max[i], other_min, other_max)) continue;
 
     // As Bullet's btCompoundLeafCallback::ProcessChildShape: the child stands in for the compound

@@ -15,6 +15,12 @@
 // Where that does not hold it calls Bullet's own processCollision: a compound with a child AABB
 // tree, a changed compound (Bullet rebuilds its child algorithms), a closest-points query (a
 // non-zero distance threshold), more than kMaxChildren children, or a child-pair callback set.
+//
+// Within one collision-detection pass (a CollisionPass on the thread, which PlanarDynamicsWorld
+// opens around each of its passes) the children's world transforms and AABBs depend only on the
+// compound's world transform, so the compound's pairs after its first share them (ReverseTransport:
+// the four agents inside the hollow box make four pairs with it at every substep). Outside a pass
+// (a contact test, another world) every pair forms its own.
 #pragma once
 
 #include <cstdint>
@@ -38,10 +44,22 @@ class CompoundPairAlgorithm : public btCompoundCollisionAlgorithm {
 
   // Pairs processed by this algorithm's own path (not Bullet's) on the calling thread, and those
   // of them with the compound as the pair's second body: counters for tests.
+  // child_frames_reused: own-path pairs that took the children's frames from an earlier pair.
   struct Calls {
-    int64_t own_path = 0, compound_second = 0;
+    int64_t own_path = 0, compound_second = 0, child_frames_reused = 0;
   };
   static Calls calls_on_this_thread();
+
+  // Marks one collision-detection pass on the calling thread (RAII; passes do not nest): the
+  // compounds' child frames formed in it are shared by their pairs until it ends. Nothing may
+  // move a body or change a shape while it is open.
+  class CollisionPass {
+   public:
+    CollisionPass();
+    ~CollisionPass();
+    CollisionPass(const CollisionPass&) = delete;
+    CollisionPass& operator=(const CollisionPass&) = delete;
+  };
 
   // Register with btCollisionDispatcher::registerCollisionCreateFunc for (compound, other) and
   // (other, compound) in place of Bullet's compound create functions.
@@ -57,6 +75,21 @@ class CompoundPairAlgorithm : public btCompoundCollisionAlgorithm {
  private:
   // Bullet's refresh of every child manifold that has contact points, before the children's tests.
   void refresh_child_manifolds(btManifoldResult* result);
+
+  // Each child's world transform and AABB for the compound at its wrapper's world transform: the
+  // pass's shared entry, or scratch filled outside a pass and in a nested compound's call.
+  struct ChildFrames {
+    // The key: the pass, the compound (object, shape, child count), its world transform's bits.
+    uint64_t pass = 0;
+    const btCollisionObject* object = nullptr;
+    const btCollisionShape* shape = nullptr;
+    int children = 0;
+    btTransform compound_transform;
+    btTransform transform[kMaxChildren];
+    btVector3 min[kMaxChildren], max[kMaxChildren];
+  };
+  static const ChildFrames& child_frames(const btCollisionObjectWrapper* compound_wrap, int n,
+                                         ChildFrames& scratch);
 
   btManifoldArray manifolds_;  // scratch of refresh_child_manifolds, kept to reuse its storage
 };

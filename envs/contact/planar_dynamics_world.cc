@@ -4,6 +4,8 @@
 #include <BulletDynamics/ConstraintSolver/btConstraintSolver.h>
 #include <BulletDynamics/Dynamics/btRigidBody.h>
 
+#include "envs/contact/compound_pair_algorithm.h"
+
 namespace smarl::envs::contact {
 
 namespace {
@@ -112,6 +114,11 @@ void PlanarDynamicsWorld::calculateSimulationIslands() {
 // What btDiscreteDynamicsWorld::solveConstraints does with unsplit islands and no joints: one
 // solveGroup of every collision object and every manifold in the dispatcher's order. (Bullet
 // then solves its empty batch once more, which touches no body.)
+void PlanarDynamicsWorld::performDiscreteCollisionDetection() {
+  const CompoundPairAlgorithm::CollisionPass pass;
+  btDiscreteDynamicsWorld::performDiscreteCollisionDetection();
+}
+
 void PlanarDynamicsWorld::solveConstraints(btContactSolverInfo& info) {
   if (!islands_change_nothing()) {
     btDiscreteDynamicsWorld::solveConstraints(info);

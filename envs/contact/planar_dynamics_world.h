@@ -18,6 +18,8 @@
 //   substep (powf and applyDamping ~2.6% of a Transport substep); the factors are kept per body
 //   while its damping and dt stay the same. Bodies must have Bullet's additional damping off
 //   (btRigidBody keeps that flag hidden; PlanarWorld never turns it on).
+// - Each collision-detection pass runs as a CompoundPairAlgorithm::CollisionPass, so a compound's
+//   pairs share its children's frames (compound_pair_algorithm.h).
 #pragma once
 
 #include <vector>
@@ -31,6 +33,7 @@ class PlanarDynamicsWorld : public btDiscreteDynamicsWorld {
   PlanarDynamicsWorld(btDispatcher* dispatcher, btBroadphaseInterface* broadphase,
                       btConstraintSolver* solver, btCollisionConfiguration* configuration);
   void solveConstraints(btContactSolverInfo& info) override;  // public in Bullet's world too
+  void performDiscreteCollisionDetection() override;
 
  protected:
   void predictUnconstraintMotion(btScalar dt) override;

@@ -317,7 +317,11 @@ void expect_compound_pairs_like_bullets(bool disc_first) {
   const Trajectory stock = run(s, BulletPipeline::kStock, Friction{}, 400);
   EXPECT_EQ(CompoundPairAlgorithm::calls_on_this_thread().own_path, after.own_path);  // kStock
   // 3 discs and the walls the box's AABB reaches, at every one of 800 substeps.
-  EXPECT_GT(after.own_path - before.own_path, 3 * 800);
+  const int64_t own = after.own_path - before.own_path;
+  EXPECT_GT(own, 3 * 800);
+  // The box is the only compound: at each substep its first pair forms the children's frames and
+  // every later pair of that pass takes them.
+  EXPECT_EQ(after.child_frames_reused - before.child_frames_reused, own - 800);
   // The outside disc's pair (at the substeps where its AABB overlaps the box's: 764 of 800) when
   // it was made first; never otherwise.
   if (disc_first) {
@@ -352,6 +356,70 @@ TEST(CompoundPairAlgorithm, StepsBitwiseLikeBulletsCompoundAlgorithm) {
 
 TEST(CompoundPairAlgorithm, StepsBitwiseLikeBulletsWithTheCompoundSecondInAPair) {
   expect_compound_pairs_like_bullets(/*disc_first=*/true);
+}
+
+// Frames are shared only within one CollisionPass: a bare collision world (no PlanarDynamicsWorld)
+// with a two-child compound and two spheres touching it, so two compound pairs per detection.
+TEST(CompoundPairAlgorithm, SharesChildFramesOnlyWithinOnePass) {
+  btDefaultCollisionConfiguration configuration;
+  btCollisionDispatcher dispatcher(&configuration);
+  CompoundPairAlgorithm::CreateFunc compound_other{false}, other_compound{true};
+  dispatcher.registerCollisionCreateFunc(COMPOUND_SHAPE_PROXYTYPE, SPHERE_SHAPE_PROXYTYPE,
+                                         &compound_other);
+  dispatcher.registerCollisionCreateFunc(SPHERE_SHAPE_PROXYTYPE, COMPOUND_SHAPE_PROXYTYPE,
+                                         &other_compound);
+  btDbvtBroadphase broadphase;
+  btCollisionWorld world(&dispatcher, &broadphase, &configuration);
+  btBoxShape side(btVector3(0.05f, 0.3f, 0.1f));
+  btCompoundShape compound(false);
+  btTransform t;
+  t.setIdentity();
+  t.setOrigin(btVector3(-0.3f, 0, 0));
+  compound.addChildShape(t, &side);
+  t.setOrigin(btVector3(0.3f, 0, 0));
+  compound.addChildShape(t, &side);
+  btSphereShape ball(0.1f);
+  btCollisionObject box, left, right;
+  box.setCollisionShape(&compound);
+  left.setCollisionShape(&ball);
+  right.setCollisionShape(&ball);
+  t.setOrigin(btVector3(-0.2f, 0, 0));  // 0.05 into the left side
+  left.setWorldTransform(t);
+  t.setOrigin(btVector3(0.2f, 0, 0));
+  right.setWorldTransform(t);
+  world.addCollisionObject(&box);
+  world.addCollisionObject(&left);
+  world.addCollisionObject(&right);
+
+  const auto detect = [&] {
+    const auto before = CompoundPairAlgorithm::calls_on_this_thread();
+    world.performDiscreteCollisionDetection();
+    const auto after = CompoundPairAlgorithm::calls_on_this_thread();
+    EXPECT_EQ(after.own_path - before.own_path, 2);  // both spheres' pairs took the own path
+    return after.child_frames_reused - before.child_frames_reused;
+  };
+  EXPECT_EQ(detect(), 0);  // no pass open: each pair forms its own
+  {
+    const CompoundPairAlgorithm::CollisionPass pass;
+    EXPECT_EQ(detect(), 1);  // the second pair takes the first one's
+  }
+  {
+    const CompoundPairAlgorithm::CollisionPass pass;
+    EXPECT_EQ(detect(), 1);  // nothing carried over from the last pass
+  }
+  // Each sphere touches one side, 0.05 deep: one contact per sphere, in that side's manifold.
+  int contacts = 0;
+  for (int m = 0; m < dispatcher.getNumManifolds(); ++m) {
+    const btPersistentManifold* manifold = dispatcher.getManifoldByIndexInternal(m);
+    for (int c = 0; c < manifold->getNumContacts(); ++c) {
+      EXPECT_NEAR(manifold->getContactPoint(c).getDistance(), -0.05f, 1e-5f);
+      ++contacts;
+    }
+  }
+  EXPECT_EQ(contacts, 2);
+  world.removeCollisionObject(&right);
+  world.removeCollisionObject(&left);
+  world.removeCollisionObject(&box);
 }
 
 // The solver on its own: a disc pushed into a static box, each contact point one normal row and
