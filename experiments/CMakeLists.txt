@@ -1,5 +1,6 @@
 add_library(smarl_experiments
   child_process.cc
+  child_queue.cc
   episode_metrics.cc
   evaluate.cc
   evaluate_run.cc

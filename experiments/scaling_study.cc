@@ -8,6 +8,7 @@
 
 #include "core/atomic_file.h"
 #include "core/errors.h"
+#include "experiments/child_queue.h"
 #include "experiments/evaluate_run.h"
 #include "experiments/run_folder.h"
 #include "experiments/trainer.h"
@@ -63,6 +64,29 @@ std::optional<CountFigures> saved_figures(const std::string& file, int64_t check
   }
 }
 
+// RUN/eval/<name>.json -> RUN/eval/<name>.log: the output of the `smarl eval` that writes it.
+std::string log_path_of(const std::string& eval_file) {
+  return fs::path(eval_file).replace_extension(".log").string();
+}
+
+// The `smarl eval` command line that writes evaluate_run(run_dir, eval)'s file.
+std::vector<std::string> eval_command(const ScalingOptions& options, const std::string& run_dir,
+                                      const EvalRunOptions& eval) {
+  std::vector<std::string> argv = smarl_command(options.smarl_binary, options.plugins);
+  for (const std::string& arg :
+       {std::string("eval"), run_dir, std::string("--checkpoint"), std::to_string(eval.checkpoint),
+        std::string("--episodes"), std::to_string(eval.episodes), std::string("--agents"),
+        std::to_string(eval.agents)}) {
+    argv.push_back(arg);
+  }
+  if (eval.keep_density) argv.push_back("--keep-density");
+  for (const auto& assignment : eval.env_overrides) {
+    argv.push_back("--set");
+    argv.push_back("env." + assignment);
+  }
+  return argv;
+}
+
 std::string format_stat(const SeedStat& stat) {
   if (!std::isfinite(stat.mean)) return "n/a";
   char buffer[64];
@@ -111,16 +135,21 @@ ScalingStudy run_scaling_study(const std::string& dir, const ScalingOptions& opt
   };
   const Report report = build_report(dir, {}, &registries);
   ScalingStudy study;
-  int total = 0, done = 0;
-  for (const auto& group : report.groups) {
-    for (const auto& run : group.runs) {
-      if (run.finished && latest_checkpoint(run.run_dir)) total += static_cast<int>(counts.size());
-    }
-  }
+  // Every (run, count) of the study in table order; those without a saved evaluation are run
+  // below, then every figure is read from its file.
+  struct Evaluation {
+    size_t row = 0, count = 0;
+    std::string run_dir, label;
+    int seed = 0;
+    EvalRunOptions options;
+    std::string file;
+    std::optional<CountFigures> figures;
+  };
+  std::vector<Evaluation> evaluations;
+  std::vector<ScalingRow> rows;
   for (const auto& group : report.groups) {
     ScalingRow row;
     row.label = group.label;
-    std::vector<std::vector<CountFigures>> per_count(counts.size());
     for (const auto& run : group.runs) {
       const auto checkpoint = latest_checkpoint(run.run_dir);
       if (!run.finished || !checkpoint) {
@@ -132,30 +161,80 @@ ScalingStudy run_scaling_study(const std::string& dir, const ScalingOptions& opt
       row.trained_agents = run.config.value("env", Json::object()).value("num_agents", 0);
       const Json trained_env = load_run_spec(run.run_dir, registries).env_config;
       for (size_t c = 0; c < counts.size(); ++c) {
-        EvalRunOptions eval;
-        eval.checkpoint = *checkpoint;
-        eval.episodes = episodes_at(counts[c]);
-        eval.agents = counts[c];
-        eval.keep_density = options.keep_density;
-        eval.env_overrides = options.env_overrides;
-        ++done;
-        const Json env = eval_env_config(trained_env, eval);
-        const std::string file = eval_json_path(run.run_dir, *checkpoint, env.value("num_agents", counts[c]), eval);
-        if (auto saved = saved_figures(file, *checkpoint, eval.episodes, env)) {
-          per_count[c].push_back(*saved);
-          ++study.reused;
-          continue;
-        }
-        progress("scaling " + std::to_string(done) + "/" + std::to_string(total) + ": " +
-                 group.label + " seed " + std::to_string(run.seed) + " at " +
-                 std::to_string(counts[c]) + " agents (" + std::to_string(eval.episodes) +
-                 " episodes)");
-        const EvalRunResult result = evaluate_run(run.run_dir, eval, registries);
-        per_count[c].push_back(figures_of(Json::parse(core::read_file(result.json_path))));
-        ++study.evaluated;
+        Evaluation e;
+        e.row = rows.size();
+        e.count = c;
+        e.run_dir = run.run_dir;
+        e.label = group.label;
+        e.seed = run.seed;
+        e.options.checkpoint = *checkpoint;
+        e.options.episodes = episodes_at(counts[c]);
+        e.options.agents = counts[c];
+        e.options.keep_density = options.keep_density;
+        e.options.env_overrides = options.env_overrides;
+        const Json env = eval_env_config(trained_env, e.options);
+        e.file =
+            eval_json_path(run.run_dir, *checkpoint, env.value("num_agents", counts[c]), e.options);
+        e.figures = saved_figures(e.file, *checkpoint, e.options.episodes, env);
+        evaluations.push_back(std::move(e));
       }
     }
-    if (row.runs.empty()) continue;
+    if (!row.runs.empty()) rows.push_back(std::move(row));
+  }
+  std::vector<Evaluation*> missing;
+  for (auto& e : evaluations) {
+    if (e.figures) {
+      ++study.reused;
+    } else {
+      missing.push_back(&e);
+    }
+  }
+  const auto announce = [&](size_t i) {
+    const Evaluation& e = *missing[i];
+    progress("scaling " + std::to_string(i + 1) + "/" + std::to_string(missing.size()) + ": " +
+             e.label + " seed " + std::to_string(e.seed) + " at " +
+             std::to_string(counts[e.count]) + " agents (" + std::to_string(e.options.episodes) +
+             " episodes)" + (options.jobs > 1 ? "; log: " + log_path_of(e.file) : ""));
+  };
+  if (options.jobs <= 1) {
+    for (size_t i = 0; i < missing.size(); ++i) {
+      announce(i);
+      const EvalRunResult result =
+          evaluate_run(missing[i]->run_dir, missing[i]->options, registries);
+      missing[i]->figures = figures_of(Json::parse(core::read_file(result.json_path)));
+    }
+  } else {
+    std::vector<ChildSpec> children;
+    for (const Evaluation* e : missing) {
+      fs::create_directories(fs::path(e->file).parent_path());
+      ChildSpec child;
+      child.argv = eval_command(options, e->run_dir, e->options);
+      child.log_file = log_path_of(e->file);
+      children.push_back(std::move(child));
+    }
+    const auto exits = run_child_queue(children, options.jobs, announce);
+    for (size_t i = 0; i < missing.size(); ++i) {
+      Evaluation& e = *missing[i];
+      if (!exits[i]) continue;  // not started after an earlier failure, which throws below
+      if (exits[i]->exit_code == 0 && fs::is_regular_file(e.file)) {
+        e.figures = figures_of(Json::parse(core::read_file(e.file)));
+        continue;
+      }
+      const std::string line = last_log_line(children[i].log_file);
+      const std::string how = exits[i]->exit_code == 0 ? "it ended without writing " + e.file
+                                                       : describe_exit(*exits[i]);
+      throw core::Error("scaling: the evaluation of " + e.run_dir + " at " +
+                        std::to_string(counts[e.count]) + " agents failed (" + how +
+                        (line.empty() ? "" : ": " + line) + "); log: " + children[i].log_file);
+    }
+  }
+  study.evaluated = static_cast<int>(missing.size());
+  for (size_t r = 0; r < rows.size(); ++r) {
+    ScalingRow& row = rows[r];
+    std::vector<std::vector<CountFigures>> per_count(counts.size());
+    for (const auto& e : evaluations) {
+      if (e.row == r) per_count[e.count].push_back(*e.figures);
+    }
     for (size_t c = 0; c < counts.size(); ++c) {
       ScalingPoint point;
       point.agents = counts[c];

@@ -31,6 +31,12 @@ struct ScalingOptions {
   bool keep_density = true;  // scale the arena and obstacles with N (EvalRunOptions::keep_density)
   // "key=value" on the env of every evaluation (EvalRunOptions::env_overrides, smarl eval --set).
   std::vector<std::string> env_overrides;
+  // Evaluations at a time. 1: in this process, one after another. More: as `smarl eval` processes
+  // of smarl_binary (with the plugins), each writing the file evaluate_run would and its output
+  // beside it (RUN/eval/<name>.log); the same figures, since an evaluation is deterministic.
+  int jobs = 1;
+  std::string smarl_binary;
+  std::vector<std::string> plugins;
 };
 
 // The study's file names without extension: "scaling", or "scaling_set<h>" with env overrides
@@ -63,7 +69,8 @@ struct ScalingStudy {
 };
 
 // `progress` gets one line before each evaluation it runs. Throws core::Error when DIR has no
-// finished run, or for an agent count an env refuses (its ConfigError).
+// finished run, or for an agent count an env refuses (its ConfigError) before evaluating anything,
+// or when an evaluation process fails (after the running ones end; none starts after it).
 ScalingStudy run_scaling_study(const std::string& dir, const ScalingOptions& options,
                                const Registries& registries,
                                const std::function<void(const std::string&)>& progress);

@@ -286,5 +286,49 @@ TEST_F(EvaluateRun, ScalingStudyEvaluatesEachCountOnceAndTabulatesIt) {
   EXPECT_THAT(counted.output, HasSubstr("at each agent count"));
 }
 
+// smarl scaling --jobs 2: the missing evaluations as `smarl eval` processes, two at a time, each
+// with its log beside its file; the figures are those of the same evaluation in this process. A
+// run whose checkpoint is damaged fails the study, naming the run and its evaluation's log.
+TEST_F(EvaluateRun, ScalingJobsRunEvalProcessesWithTheSameFigures) {
+  const fs::path copy_root = *root_ / "runs_jobs" / "gen";
+  fs::create_directories(copy_root);
+  const fs::path copy = copy_root / fs::path(*run_).filename();
+  fs::copy(*run_, copy, fs::copy_options::recursive);
+  fs::remove_all(copy / "eval");  // nothing to read back
+  const auto out =
+      testing::run_smarl("scaling " + copy_root.string() + " --agents 2 3 4 --episodes 2 --jobs 2");
+  ASSERT_EQ(out.exit_code, 0) << out.output;
+  EXPECT_THAT(out.output, HasSubstr("scaling: 1 configurations, 3 evaluations run, 0 read back"));
+  EXPECT_THAT(out.output, HasSubstr("scaling 3/3: dgppo seed 3 at 4 agents (2 episodes); log: "));
+  for (int n : {2, 3, 4}) {
+    EvalRunOptions eval;
+    eval.episodes = 2;
+    eval.agents = n;
+    eval.keep_density = true;
+    const std::string file = eval_json_path(copy.string(), 1, n, eval);
+    ASSERT_TRUE(fs::is_regular_file(file)) << file;
+    EXPECT_TRUE(fs::is_regular_file(fs::path(file).replace_extension(".log")));
+    const auto doc = core::read_json_file(file);
+    const auto direct = evaluate_run(*run_, eval, *registries_);
+    EXPECT_DOUBLE_EQ(doc["metrics"]["safe_rate"].get<double>(), direct.eval.metrics.safe_rate);
+    EXPECT_DOUBLE_EQ(doc["metrics"]["reward"].get<double>(), direct.eval.metrics.reward);
+    EXPECT_DOUBLE_EQ(doc["metrics"]["normalized_cost"].get<double>(), direct.eval.normalized_cost);
+  }
+
+  // A damaged checkpoint: its evaluations fail in their processes, and so does the study.
+  fs::remove_all(copy / "eval");
+  for (const auto& entry : fs::recursive_directory_iterator(copy / "checkpoints" / "1")) {
+    if (entry.is_regular_file() && entry.path().extension() == ".pt") {
+      core::write_file_atomic(entry.path().string(), "not a checkpoint");
+    }
+  }
+  const auto broken =
+      testing::run_smarl("scaling " + copy_root.string() + " --agents 2 3 --episodes 2 --jobs 2");
+  EXPECT_NE(broken.exit_code, 0);
+  EXPECT_THAT(broken.output, HasSubstr("scaling: the evaluation of " + copy.string() +
+                                       " at 2 agents failed (exit"));
+  EXPECT_THAT(broken.output, HasSubstr("log: " + copy.string() + "/eval/"));
+}
+
 }  // namespace
 }  // namespace smarl::experiments

@@ -1,7 +1,7 @@
 // smarl scaling DIR --agents N... [--episodes E] [--episodes-at N=E...] [--no-keep-density]
-// [--set env.K=V...] [--python PY] : every finished run under DIR evaluated at each agent count
-// (trained densities kept), and the table and plot of safe rate and normalised cost against N
-// (experiments/scaling_study.h).
+// [--set env.K=V...] [--jobs J] [--python PY] : every finished run under DIR evaluated at each
+// agent count (trained densities kept), and the table and plot of safe rate and normalised cost
+// against N (experiments/scaling_study.h).
 #include <iostream>
 #include <memory>
 #include <string>
@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "core/errors.h"
+#include "experiments/child_process.h"
 #include "experiments/report_origin.h"
 #include "experiments/scaling_study.h"
 #include "tools/cli/command.h"
@@ -43,7 +44,7 @@ std::pair<int, int> parse_count_episodes(const std::string& item) {
 }
 }  // namespace
 
-Command add_scaling_command(CLI::App& root) {
+Command add_scaling_command(CLI::App& root, const std::vector<std::string>* plugins) {
   auto o = std::make_shared<ScalingCommandOptions>();
   CLI::App* app = root.add_subcommand(
       "scaling", "Evaluate every finished run under a folder at several agent counts: safe rate and "
@@ -64,10 +65,15 @@ Command add_scaling_command(CLI::App& root) {
   app->add_option("--set", o->overrides,
                   "Override an env value of every evaluation: env.key=value (repeatable; the "
                   "files are then scaling_set<h>.*)");
+  app->add_option("-j,--jobs", o->study.jobs,
+                  "Evaluations at a time, each a `smarl eval` process (default 1: in this process)")
+      ->check(CLI::Range(1, 1024));
   app->add_option("--python", o->python,
                   "Python with matplotlib for the plot (default: /usr/bin/python3, else python3)");
-  return {app, [o](Registries& registries) {
+  return {app, [o, plugins](Registries& registries) {
             o->study.keep_density = !o->no_keep_density;
+            o->study.smarl_binary = experiments::current_executable("smarl");
+            o->study.plugins = *plugins;
             o->study.env_overrides = env_overrides_of(o->overrides, "scaling");
             for (const auto& override : o->study.env_overrides) {
               const std::string key = override.substr(0, override.find('='));
