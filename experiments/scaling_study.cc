@@ -123,10 +123,10 @@ ScalingStudy run_scaling_study(const std::string& dir, const ScalingOptions& opt
     if (!std::binary_search(counts.begin(), counts.end(), count)) {
       throw core::ConfigError("--episodes-at", std::to_string(count) + " is not one of --agents");
     }
-    if (episodes < 1) {
+    if (episodes < 1 || episodes > 100000) {
       throw core::ConfigError("--episodes-at", "at " + std::to_string(count) +
                                                    " agents: " + std::to_string(episodes) +
-                                                   " episodes (give >= 1)");
+                                                   " episodes (give 1 to 100000)");
     }
   }
   const auto episodes_at = [&](int count) {
@@ -159,7 +159,8 @@ ScalingStudy run_scaling_study(const std::string& dir, const ScalingOptions& opt
       row.runs.push_back(run.run_dir);
       row.env_id = run.config.value("env", Json::object()).value("id", std::string("?"));
       row.trained_agents = run.config.value("env", Json::object()).value("num_agents", 0);
-      const Json trained_env = load_run_spec(run.run_dir, registries).env_config;
+      const ExperimentSpec spec = load_run_spec(run.run_dir, registries);
+      const Json& trained_env = spec.env_config;
       for (size_t c = 0; c < counts.size(); ++c) {
         Evaluation e;
         e.row = rows.size();
@@ -173,6 +174,8 @@ ScalingStudy run_scaling_study(const std::string& dir, const ScalingOptions& opt
         e.options.keep_density = options.keep_density;
         e.options.env_overrides = options.env_overrides;
         const Json env = eval_env_config(trained_env, e.options);
+        // An agent count the env refuses fails the study here, before anything is evaluated.
+        registries.envs.get(spec.env_id).validate(env, "env");
         e.file =
             eval_json_path(run.run_dir, *checkpoint, env.value("num_agents", counts[c]), e.options);
         e.figures = saved_figures(e.file, *checkpoint, e.options.episodes, env);
@@ -210,6 +213,7 @@ ScalingStudy run_scaling_study(const std::string& dir, const ScalingOptions& opt
       ChildSpec child;
       child.argv = eval_command(options, e->run_dir, e->options);
       child.log_file = log_path_of(e->file);
+      child.end_with_parent = true;  // none is left evaluating when the study is killed
       children.push_back(std::move(child));
     }
     const auto exits = run_child_queue(children, options.jobs, announce);

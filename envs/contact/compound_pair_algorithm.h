@@ -50,9 +50,10 @@ class CompoundPairAlgorithm : public btCompoundCollisionAlgorithm {
   };
   static Calls calls_on_this_thread();
 
-  // Marks one collision-detection pass on the calling thread (RAII; passes do not nest): the
-  // compounds' child frames formed in it are shared by their pairs until it ends. Nothing may
-  // move a body or change a shape while it is open.
+  // Marks one collision-detection pass on the calling thread (RAII): the compounds' child frames
+  // formed in it are shared by their pairs until it ends. A compound moved within the pass is seen
+  // (the key holds its world transform's bits); a compound's children must not change while it is
+  // open (Bullet's updateChildTransform and setLocalScaling leave its update revision as it was).
   class CollisionPass {
    public:
     CollisionPass();

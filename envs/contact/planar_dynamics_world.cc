@@ -111,14 +111,15 @@ void PlanarDynamicsWorld::calculateSimulationIslands() {
   if (!islands_change_nothing()) btDiscreteDynamicsWorld::calculateSimulationIslands();
 }
 
-// What btDiscreteDynamicsWorld::solveConstraints does with unsplit islands and no joints: one
-// solveGroup of every collision object and every manifold in the dispatcher's order. (Bullet
-// then solves its empty batch once more, which touches no body.)
+// Bullet's pass, with the compounds' child frames shared by their pairs while it runs.
 void PlanarDynamicsWorld::performDiscreteCollisionDetection() {
   const CompoundPairAlgorithm::CollisionPass pass;
   btDiscreteDynamicsWorld::performDiscreteCollisionDetection();
 }
 
+// What btDiscreteDynamicsWorld::solveConstraints does with unsplit islands and no joints: one
+// solveGroup of every collision object and every manifold in the dispatcher's order. (Bullet
+// then solves its empty batch once more, which touches no body.)
 void PlanarDynamicsWorld::solveConstraints(btContactSolverInfo& info) {
   if (!islands_change_nothing()) {
     btDiscreteDynamicsWorld::solveConstraints(info);

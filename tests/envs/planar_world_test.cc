@@ -406,6 +406,27 @@ TEST(CompoundPairAlgorithm, SharesChildFramesOnlyWithinOnePass) {
   {
     const CompoundPairAlgorithm::CollisionPass pass;
     EXPECT_EQ(detect(), 1);  // nothing carried over from the last pass
+    // The box moved within the pass: its first pair forms the frames anew (the second takes
+    // those), and the contacts follow the box, 0.02 deeper on the left and shallower on the right.
+    t.setOrigin(btVector3(0.02f, 0, 0));
+    box.setWorldTransform(t);
+    EXPECT_EQ(detect(), 1);
+    std::vector<float> depths;
+    for (int m = 0; m < dispatcher.getNumManifolds(); ++m) {
+      const btPersistentManifold* manifold = dispatcher.getManifoldByIndexInternal(m);
+      for (int c = 0; c < manifold->getNumContacts(); ++c) {
+        depths.push_back(manifold->getContactPoint(c).getDistance());
+      }
+    }
+    std::sort(depths.begin(), depths.end());
+    ASSERT_EQ(depths.size(), 2u);
+    EXPECT_NEAR(depths[0], -0.07f, 1e-5f);
+    EXPECT_NEAR(depths[1], -0.03f, 1e-5f);
+    // Back where it was: both pairs take the frames formed for that transform earlier in the
+    // pass (the same values), and the contacts are those of the start again.
+    t.setOrigin(btVector3(0, 0, 0));
+    box.setWorldTransform(t);
+    EXPECT_EQ(detect(), 2);
   }
   // Each sphere touches one side, 0.05 deep: one contact per sphere, in that side's manifold.
   int contacts = 0;

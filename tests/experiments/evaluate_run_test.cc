@@ -322,9 +322,14 @@ TEST_F(EvaluateRun, ScalingJobsRunEvalProcessesWithTheSameFigures) {
       core::write_file_atomic(entry.path().string(), "not a checkpoint");
     }
   }
-  const auto broken =
-      testing::run_smarl("scaling " + copy_root.string() + " --agents 2 3 --episodes 2 --jobs 2");
+  const auto broken = testing::run_smarl("scaling " + copy_root.string() +
+                                         " --agents 2 3 4 5 --episodes 2 --jobs 2");
   EXPECT_NE(broken.exit_code, 0);
+  int logs = 0;  // the first two started together and failed; no further one started
+  for (const auto& entry : fs::directory_iterator(copy / "eval")) {
+    logs += entry.path().extension() == ".log";
+  }
+  EXPECT_EQ(logs, 2);
   EXPECT_THAT(broken.output, HasSubstr("scaling: the evaluation of " + copy.string() +
                                        " at 2 agents failed (exit"));
   EXPECT_THAT(broken.output, HasSubstr("log: " + copy.string() + "/eval/"));
