@@ -30,7 +30,6 @@ std::string format(const char* pattern, double value) {
 }  // namespace
 
 // A short stable name for a list of overrides (FNV-1a of their text).
-
 std::string overrides_tag(const std::vector<std::string>& overrides) {
   std::string text;
   for (const auto& assignment : overrides) text += assignment + "\n";

@@ -202,9 +202,7 @@ ScalingStudy run_scaling_study(const std::string& dir, const ScalingOptions& opt
   if (options.jobs <= 1) {
     for (size_t i = 0; i < missing.size(); ++i) {
       announce(i);
-      const EvalRunResult result =
-          evaluate_run(missing[i]->run_dir, missing[i]->options, registries);
-      missing[i]->figures = figures_of(Json::parse(core::read_file(result.json_path)));
+      evaluate_run(missing[i]->run_dir, missing[i]->options, registries);  // writes its file
     }
   } else {
     std::vector<ChildSpec> children;
@@ -220,10 +218,7 @@ ScalingStudy run_scaling_study(const std::string& dir, const ScalingOptions& opt
     for (size_t i = 0; i < missing.size(); ++i) {
       Evaluation& e = *missing[i];
       if (!exits[i]) continue;  // not started after an earlier failure, which throws below
-      if (exits[i]->exit_code == 0 && fs::is_regular_file(e.file)) {
-        e.figures = figures_of(Json::parse(core::read_file(e.file)));
-        continue;
-      }
+      if (exits[i]->exit_code == 0 && fs::is_regular_file(e.file)) continue;
       const std::string line = last_log_line(children[i].log_file);
       const std::string how = exits[i]->exit_code == 0 ? "it ended without writing " + e.file
                                                        : describe_exit(*exits[i]);
@@ -232,6 +227,7 @@ ScalingStudy run_scaling_study(const std::string& dir, const ScalingOptions& opt
                         (line.empty() ? "" : ": " + line) + "); log: " + children[i].log_file);
     }
   }
+  for (Evaluation* e : missing) e->figures = figures_of(Json::parse(core::read_file(e->file)));
   study.evaluated = static_cast<int>(missing.size());
   for (size_t r = 0; r < rows.size(); ++r) {
     ScalingRow& row = rows[r];
