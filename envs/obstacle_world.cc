@@ -23,10 +23,22 @@ struct CandidateCollector : public btBroadphaseAabbCallback {
   }
   std::vector<int>& out;
 };
+
+// This world never runs collision detection: only its broadphase answers AABB queries, so no
+// contact manifold or collision algorithm is ever taken from the configuration's pools. Bullet's
+// default pools (4096 of each) are written through when they are made, ~5.7 MB of resident memory
+// per env (an evaluation of 128 episodes peaked at 924 MB); one entry each is enough (beyond a
+// pool Bullet falls back to the heap).
+btDefaultCollisionConstructionInfo broadphase_only_pools() {
+  btDefaultCollisionConstructionInfo info;
+  info.m_defaultMaxPersistentManifoldPoolSize = 1;
+  info.m_defaultMaxCollisionAlgorithmPoolSize = 1;
+  return info;
+}
 }  // namespace
 
 struct ObstacleWorld::Impl {
-  btDefaultCollisionConfiguration configuration;
+  btDefaultCollisionConfiguration configuration{broadphase_only_pools()};
   btCollisionDispatcher dispatcher{&configuration};
   btDbvtBroadphase broadphase;
   btCollisionWorld world{&dispatcher, &broadphase, &configuration};

@@ -3,6 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
+
+#include <LinearMath/btAlignedAllocator.h>
 
 #include "core/rng.h"
 #include "envs/builtin_envs.h"
@@ -37,6 +40,31 @@ TEST(ObstacleWorld, BeamHitsABoxFaceAtTheKnownDistance) {
   // A beam that stops short, or points away, misses.
   EXPECT_EQ(world.cast_ray({0.5f, 0.5f}, {0.7f, 0.5f}), kNoHit);
   EXPECT_EQ(world.cast_ray({0.5f, 0.5f}, {0.0f, 0.5f}), kNoHit);
+}
+
+// Bytes requested from Bullet's allocator (btAlignedAlloc and Bullet's aligned new) while set.
+std::size_t bullet_bytes_requested = 0;
+void* counting_alloc(std::size_t size) {
+  bullet_bytes_requested += size;
+  return std::malloc(size);
+}
+
+// The LiDAR world only asks its broadphase for boxes: it must not allocate the contact pools a
+// dynamics world needs. With Bullet's default configuration (4096 manifolds and 4096 collision
+// algorithms in pools) one world requested ~5 MB, which every env of a batch paid in resident
+// memory; 8 boxes and their broadphase proxies take a few kilobytes.
+TEST(ObstacleWorld, AllocatesNoContactPools) {
+  bullet_bytes_requested = 0;
+  btAlignedAllocSetCustom(&counting_alloc, &std::free);
+  {
+    ObstacleWorld world;
+    core::Rng rng(3);
+    world.set_obstacles(random_rectangles(rng, 8, 1.5f));
+    (void)world.inside_any({0.75f, 0.75f});  // a broadphase query
+  }
+  btAlignedAllocSetCustom(nullptr, nullptr);  // back to Bullet's malloc and free
+  EXPECT_GT(bullet_bytes_requested, 0u);      // the hook saw Bullet's allocations
+  EXPECT_LT(bullet_bytes_requested, 256u * 1024u) << bullet_bytes_requested << " bytes";
 }
 
 // inside_any asks the broadphase for the boxes near p: it must answer as a scan of every
