@@ -9,6 +9,7 @@
 #include "core/atomic_file.h"
 #include "core/errors.h"
 #include "experiments/child_queue.h"
+#include "experiments/episode_metrics.h"
 #include "experiments/evaluate_run.h"
 #include "experiments/run_folder.h"
 #include "experiments/trainer.h"
@@ -24,8 +25,31 @@ namespace {
 struct CountFigures {
   double safe_rate = 0, normalized_cost = 0, reward = 0, goal_rate = 0;
   double idle_safe_rate = 0, goal_rate_agent_radius = 0;
+  // (key suffix, share): the eval's unsafe_frac_<constraint> metrics, in the file's key order.
+  std::vector<std::pair<std::string, double>> unsafe_by_constraint;
   std::string area_size, num_obstacles;
 };
+
+constexpr const char* kUnsafeFracPrefix = "unsafe_frac_";
+
+// "agent_collisions" -> "agent collisions": the env's cost name back from its metric key.
+std::string constraint_name(const std::string& key_suffix) {
+  std::string name = key_suffix;
+  std::replace(name.begin(), name.end(), '_', ' ');
+  return name;
+}
+
+// The names in first-seen order over every list given.
+template <typename Lists>
+std::vector<std::string> names_in_order(const Lists& lists) {
+  std::vector<std::string> names;
+  for (const auto& list : lists) {
+    for (const auto& [name, value] : list) {
+      if (std::find(names.begin(), names.end(), name) == names.end()) names.push_back(name);
+    }
+  }
+  return names;
+}
 
 double number_or_nan(const Json& metrics, const char* key) {
   const auto it = metrics.find(key);
@@ -41,6 +65,13 @@ CountFigures figures_of(const Json& doc) {
   f.goal_rate = number_or_nan(metrics, "goal_rate");
   f.idle_safe_rate = number_or_nan(metrics, "idle_safe_rate");
   f.goal_rate_agent_radius = number_or_nan(metrics, "goal_rate_agent_radius");
+  const std::string prefix = kUnsafeFracPrefix;
+  for (const auto& [key, value] : metrics.items()) {
+    if (key.size() > prefix.size() && key.compare(0, prefix.size(), prefix) == 0 &&
+        value.is_number()) {
+      f.unsafe_by_constraint.emplace_back(key.substr(prefix.size()), value.get<double>());
+    }
+  }
   f.area_size = env_config_value(doc.at("env"), "area_size");
   f.num_obstacles = env_config_value(doc.at("env"), "num_obstacles");
   return f;
@@ -257,6 +288,17 @@ ScalingStudy run_scaling_study(const std::string& dir, const ScalingOptions& opt
       point.goal_rate = seed_stat(goal);
       point.idle_safe_rate = seed_stat(idle_safe);
       point.goal_rate_agent_radius = seed_stat(goal_agent);
+      std::vector<std::vector<std::pair<std::string, double>>> by_seed;
+      for (const auto& f : per_count[c]) by_seed.push_back(f.unsafe_by_constraint);
+      for (const std::string& key : names_in_order(by_seed)) {
+        std::vector<double> shares;  // NaN for a seed whose evaluation lacks it (seed_stat: n/a)
+        for (const auto& list : by_seed) {
+          const auto it = std::find_if(list.begin(), list.end(),
+                                       [&](const auto& entry) { return entry.first == key; });
+          shares.push_back(it == list.end() ? std::nan("") : it->second);
+        }
+        point.unsafe_by_constraint.emplace_back(constraint_name(key), seed_stat(shares));
+      }
       row.points.push_back(point);
     }
     study.rows.push_back(std::move(row));
@@ -278,32 +320,65 @@ void write_scaling_files(const ScalingStudy& study, const std::string& dir,
         "Normalised "
         "cost: the task cost over the same episodes' task cost with every action 0 (1 = no better "
         "than standing still; docs/glossary.md). Standing still: the safe rate of those episodes "
-        "with every action 0. Goal rate: within dist2goal; at r: within the agent radius.\n";
+        "with every action 0. Goal rate: within dist2goal; at r: within the agent radius. Unsafe: "
+        "<constraint>: the share of agents that broke that constraint (an agent may break "
+        "several).\n";
   csv << "config,algo,env,trained_agents,agents,area_size,num_obstacles,episodes,seeds,"
          "safe_rate_mean,safe_rate_std,normalized_cost_mean,normalized_cost_std,reward_mean,"
          "reward_std,goal_rate_mean,goal_rate_std,idle_safe_rate_mean,idle_safe_rate_std,"
-         "goal_rate_agent_radius_mean,goal_rate_agent_radius_std\n";
+         "goal_rate_agent_radius_mean,goal_rate_agent_radius_std";
+  std::vector<std::vector<std::pair<std::string, SeedStat>>> every_point;
+  for (const auto& row : study.rows) {
+    for (const auto& p : row.points) every_point.push_back(p.unsafe_by_constraint);
+  }
+  const std::vector<std::string> constraints = names_in_order(every_point);
+  for (const std::string& name : constraints) {
+    const std::string column = unsafe_frac_key(name);
+    csv << "," << column << "_mean," << column << "_std";
+  }
+  csv << "\n";
   Json rows = Json::array();
   for (const auto& row : study.rows) {
     const std::string algo = row.label.substr(0, row.label.find(' '));
     md << "\n## " << row.label << " (" << row.env_id << ", trained on " << row.trained_agents
        << " agents, " << row.runs.size() << " seed" << (row.runs.size() == 1 ? "" : "s") << ")\n\n"
        << "| agents | area | obstacles | episodes | safe rate | normalised cost | reward "
-          "| goal rate | standing still: safe rate | goal rate at r |\n"
-       << "|---|---|---|---|---|---|---|---|---|---|\n";
+          "| goal rate | standing still: safe rate | goal rate at r |";
+    std::vector<std::vector<std::pair<std::string, SeedStat>>> row_points;
+    for (const auto& p : row.points) row_points.push_back(p.unsafe_by_constraint);
+    const std::vector<std::string> row_constraints = names_in_order(row_points);
+    for (const std::string& name : row_constraints) md << " unsafe: " << name << " |";
+    md << "\n|---|---|---|---|---|---|---|---|---|---|";
+    for (size_t k = 0; k < row_constraints.size(); ++k) md << "---|";
+    md << "\n";
     Json points = Json::array();
     for (const auto& p : row.points) {
       md << "| " << p.agents << " | " << p.area_size << " | " << p.num_obstacles << " | "
          << p.episodes << " | " << format_stat(p.safe_rate) << " | "
          << format_stat(p.normalized_cost) << " | " << format_stat(p.reward) << " | "
          << format_stat(p.goal_rate) << " | " << format_stat(p.idle_safe_rate) << " | "
-         << format_stat(p.goal_rate_agent_radius) << " |\n";
+         << format_stat(p.goal_rate_agent_radius) << " |";
+      const auto share_of = [&](const std::string& name) {
+        for (const auto& [constraint, stat] : p.unsafe_by_constraint) {
+          if (constraint == name) return stat;
+        }
+        return SeedStat{std::nan(""), std::nan("")};
+      };
+      for (const std::string& name : row_constraints)
+        md << " " << format_stat(share_of(name)) << " |";
+      md << "\n";
       csv << csv_field(row.label) << "," << csv_field(algo) << "," << csv_field(row.env_id) << ","
           << row.trained_agents << "," << p.agents << "," << csv_field(p.area_size) << ","
           << csv_field(p.num_obstacles) << "," << p.episodes << "," << p.seeds;
       for (const SeedStat* stat : {&p.safe_rate, &p.normalized_cost, &p.reward, &p.goal_rate,
                                    &p.idle_safe_rate, &p.goal_rate_agent_radius}) {
         csv << "," << format_full(stat->mean) << "," << format_full(stat->std);
+      }
+      Json unsafe = Json::object();
+      for (const std::string& name : constraints) {
+        const SeedStat stat = share_of(name);
+        csv << "," << format_full(stat.mean) << "," << format_full(stat.std);
+        if (std::isfinite(stat.mean)) unsafe[name] = stat_json(stat);
       }
       csv << "\n";
       points.push_back({{"agents", p.agents},
@@ -314,7 +389,8 @@ void write_scaling_files(const ScalingStudy& study, const std::string& dir,
                         {"reward", stat_json(p.reward)},
                         {"goal_rate", stat_json(p.goal_rate)},
                         {"idle_safe_rate", stat_json(p.idle_safe_rate)},
-                        {"goal_rate_agent_radius", stat_json(p.goal_rate_agent_radius)}});
+                        {"goal_rate_agent_radius", stat_json(p.goal_rate_agent_radius)},
+                        {"unsafe_by_constraint", unsafe}});
     }
     md << "\nRuns:\n\n";
     for (const auto& run : row.runs) {

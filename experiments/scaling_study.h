@@ -13,6 +13,7 @@
 #include <functional>
 #include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "experiments/registries.h"
@@ -51,6 +52,10 @@ struct ScalingPoint {
   // The same episodes with every action 0 (n/a in evaluations saved before it existed), and the
   // goal rate within the agent radius.
   SeedStat idle_safe_rate, goal_rate_agent_radius;
+  // (the env's cost name, share of agents that broke that constraint): the evaluations'
+  // unsafe_frac_<cost name> metrics, which constraint the unsafe agents broke (none in evaluations
+  // saved before they existed; n/a where one seed's lacks it).
+  std::vector<std::pair<std::string, SeedStat>> unsafe_by_constraint;
   int seeds = 0;
 };
 
@@ -79,8 +84,9 @@ ScalingStudy run_scaling_study(const std::string& dir, const ScalingOptions& opt
 // env, trained_agents, agents, area_size, num_obstacles, seeds, safe_rate_mean, safe_rate_std,
 // normalized_cost_mean, normalized_cost_std, reward_mean, reward_std, goal_rate_mean,
 // goal_rate_std, idle_safe_rate_mean, idle_safe_rate_std, goal_rate_agent_radius_mean,
-// goal_rate_agent_radius_std) and DIR/scaling.json (the same, read by tools/scaling_plot.py).
-// With another stem (scaling_files_stem), DIR/<stem>.md, .csv and .json.
+// goal_rate_agent_radius_std, then unsafe_frac_<cost>_mean and _std for every constraint of any
+// row, empty where a row's env has no such constraint) and DIR/scaling.json (the same, read by
+// tools/scaling_plot.py). With another stem (scaling_files_stem), DIR/<stem>.md, .csv and .json.
 void write_scaling_files(const ScalingStudy& study, const std::string& dir,
                          const ReportOrigin& origin, const std::string& stem = "scaling");
 

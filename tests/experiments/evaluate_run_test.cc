@@ -213,6 +213,14 @@ TEST_F(EvaluateRun, ScalingStudyEvaluatesEachCountOnceAndTabulatesIt) {
     EXPECT_DOUBLE_EQ(point.goal_rate_agent_radius.mean,
                      *direct.eval.metrics.goal_rate_agent_radius);
     EXPECT_TRUE(std::isnan(point.safe_rate.std));  // one seed
+    // Which constraint the unsafe agents broke, by the env's cost names.
+    ASSERT_EQ(point.unsafe_by_constraint.size(), 2u);
+    EXPECT_EQ(point.unsafe_by_constraint[0].first, "agent collisions");
+    EXPECT_EQ(point.unsafe_by_constraint[1].first, "obs collisions");
+    for (int k = 0; k < 2; ++k) {
+      EXPECT_DOUBLE_EQ(point.unsafe_by_constraint[k].second.mean,
+                       direct.eval.metrics.unsafe_frac_by_cost[k]);
+    }
   }
   EXPECT_EQ(row.points[0].area_size, "1.5");
   EXPECT_EQ(row.points[1].area_size, "2.121");  // 1.5 * sqrt(2)
@@ -254,9 +262,15 @@ TEST_F(EvaluateRun, ScalingStudyEvaluatesEachCountOnceAndTabulatesIt) {
   EXPECT_THAT(out.output, HasSubstr("scaling: 1 configurations, 0 evaluations run, 2 read back"));
   const std::string csv = core::read_file(dir + "/scaling.csv");
   EXPECT_THAT(csv, HasSubstr("\ndgppo,dgppo,LidarSpread,2,4,2.121,2,1,1,"));  // 1 episode, 1 seed
+  EXPECT_THAT(csv, HasSubstr("goal_rate_agent_radius_std,unsafe_frac_agent_collisions_mean,"
+                             "unsafe_frac_agent_collisions_std,unsafe_frac_obs_collisions_mean,"
+                             "unsafe_frac_obs_collisions_std\n"));
   const std::string md = core::read_file(dir + "/scaling.md");
   EXPECT_THAT(md,
               HasSubstr("| agents | area | obstacles | episodes | safe rate | normalised cost |"));
+  EXPECT_THAT(md,
+              HasSubstr("| goal rate at r | unsafe: agent collisions | unsafe: obs collisions |\n"
+                        "|---|---|---|---|---|---|---|---|---|---|---|---|\n"));
   EXPECT_THAT(md, HasSubstr("--episodes 2 --episodes-at 4=1`"));
   EXPECT_GT(fs::file_size(dir + "/scaling.png"), 10000u);  // Debian's python3-matplotlib is a dependency
 
