@@ -4,6 +4,8 @@
 
 #include <vector>
 
+#include <Eigen/Core>
+
 #include "envs/contact/contact_config.h"
 #include "envs/contact/planar_world.h"
 
@@ -27,6 +29,29 @@ inline std::vector<int> add_agent_discs(PlanarWorld& world, const ContactPhysics
     bodies.push_back(world.add_disc(radius, Motion::kTranslating, material));
   }
   return bodies;
+}
+
+// Puts agent i's disc (bodies[i]) at positions[i] with velocities[i]; the three lists: [N].
+inline void set_agent_states(PlanarWorld& world, const std::vector<int>& bodies,
+                             const std::vector<Eigen::Vector2f>& positions,
+                             const std::vector<Eigen::Vector2f>& velocities) {
+  for (size_t i = 0; i < bodies.size(); ++i) {
+    BodyState a;
+    a.position = positions[i];
+    a.velocity = velocities[i];
+    world.set_state(bodies[i], a);
+  }
+}
+
+// Appends every agent's position and velocity, agent 0 first, to the two lists.
+inline void append_agent_states(const PlanarWorld& world, const std::vector<int>& bodies,
+                                std::vector<Eigen::Vector2f>* positions,
+                                std::vector<Eigen::Vector2f>* velocities) {
+  for (int body : bodies) {
+    const BodyState a = world.state(body);
+    positions->push_back(a.position);
+    velocities->push_back(a.velocity);
+  }
 }
 
 }  // namespace smarl::envs::contact

@@ -41,6 +41,12 @@ inline float cost_margin(float h) {
   return std::clamp(h <= 0.0f ? h - 0.5f : h + 0.5f, -1.0f, 1.0f);
 }
 
+// The box tasks' reward (ReverseTransport's, spec/envs.md §9; Transport has the same) at distance d
+// of the box centre from its goal: -0.01 d - 0.001 [d > dist2goal].
+inline float box_goal_reward(float d, float dist2goal) {
+  return -0.01f * d - 0.001f * (d > dist2goal ? 1.0f : 0.0f);
+}
+
 // atan2(sin(a - b), cos(a - b)) in [-pi, pi] (spec §10).
 inline float angle_diff(float a, float b) { return std::atan2(std::sin(a - b), std::cos(a - b)); }
 

@@ -74,12 +74,7 @@ void ReverseTransportTask::set_scene(const ReverseTransportScene& s) {
   box.position = s.box;
   box.velocity = s.box_velocity;
   world_.set_state(box_, box);
-  for (int i = 0; i < config_.num_agents; ++i) {
-    BodyState a;
-    a.position = s.agents[i];
-    a.velocity = s.agent_velocities[i];
-    world_.set_state(agents_[i], a);
-  }
+  set_agent_states(world_, agents_, s.agents, s.agent_velocities);
   goal_ = s.goal;
   obstacles_ = s.obstacles;
 }
@@ -90,18 +85,13 @@ ReverseTransportScene ReverseTransportTask::scene() const {
   s.box = box.position;
   s.box_velocity = box.velocity;
   s.goal = goal_;
-  for (int body : agents_) {
-    const BodyState a = world_.state(body);
-    s.agents.push_back(a.position);
-    s.agent_velocities.push_back(a.velocity);
-  }
+  append_agent_states(world_, agents_, &s.agents, &s.agent_velocities);
   s.obstacles = obstacles_;
   return s;
 }
 
 float ReverseTransportTask::reward() const {
-  const float d = distance(goal_, world_.state(box_).position);
-  return -0.01f * d - 0.001f * (d > kDist2Goal ? 1.0f : 0.0f);
+  return box_goal_reward(distance(goal_, world_.state(box_).position), kDist2Goal);
 }
 
 bool ReverseTransportTask::at_goal() const {

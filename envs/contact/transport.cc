@@ -106,12 +106,7 @@ void TransportTask::set_scene(const TransportScene& s) {
               "scene needs " << config_.num_obstacles << " obstacles");
   world_.restart();
   world_.set_state(box_, s.box);
-  for (int i = 0; i < config_.num_agents; ++i) {
-    BodyState a;
-    a.position = s.agents[i];
-    a.velocity = s.agent_velocities[i];
-    world_.set_state(agents_[i], a);
-  }
+  set_agent_states(world_, agents_, s.agents, s.agent_velocities);
   goal_ = s.goal;
   obstacles_ = s.obstacles;
 }
@@ -120,18 +115,13 @@ TransportScene TransportTask::scene() const {
   TransportScene s;
   s.box = world_.state(box_);
   s.goal = goal_;
-  for (int body : agents_) {
-    const BodyState a = world_.state(body);
-    s.agents.push_back(a.position);
-    s.agent_velocities.push_back(a.velocity);
-  }
+  append_agent_states(world_, agents_, &s.agents, &s.agent_velocities);
   s.obstacles = obstacles_;
   return s;
 }
 
 float TransportTask::reward() const {
-  const float d = distance(goal_, world_.state(box_).position);
-  return -0.01f * d - 0.001f * (d > kDist2Goal ? 1.0f : 0.0f);
+  return box_goal_reward(distance(goal_, world_.state(box_).position), kDist2Goal);
 }
 
 bool TransportTask::at_goal() const {

@@ -102,12 +102,7 @@ void WheelTask::set_scene(const WheelScene& s) {
   bar.angle = s.angle;
   bar.angular_velocity = s.angular_velocity;
   world_.set_state(bar_, bar);
-  for (int i = 0; i < config_.num_agents; ++i) {
-    BodyState a;
-    a.position = s.agents[i];
-    a.velocity = s.agent_velocities[i];
-    world_.set_state(agents_[i], a);
-  }
+  set_agent_states(world_, agents_, s.agents, s.agent_velocities);
   goal_ = s.goal;
   avoid_ = s.avoid;
   contact_forces_.assign(config_.num_agents, Eigen::Vector2f::Zero());
@@ -120,11 +115,7 @@ WheelScene WheelTask::scene() const {
   s.angular_velocity = bar.angular_velocity;
   s.goal = goal_;
   s.avoid = avoid_;
-  for (int body : agents_) {
-    const BodyState a = world_.state(body);
-    s.agents.push_back(a.position);
-    s.agent_velocities.push_back(a.velocity);
-  }
+  append_agent_states(world_, agents_, &s.agents, &s.agent_velocities);
   return s;
 }
 
