@@ -210,8 +210,12 @@ TEST(ExperimentFiles, EveryComparisonAblationAndGeneralisationRunSharesOneRecipe
   size_t checked = 0;
   std::set<std::string> algos;
   for (const auto& name : list_experiments()) {
-    // (A *_lr_linear file is the recipe with one key changed, pinned by the next test.)
-    const bool variant = name.size() > 10 && name.compare(name.size() - 10, 10, "_lr_linear") == 0;
+    // (A *_lr_linear or *_2x file is the recipe with one key changed, pinned by the next tests.)
+    const auto ends_with = [&](const std::string& tail) {
+      return name.size() > tail.size() &&
+             name.compare(name.size() - tail.size(), tail.size(), tail) == 0;
+    };
+    const bool variant = ends_with("_lr_linear") || ends_with("_2x");
     const bool shares = name.rfind("compare/", 0) == 0 || name.rfind("ablations/", 0) == 0 ||
                         name.rfind("generalise/", 0) == 0;
     if (!shares || variant) continue;
@@ -249,6 +253,30 @@ TEST(ExperimentFiles, TheLinearDecayStudiesChangeOnlyTheLearningRateSchedule) {
       EXPECT_EQ(core::config_to_json(a.train), core::config_to_json(b.train)) << env;
       EXPECT_EQ(a.env_config, b.env_config) << env;
     }
+  }
+}
+
+// generalise/LidarTarget_relative_goal_clip_2x is the clipped LidarTarget study with twice the
+// recipe's iterations for both algorithms and nothing else changed.
+TEST(ExperimentFiles, TheTwiceTheBudgetStudyDoublesOnlyTheIterations) {
+  const Registries registries = make_builtin_registries();
+  const auto base = plan_sweep(find_experiment_file("generalise/LidarTarget_relative_goal_clip"),
+                               SweepOptions{}, registries);
+  const auto twice =
+      plan_sweep(find_experiment_file("generalise/LidarTarget_relative_goal_clip_2x"),
+                 SweepOptions{}, registries);
+  ASSERT_EQ(twice.runs.size(), 6u);
+  ASSERT_EQ(base.runs.size(), twice.runs.size());
+  for (size_t i = 0; i < twice.runs.size(); ++i) {
+    const auto& a = base.runs[i].spec;
+    const auto& b = twice.runs[i].spec;
+    EXPECT_EQ(a.algo_id, b.algo_id);
+    EXPECT_EQ(a.algo_config, b.algo_config) << twice.runs[i].label;
+    EXPECT_EQ(a.env_config, b.env_config);
+    EXPECT_EQ(b.train.iterations, 2 * a.train.iterations);
+    Json train = core::config_to_json(b.train);
+    train["iterations"] = a.train.iterations;
+    EXPECT_EQ(train, core::config_to_json(a.train)) << twice.runs[i].label;
   }
 }
 
