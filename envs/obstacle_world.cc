@@ -26,9 +26,9 @@ struct CandidateCollector : public btBroadphaseAabbCallback {
 
 // This world never runs collision detection: only its broadphase answers AABB queries, so no
 // contact manifold or collision algorithm is ever taken from the configuration's pools. Bullet's
-// default pools (4096 of each) are written through when they are made, ~5.7 MB of resident memory
-// per env (an evaluation of 128 episodes peaked at 924 MB); one entry each is enough (beyond a
-// pool Bullet falls back to the heap).
+// default pools (4096 of each) take 4.4 MB, written through when they are made, in every env
+// (an evaluation of 128 episodes peaked at 925 MB); one entry each is enough (beyond a pool
+// Bullet falls back to the heap).
 btDefaultCollisionConstructionInfo broadphase_only_pools() {
   btDefaultCollisionConstructionInfo info;
   info.m_defaultMaxPersistentManifoldPoolSize = 1;
@@ -105,7 +105,10 @@ void ObstacleWorld::set_obstacles(const std::vector<Rectangle>& obstacles) {
     object->setCollisionShape(shape.get());
     object->setWorldTransform(transform);
     object->setUserIndex(static_cast<int>(k));
-    m.world.addCollisionObject(object.get());
+    // Static group, masked against static: the broadphase makes no pairs of overlapping boxes
+    // (no pair is ever asked for; aabbTest visits every proxy whatever its group).
+    m.world.addCollisionObject(object.get(), btBroadphaseProxy::StaticFilter,
+                               btBroadphaseProxy::AllFilter ^ btBroadphaseProxy::StaticFilter);
     m.inverse.push_back(transform.inverse());
     m.half_extents.push_back(half);
     m.shapes.push_back(std::move(shape));

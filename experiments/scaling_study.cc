@@ -25,7 +25,8 @@ namespace {
 struct CountFigures {
   double safe_rate = 0, normalized_cost = 0, reward = 0, goal_rate = 0;
   double idle_safe_rate = 0, goal_rate_agent_radius = 0;
-  // (key suffix, share): the eval's unsafe_frac_<constraint> metrics, in the file's key order.
+  // (key suffix, share): the eval's unsafe_frac_<constraint> metrics, in the file's (alphabetical)
+  // key order.
   std::vector<std::pair<std::string, double>> unsafe_by_constraint;
   std::string area_size, num_obstacles;
 };
@@ -374,12 +375,12 @@ void write_scaling_files(const ScalingStudy& study, const std::string& dir,
                                    &p.idle_safe_rate, &p.goal_rate_agent_radius}) {
         csv << "," << format_full(stat->mean) << "," << format_full(stat->std);
       }
-      Json unsafe = Json::object();
       for (const std::string& name : constraints) {
         const SeedStat stat = share_of(name);
         csv << "," << format_full(stat.mean) << "," << format_full(stat.std);
-        if (std::isfinite(stat.mean)) unsafe[name] = stat_json(stat);
       }
+      Json unsafe = Json::object();  // the point's own constraints; null where a seed lacks one
+      for (const auto& [name, stat] : p.unsafe_by_constraint) unsafe[name] = stat_json(stat);
       csv << "\n";
       points.push_back({{"agents", p.agents},
                         {"episodes", p.episodes},

@@ -52,7 +52,7 @@ struct ScalingPoint {
   // The same episodes with every action 0 (n/a in evaluations saved before it existed), and the
   // goal rate within the agent radius.
   SeedStat idle_safe_rate, goal_rate_agent_radius;
-  // (the env's cost name, share of agents that broke that constraint): the evaluations'
+  // (the env's cost name, share of agents that broke that constraint), by name: the evaluations'
   // unsafe_frac_<cost name> metrics, which constraint the unsafe agents broke (none in evaluations
   // saved before they existed; n/a where one seed's lacks it).
   std::vector<std::pair<std::string, SeedStat>> unsafe_by_constraint;

@@ -42,29 +42,57 @@ TEST(ObstacleWorld, BeamHitsABoxFaceAtTheKnownDistance) {
   EXPECT_EQ(world.cast_ray({0.5f, 0.5f}, {0.0f, 0.5f}), kNoHit);
 }
 
-// Bytes requested from Bullet's allocator (btAlignedAlloc and Bullet's aligned new) while set.
+// Bytes requested from Bullet's allocator (btAlignedAlloc and Bullet's aligned new) while `body`
+// runs; Bullet's own malloc and free are back afterwards, also when `body` throws.
 std::size_t bullet_bytes_requested = 0;
 void* counting_alloc(std::size_t size) {
   bullet_bytes_requested += size;
   return std::malloc(size);
 }
+void counting_free(void* p) { std::free(p); }
+
+template <typename Body>
+std::size_t bullet_bytes_while(Body body) {
+  struct Hook {
+    Hook() {
+      bullet_bytes_requested = 0;
+      btAlignedAllocSetCustom(&counting_alloc, &counting_free);
+    }
+    ~Hook() { btAlignedAllocSetCustom(nullptr, nullptr); }
+  } hook;
+  body();
+  return bullet_bytes_requested;
+}
 
 // The LiDAR world only asks its broadphase for boxes: it must not allocate the contact pools a
 // dynamics world needs. With Bullet's default configuration (4096 manifolds and 4096 collision
-// algorithms in pools) one world requested ~5 MB, which every env of a batch paid in resident
-// memory; 8 boxes and their broadphase proxies take a few kilobytes.
+// algorithms in pools) one world requested 4.4 MB, which every env of a batch paid in resident
+// memory; 8 boxes and their broadphase proxies take about 11 kB.
 TEST(ObstacleWorld, AllocatesNoContactPools) {
-  bullet_bytes_requested = 0;
-  btAlignedAllocSetCustom(&counting_alloc, &std::free);
-  {
+  const std::size_t bytes = bullet_bytes_while([] {
     ObstacleWorld world;
     core::Rng rng(3);
     world.set_obstacles(random_rectangles(rng, 8, 1.5f));
     (void)world.inside_any({0.75f, 0.75f});  // a broadphase query
-  }
-  btAlignedAllocSetCustom(nullptr, nullptr);  // back to Bullet's malloc and free
-  EXPECT_GT(bullet_bytes_requested, 0u);      // the hook saw Bullet's allocations
-  EXPECT_LT(bullet_bytes_requested, 256u * 1024u) << bullet_bytes_requested << " bytes";
+  });
+  EXPECT_GT(bytes, 0u);  // the hook saw Bullet's allocations
+  EXPECT_LT(bytes, 256u * 1024u) << bytes << " bytes";
+}
+
+// Overlapping boxes make no broadphase pairs (nothing here asks for them): eight boxes on top of
+// each other cost what eight apart do.
+TEST(ObstacleWorld, OverlappingObstaclesMakeNoBroadphasePairs) {
+  const auto bytes_for = [](float spacing) {
+    return bullet_bytes_while([spacing] {
+      ObstacleWorld world;
+      std::vector<Rectangle> boxes;
+      for (int k = 0; k < 8; ++k) {
+        boxes.push_back(Rectangle{Eigen::Vector2f(1.0f + spacing * k, 1.0f), 0.2f, 0.2f, 0.0f});
+      }
+      world.set_obstacles(boxes);
+    });
+  };
+  EXPECT_EQ(bytes_for(0.0f), bytes_for(1.0f));
 }
 
 // inside_any asks the broadphase for the boxes near p: it must answer as a scan of every

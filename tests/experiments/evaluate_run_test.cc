@@ -213,13 +213,16 @@ TEST_F(EvaluateRun, ScalingStudyEvaluatesEachCountOnceAndTabulatesIt) {
     EXPECT_DOUBLE_EQ(point.goal_rate_agent_radius.mean,
                      *direct.eval.metrics.goal_rate_agent_radius);
     EXPECT_TRUE(std::isnan(point.safe_rate.std));  // one seed
-    // Which constraint the unsafe agents broke, by the env's cost names.
-    ASSERT_EQ(point.unsafe_by_constraint.size(), 2u);
-    EXPECT_EQ(point.unsafe_by_constraint[0].first, "agent collisions");
-    EXPECT_EQ(point.unsafe_by_constraint[1].first, "obs collisions");
-    for (int k = 0; k < 2; ++k) {
-      EXPECT_DOUBLE_EQ(point.unsafe_by_constraint[k].second.mean,
-                       direct.eval.metrics.unsafe_frac_by_cost[k]);
+    // Which constraint the unsafe agents broke, by the env's cost names (sorted by name).
+    const auto& names = direct.eval.metrics.cost_names;
+    ASSERT_EQ(names, (std::vector<std::string>{"agent collisions", "obs collisions"}));
+    ASSERT_EQ(point.unsafe_by_constraint.size(), names.size());
+    for (size_t k = 0; k < names.size(); ++k) {
+      const auto at =
+          std::find_if(point.unsafe_by_constraint.begin(), point.unsafe_by_constraint.end(),
+                       [&](const auto& entry) { return entry.first == names[k]; });
+      ASSERT_NE(at, point.unsafe_by_constraint.end()) << names[k];
+      EXPECT_DOUBLE_EQ(at->second.mean, direct.eval.metrics.unsafe_frac_by_cost[k]);
     }
   }
   EXPECT_EQ(row.points[0].area_size, "1.5");

@@ -230,15 +230,25 @@ TEST(ExperimentFiles, EveryComparisonAblationAndGeneralisationRunSharesOneRecipe
   EXPECT_GE(checked, 13u * 21u);
 }
 
-// generalise/<env>_relative_lr_linear is generalise/<env>_relative with the linear learning-rate
-// decay and nothing else changed: the same runs, seeds, envs and keys but one.
+// Every generalise/<study>_lr_linear is generalise/<study> with the linear learning-rate decay and
+// nothing else changed: the same runs, seeds, envs and keys but one.
 TEST(ExperimentFiles, TheLinearDecayStudiesChangeOnlyTheLearningRateSchedule) {
   const Registries registries = make_builtin_registries();
-  for (const std::string env : {"LidarSpread", "MPESpread"}) {
-    const auto base = plan_sweep(find_experiment_file("generalise/" + env + "_relative"),
-                                 SweepOptions{}, registries);
-    const auto decay = plan_sweep(find_experiment_file("generalise/" + env + "_relative_lr_linear"),
-                                  SweepOptions{}, registries);
+  std::vector<std::string> studies;
+  for (const auto& name : list_experiments()) {
+    const std::string tail = "_lr_linear";
+    if (name.rfind("generalise/", 0) == 0 && name.size() > tail.size() &&
+        name.compare(name.size() - tail.size(), tail.size(), tail) == 0) {
+      studies.push_back(name.substr(0, name.size() - tail.size()));
+    }
+  }
+  EXPECT_EQ(studies, (std::vector<std::string>{"generalise/LidarSpread_relative",
+                                               "generalise/LidarTarget_relative_goal_clip",
+                                               "generalise/MPESpread_relative"}));
+  for (const std::string& env : studies) {
+    const auto base = plan_sweep(find_experiment_file(env), SweepOptions{}, registries);
+    const auto decay =
+        plan_sweep(find_experiment_file(env + "_lr_linear"), SweepOptions{}, registries);
     ASSERT_EQ(decay.runs.size(), 6u) << env;
     ASSERT_EQ(base.runs.size(), decay.runs.size()) << env;
     for (size_t i = 0; i < decay.runs.size(); ++i) {
