@@ -25,8 +25,8 @@ namespace {
 struct CountFigures {
   double safe_rate = 0, normalized_cost = 0, reward = 0, goal_rate = 0;
   double idle_safe_rate = 0, goal_rate_agent_radius = 0;
-  // (key suffix, share): the eval's unsafe_frac_<constraint> metrics, in the file's (alphabetical)
-  // key order.
+  // (the env's cost name, share): the eval's unsafe_frac_<cost name> metrics, in the file's
+  // (alphabetical) key order.
   std::vector<std::pair<std::string, double>> unsafe_by_constraint;
   std::string area_size, num_obstacles;
 };
@@ -40,16 +40,24 @@ std::string constraint_name(const std::string& key_suffix) {
   return name;
 }
 
-// The names in first-seen order over every list given.
-template <typename Lists>
-std::vector<std::string> names_in_order(const Lists& lists) {
-  std::vector<std::string> names;
-  for (const auto& list : lists) {
-    for (const auto& [name, value] : list) {
-      if (std::find(names.begin(), names.end(), name) == names.end()) names.push_back(name);
-    }
+template <typename Value>
+using Named = std::vector<std::pair<std::string, Value>>;
+
+// Appends each name of `list` that `names` does not hold yet (so names stay in first-seen order).
+template <typename Value>
+void add_names(const Named<Value>& list, std::vector<std::string>* names) {
+  for (const auto& [name, value] : list) {
+    if (std::find(names->begin(), names->end(), name) == names->end()) names->push_back(name);
   }
-  return names;
+}
+
+// The value of `name` in `list`, or `missing`.
+template <typename Value>
+Value value_named(const Named<Value>& list, const std::string& name, Value missing) {
+  for (const auto& [entry, value] : list) {
+    if (entry == name) return value;
+  }
+  return missing;
 }
 
 double number_or_nan(const Json& metrics, const char* key) {
@@ -70,7 +78,8 @@ CountFigures figures_of(const Json& doc) {
   for (const auto& [key, value] : metrics.items()) {
     if (key.size() > prefix.size() && key.compare(0, prefix.size(), prefix) == 0 &&
         value.is_number()) {
-      f.unsafe_by_constraint.emplace_back(key.substr(prefix.size()), value.get<double>());
+      f.unsafe_by_constraint.emplace_back(constraint_name(key.substr(prefix.size())),
+                                          value.get<double>());
     }
   }
   f.area_size = env_config_value(doc.at("env"), "area_size");
@@ -289,16 +298,14 @@ ScalingStudy run_scaling_study(const std::string& dir, const ScalingOptions& opt
       point.goal_rate = seed_stat(goal);
       point.idle_safe_rate = seed_stat(idle_safe);
       point.goal_rate_agent_radius = seed_stat(goal_agent);
-      std::vector<std::vector<std::pair<std::string, double>>> by_seed;
-      for (const auto& f : per_count[c]) by_seed.push_back(f.unsafe_by_constraint);
-      for (const std::string& key : names_in_order(by_seed)) {
+      std::vector<std::string> constraints;
+      for (const auto& f : per_count[c]) add_names(f.unsafe_by_constraint, &constraints);
+      for (const std::string& name : constraints) {
         std::vector<double> shares;  // NaN for a seed whose evaluation lacks it (seed_stat: n/a)
-        for (const auto& list : by_seed) {
-          const auto it = std::find_if(list.begin(), list.end(),
-                                       [&](const auto& entry) { return entry.first == key; });
-          shares.push_back(it == list.end() ? std::nan("") : it->second);
+        for (const auto& f : per_count[c]) {
+          shares.push_back(value_named(f.unsafe_by_constraint, name, std::nan("")));
         }
-        point.unsafe_by_constraint.emplace_back(constraint_name(key), seed_stat(shares));
+        point.unsafe_by_constraint.emplace_back(name, seed_stat(shares));
       }
       row.points.push_back(point);
     }
@@ -328,11 +335,10 @@ void write_scaling_files(const ScalingStudy& study, const std::string& dir,
          "safe_rate_mean,safe_rate_std,normalized_cost_mean,normalized_cost_std,reward_mean,"
          "reward_std,goal_rate_mean,goal_rate_std,idle_safe_rate_mean,idle_safe_rate_std,"
          "goal_rate_agent_radius_mean,goal_rate_agent_radius_std";
-  std::vector<std::vector<std::pair<std::string, SeedStat>>> every_point;
+  std::vector<std::string> constraints;  // of every row, for the CSV's columns
   for (const auto& row : study.rows) {
-    for (const auto& p : row.points) every_point.push_back(p.unsafe_by_constraint);
+    for (const auto& p : row.points) add_names(p.unsafe_by_constraint, &constraints);
   }
-  const std::vector<std::string> constraints = names_in_order(every_point);
   for (const std::string& name : constraints) {
     const std::string column = unsafe_frac_key(name);
     csv << "," << column << "_mean," << column << "_std";
@@ -345,9 +351,8 @@ void write_scaling_files(const ScalingStudy& study, const std::string& dir,
        << " agents, " << row.runs.size() << " seed" << (row.runs.size() == 1 ? "" : "s") << ")\n\n"
        << "| agents | area | obstacles | episodes | safe rate | normalised cost | reward "
           "| goal rate | standing still: safe rate | goal rate at r |";
-    std::vector<std::vector<std::pair<std::string, SeedStat>>> row_points;
-    for (const auto& p : row.points) row_points.push_back(p.unsafe_by_constraint);
-    const std::vector<std::string> row_constraints = names_in_order(row_points);
+    std::vector<std::string> row_constraints;
+    for (const auto& p : row.points) add_names(p.unsafe_by_constraint, &row_constraints);
     for (const std::string& name : row_constraints) md << " unsafe: " << name << " |";
     md << "\n|---|---|---|---|---|---|---|---|---|---|";
     for (size_t k = 0; k < row_constraints.size(); ++k) md << "---|";
@@ -360,10 +365,7 @@ void write_scaling_files(const ScalingStudy& study, const std::string& dir,
          << format_stat(p.goal_rate) << " | " << format_stat(p.idle_safe_rate) << " | "
          << format_stat(p.goal_rate_agent_radius) << " |";
       const auto share_of = [&](const std::string& name) {
-        for (const auto& [constraint, stat] : p.unsafe_by_constraint) {
-          if (constraint == name) return stat;
-        }
-        return SeedStat{std::nan(""), std::nan("")};
+        return value_named(p.unsafe_by_constraint, name, SeedStat{std::nan(""), std::nan("")});
       };
       for (const std::string& name : row_constraints)
         md << " " << format_stat(share_of(name)) << " |";

@@ -187,6 +187,12 @@ TEST(ExperimentFiles, ShippedExperimentsValidateAndEveryEnvHasAComparison) {
   }
 }
 
+// Whether `name` ends in `tail` (and is longer than it).
+bool ends_with(const std::string& name, const std::string& tail) {
+  return name.size() > tail.size() &&
+         name.compare(name.size() - tail.size(), tail.size(), tail) == 0;
+}
+
 // The paper's claim is one hyperparameter set for every algorithm and env: every expansion of every
 // comparison, ablation and generalisation file, and quickstart, resolves to the same train.* values
 // (but the seed) and the same shared on-policy algo keys as base/recipe.json gives quickstart.
@@ -211,11 +217,7 @@ TEST(ExperimentFiles, EveryComparisonAblationAndGeneralisationRunSharesOneRecipe
   std::set<std::string> algos;
   for (const auto& name : list_experiments()) {
     // (A *_lr_linear or *_2x file is the recipe with one key changed, pinned by the next tests.)
-    const auto ends_with = [&](const std::string& tail) {
-      return name.size() > tail.size() &&
-             name.compare(name.size() - tail.size(), tail.size(), tail) == 0;
-    };
-    const bool variant = ends_with("_lr_linear") || ends_with("_2x");
+    const bool variant = ends_with(name, "_lr_linear") || ends_with(name, "_2x");
     const bool shares = name.rfind("compare/", 0) == 0 || name.rfind("ablations/", 0) == 0 ||
                         name.rfind("generalise/", 0) == 0;
     if (!shares || variant) continue;
@@ -237,8 +239,7 @@ TEST(ExperimentFiles, TheLinearDecayStudiesChangeOnlyTheLearningRateSchedule) {
   std::vector<std::string> studies;
   for (const auto& name : list_experiments()) {
     const std::string tail = "_lr_linear";
-    if (name.rfind("generalise/", 0) == 0 && name.size() > tail.size() &&
-        name.compare(name.size() - tail.size(), tail.size(), tail) == 0) {
+    if (name.rfind("generalise/", 0) == 0 && ends_with(name, tail)) {
       studies.push_back(name.substr(0, name.size() - tail.size()));
     }
   }
