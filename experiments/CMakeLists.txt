@@ -12,6 +12,7 @@ add_library(smarl_experiments
   registries.cc
   report.cc
   run_archive.cc
+  checkpoint_selection.cc
   scaling_study.cc
   report_origin.cc
   report_verdict.cc

@@ -113,6 +113,24 @@ std::string eval_json_path(const std::string& run_dir, int64_t checkpoint, int n
          ".json";
 }
 
+std::optional<Json> read_saved_evaluation(const std::string& file, int64_t checkpoint, int episodes,
+                                          const Json& env) {
+  if (!fs::is_regular_file(file)) return std::nullopt;
+  try {
+    Json doc = Json::parse(core::read_file(file));
+    if (!doc.contains("metrics") || !doc["metrics"].contains("normalized_cost"))
+      return std::nullopt;
+    if (doc.value("checkpoint", int64_t{-1}) != checkpoint ||
+        doc.value("episodes", -1) != episodes || doc.value("env", Json()) != env ||
+        doc.value("stochastic", true)) {
+      return std::nullopt;
+    }
+    return doc;
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+}
+
 EvalRunResult evaluate_run(const std::string& run_dir, const EvalRunOptions& options,
                            const Registries& registries) {
   EvalSetup setup = prepare_evaluation(run_dir, options, registries);

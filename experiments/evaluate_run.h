@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -66,6 +67,12 @@ std::string overrides_tag(const std::vector<std::string>& overrides);
 // only when it is not EvalRunOptions' default).
 std::string eval_json_path(const std::string& run_dir, int64_t checkpoint, int num_agents,
                            const EvalRunOptions& options);
+
+// The evaluation saved in `file` when it is there, whole, deterministic, of this checkpoint,
+// episode count and env, and has the normalised cost (older ones do not); nullopt otherwise (a
+// torn or foreign file too: it is evaluated again and rewritten atomically).
+std::optional<core::Json> read_saved_evaluation(const std::string& file, int64_t checkpoint,
+                                                int episodes, const core::Json& env);
 
 // Throws CheckpointError for a run without that checkpoint (naming the latest one), ConfigError
 // for an env the options make invalid.

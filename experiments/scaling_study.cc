@@ -8,6 +8,7 @@
 
 #include "core/atomic_file.h"
 #include "core/errors.h"
+#include "experiments/checkpoint_selection.h"
 #include "experiments/child_queue.h"
 #include "experiments/episode_metrics.h"
 #include "experiments/evaluate_run.h"
@@ -87,22 +88,12 @@ CountFigures figures_of(const Json& doc) {
   return f;
 }
 
-// The saved evaluation when it is there, whole, of this checkpoint, episode count and env, and has
-// the normalised cost (older ones do not).
+// The saved evaluation's figures (read_saved_evaluation).
 std::optional<CountFigures> saved_figures(const std::string& file, int64_t checkpoint, int episodes,
                                           const Json& env) {
-  if (!fs::is_regular_file(file)) return std::nullopt;
-  try {
-    const Json doc = Json::parse(core::read_file(file));
-    if (!doc.contains("metrics") || !doc["metrics"].contains("normalized_cost")) return std::nullopt;
-    if (doc.value("checkpoint", int64_t{-1}) != checkpoint || doc.value("episodes", -1) != episodes ||
-        doc.value("env", Json()) != env || doc.value("stochastic", true)) {
-      return std::nullopt;
-    }
-    return figures_of(doc);
-  } catch (const std::exception&) {
-    return std::nullopt;  // torn or foreign: evaluated again (and rewritten atomically)
-  }
+  const auto doc = read_saved_evaluation(file, checkpoint, episodes, env);
+  if (!doc) return std::nullopt;
+  return figures_of(*doc);
 }
 
 // RUN/eval/<name>.json -> RUN/eval/<name>.log: the output of the `smarl eval` that writes it.
@@ -176,6 +167,7 @@ ScalingStudy run_scaling_study(const std::string& dir, const ScalingOptions& opt
   };
   const Report report = build_report(dir, {}, &registries);
   ScalingStudy study;
+  study.selected_checkpoints = options.selected_checkpoints;
   // Every (run, count) of the study in table order; those without a saved evaluation are run
   // below, then every figure is read from its file.
   struct Evaluation {
@@ -192,12 +184,20 @@ ScalingStudy run_scaling_study(const std::string& dir, const ScalingOptions& opt
     ScalingRow row;
     row.label = group.label;
     for (const auto& run : group.runs) {
-      const auto checkpoint = latest_checkpoint(run.run_dir);
+      auto checkpoint = latest_checkpoint(run.run_dir);
       if (!run.finished || !checkpoint) {
         study.skipped.push_back(run.run_dir);
         continue;
       }
+      if (options.selected_checkpoints) {
+        checkpoint = selected_checkpoint(run.run_dir);
+        if (!checkpoint) {
+          throw core::Error(run.run_dir + ": no checkpoint chosen (" + selection_file(run.run_dir) +
+                            "); run `smarl select " + dir + "` first");
+        }
+      }
       row.runs.push_back(run.run_dir);
+      row.checkpoints.push_back(*checkpoint);
       row.env_id = run.config.value("env", Json::object()).value("id", std::string("?"));
       row.trained_agents = run.config.value("env", Json::object()).value("num_agents", 0);
       const ExperimentSpec spec = load_run_spec(run.run_dir, registries);
@@ -331,6 +331,10 @@ void write_scaling_files(const ScalingStudy& study, const std::string& dir,
         "with every action 0. Goal rate: within dist2goal; at r: within the agent radius. Unsafe: "
         "<constraint>: the share of agents that broke that constraint (an agent may break "
         "several).\n";
+  if (study.selected_checkpoints) {
+    md << "\nEach run's checkpoint is the one `smarl select` chose (RUN/eval/selection.json, "
+          "named in the runs' lists), not its latest.\n";
+  }
   csv << "config,algo,env,trained_agents,agents,area_size,num_obstacles,episodes,seeds,"
          "safe_rate_mean,safe_rate_std,normalized_cost_mean,normalized_cost_std,reward_mean,"
          "reward_std,goal_rate_mean,goal_rate_std,idle_safe_rate_mean,idle_safe_rate_std,"
@@ -396,8 +400,10 @@ void write_scaling_files(const ScalingStudy& study, const std::string& dir,
                         {"unsafe_by_constraint", unsafe}});
     }
     md << "\nRuns:\n\n";
-    for (const auto& run : row.runs) {
-      md << "- `" << fs::relative(run, fs::weakly_canonical(dir)).string() << "`\n";
+    for (size_t r = 0; r < row.runs.size(); ++r) {
+      md << "- `" << fs::relative(row.runs[r], fs::weakly_canonical(dir)).string() << "`";
+      if (study.selected_checkpoints) md << " (checkpoint " << row.checkpoints[r] << ")";
+      md << "\n";
     }
     rows.push_back({{"label", row.label},
                     {"algo", algo},
@@ -422,8 +428,8 @@ PlotOutcome draw_scaling_plot(const std::string& dir, const std::string& python,
 }
 
 std::string scaling_files_stem(const ScalingOptions& options) {
-  return options.env_overrides.empty() ? "scaling"
-                                       : "scaling_set" + overrides_tag(options.env_overrides);
+  return std::string(options.selected_checkpoints ? "scaling_selected" : "scaling") +
+         (options.env_overrides.empty() ? "" : "_set" + overrides_tag(options.env_overrides));
 }
 
 }  // namespace smarl::experiments

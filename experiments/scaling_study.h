@@ -36,12 +36,17 @@ struct ScalingOptions {
   // of smarl_binary (with the plugins), each writing the file evaluate_run would and its output
   // beside it (RUN/eval/<name>.log); the same figures, since an evaluation is deterministic.
   int jobs = 1;
+  // Evaluate each run's checkpoint chosen by `smarl select` (RUN/eval/selection.json,
+  // experiments/checkpoint_selection.h) instead of its latest; a run without a selection fails
+  // the study. The files are then scaling_selected*.
+  bool selected_checkpoints = false;
   std::string smarl_binary;
   std::vector<std::string> plugins;
 };
 
-// The study's file names without extension: "scaling", or "scaling_set<h>" with env overrides
-// (h: overrides_tag), so a study with overrides keeps the plain one's files.
+// The study's file names without extension: "scaling", "scaling_selected" with the selected
+// checkpoints, then "_set<h>" with env overrides (h: overrides_tag), so each variant keeps the
+// plain study's files.
 std::string scaling_files_stem(const ScalingOptions& options);
 
 struct ScalingPoint {
@@ -64,6 +69,7 @@ struct ScalingRow {
   std::string env_id;
   int trained_agents = 0;
   std::vector<std::string> runs;      // run folders, by seed
+  std::vector<int64_t> checkpoints;   // the checkpoint evaluated of each run
   std::vector<ScalingPoint> points;   // by increasing agent count
 };
 
@@ -71,6 +77,7 @@ struct ScalingStudy {
   std::vector<ScalingRow> rows;
   std::vector<std::string> skipped;  // run folders without a final checkpoint (unfinished, archived)
   int evaluated = 0, reused = 0;     // evaluations run now / read back
+  bool selected_checkpoints = false;  // ScalingOptions::selected_checkpoints
 };
 
 // `progress` gets one line before each evaluation it runs. Throws core::Error when DIR has no

@@ -16,6 +16,7 @@ add_executable(smarl
   cli/list_command.cc
   cli/report_command.cc
   cli/scaling_command.cc
+  cli/select_command.cc
   cli/sweep_command.cc
   cli/train_command.cc
 )

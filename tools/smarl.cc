@@ -29,6 +29,7 @@ int run(int argc, char** argv) {
       cli::add_sweep_command(app, &plugins),
       cli::add_report_command(app),
       cli::add_archive_command(app),
+      cli::add_select_command(app),
       cli::add_scaling_command(app, &plugins),
       cli::add_list_command(app),
       cli::add_check_command(app),

@@ -13,6 +13,7 @@
 
 #include "core/atomic_file.h"
 #include "core/errors.h"
+#include "experiments/checkpoint_selection.h"
 #include "experiments/run_folder.h"
 #include "experiments/scaling_study.h"
 #include "experiments/trainer.h"
@@ -301,6 +302,111 @@ TEST_F(EvaluateRun, ScalingStudyEvaluatesEachCountOnceAndTabulatesIt) {
   const auto counted = testing::run_smarl("scaling " + dir + " --agents 4 --set env.num_agents=8");
   EXPECT_NE(counted.exit_code, 0);
   EXPECT_THAT(counted.output, HasSubstr("at each agent count"));
+}
+
+// The rule alone, on hand-made scores: the safest; among equally safe the cheapest (an unknown
+// cost counts as the highest); among equally cheap the latest.
+TEST(CheckpointSelection, ChoosesTheSafestThenTheCheapestThenTheLatest) {
+  const double nan = std::nan("");
+  EXPECT_EQ(choose_checkpoint({{100, 0.90, 0.80, -1}, {200, 0.95, 0.99, -2}, {300, 0.94, 0.5, -1}}),
+            200);
+  EXPECT_EQ(choose_checkpoint({{100, 0.95, 0.90, -1}, {200, 0.95, 0.85, -1}, {300, 0.95, nan, -1}}),
+            200);
+  EXPECT_EQ(choose_checkpoint({{100, 0.95, 0.85, -1}, {200, 0.95, 0.85, -1}, {50, 0.95, 0.85, -1}}),
+            200);
+  EXPECT_EQ(choose_checkpoint({{100, 0.95, nan, -1}, {200, 0.95, nan, -1}}), 200);
+  EXPECT_EQ(choose_checkpoint({{7, 0.5, 0.5, -1}}), 7);
+  EXPECT_THROW(choose_checkpoint({}), core::Error);
+}
+
+// smarl select on the fixture's run (checkpoints 0 and 1): every candidate scored as `smarl eval
+// --seed` scores it, the choice written to RUN/eval/selection.json, read back on a second call;
+// `smarl scaling --checkpoints selected` evaluates the checkpoint that file names (set by hand to
+// the other one here) into files of its own; a missing or stale selection fails the study.
+TEST_F(EvaluateRun, SelectChoosesOnHeldOutEpisodesAndScalingEvaluatesTheChoice) {
+  const std::string dir = (*root_ / "runs" / "gen").string();
+  SelectionOptions options;
+  options.episodes = 3;
+  options.from = 0;
+  const auto selection = select_checkpoints(dir, options, *registries_, [](const std::string&) {});
+  ASSERT_EQ(selection.runs.size(), 1u);
+  const RunSelection& run = selection.runs[0];
+  EXPECT_EQ(run.latest, 1);
+  ASSERT_EQ(run.candidates.size(), 2u);
+  for (int64_t k = 0; k < 2; ++k) {
+    EvalRunOptions eval;
+    eval.checkpoint = k;
+    eval.episodes = 3;
+    eval.seed = options.seed;
+    const auto direct = evaluate_run(*run_, eval, *registries_);
+    EXPECT_EQ(run.candidates[k].checkpoint, k);
+    EXPECT_DOUBLE_EQ(run.candidates[k].safe_rate, direct.eval.metrics.safe_rate);
+    EXPECT_DOUBLE_EQ(run.candidates[k].normalized_cost, direct.eval.normalized_cost);
+    EXPECT_DOUBLE_EQ(run.candidates[k].reward, direct.eval.metrics.reward);
+  }
+  EXPECT_EQ(run.chosen, choose_checkpoint(run.candidates));
+  EXPECT_EQ(selected_checkpoint(*run_), run.chosen);
+  const auto again = select_checkpoints(dir, options, *registries_, [](const std::string&) {});
+  EXPECT_EQ(again.evaluated, 0);
+  EXPECT_EQ(again.reused, 2);
+  EXPECT_EQ(again.runs[0].chosen, run.chosen);
+  // From half of training on: only checkpoint 1 (ceil(0.5 * 1)).
+  SelectionOptions late = options;
+  late.from = 0.5;
+  const auto from_half = select_checkpoints(dir, late, *registries_, [](const std::string&) {});
+  ASSERT_EQ(from_half.runs[0].candidates.size(), 1u);
+  EXPECT_EQ(from_half.runs[0].chosen, 1);
+  SelectionOptions on_eval_seed = options;
+  on_eval_seed.seed = EvalRunOptions{}.seed;
+  EXPECT_THROW(select_checkpoints(dir, on_eval_seed, *registries_, [](const std::string&) {}),
+               core::ConfigError);
+
+  // The file decides: checkpoint 0 written by hand, as selection.json has it.
+  core::Json doc = core::read_json_file(selection_file(*run_));
+  EXPECT_EQ(doc["chosen"].get<int64_t>(), 1);
+  EXPECT_EQ(doc["seed"].get<uint64_t>(), options.seed);
+  doc["chosen"] = 0;
+  core::write_file_atomic(selection_file(*run_), doc.dump());
+  ScalingOptions scaling;
+  scaling.agents = {3};
+  scaling.episodes = 2;
+  scaling.selected_checkpoints = true;
+  EXPECT_EQ(scaling_files_stem(scaling), "scaling_selected");
+  const auto study = run_scaling_study(dir, scaling, *registries_, [](const std::string&) {});
+  ASSERT_EQ(study.rows.size(), 1u);
+  EXPECT_EQ(study.rows[0].checkpoints, (std::vector<int64_t>{0}));
+  {
+    EvalRunOptions eval;
+    eval.checkpoint = 0;
+    eval.episodes = 2;
+    eval.agents = 3;
+    eval.keep_density = true;
+    const auto direct = evaluate_run(*run_, eval, *registries_);
+    EXPECT_DOUBLE_EQ(study.rows[0].points[0].safe_rate.mean, direct.eval.metrics.safe_rate);
+    EXPECT_DOUBLE_EQ(study.rows[0].points[0].reward.mean, direct.eval.metrics.reward);
+  }
+  const auto out =
+      testing::run_smarl("scaling " + dir + " --agents 3 --episodes 2 --checkpoints selected");
+  ASSERT_EQ(out.exit_code, 0) << out.output;
+  EXPECT_THAT(out.output, HasSubstr("scaling_selected.md"));
+  EXPECT_THAT(core::read_file(dir + "/scaling_selected.md"), HasSubstr("` (checkpoint 0)\n"));
+
+  doc["latest"] = 7;  // chosen before the run went on: stale
+  core::write_file_atomic(selection_file(*run_), doc.dump());
+  EXPECT_THROW(run_scaling_study(dir, scaling, *registries_, [](const std::string&) {}),
+               core::Error);
+  fs::remove(selection_file(*run_));
+  try {
+    run_scaling_study(dir, scaling, *registries_, [](const std::string&) {});
+    ADD_FAILURE() << "a run without a selection was evaluated";
+  } catch (const core::Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("run `smarl select " + dir + "` first"));
+  }
+  const auto cli = testing::run_smarl("select " + dir + " --episodes 3 --from 0");
+  ASSERT_EQ(cli.exit_code, 0) << cli.output;
+  EXPECT_THAT(cli.output, HasSubstr("select: 1 runs, 0 evaluations run, 2 read back"));
+  EXPECT_THAT(core::read_file(dir + "/selection.md"), HasSubstr("--seed 4242 --from 0`"));
+  fs::remove(selection_file(*run_));
 }
 
 // smarl scaling --jobs 2: the missing evaluations as `smarl eval` processes, two at a time, each
