@@ -48,18 +48,27 @@ std::string format3(double value) {
 
 int64_t choose_checkpoint(const std::vector<CheckpointScore>& scores) {
   if (scores.empty()) throw core::Error("choose_checkpoint: no candidate checkpoint");
+  const auto safety = [](const CheckpointScore& s) {
+    return std::isfinite(s.safe_rate) ? s.safe_rate : -HUGE_VAL;
+  };
   const auto cost = [](const CheckpointScore& s) {
     return std::isfinite(s.normalized_cost) ? s.normalized_cost : HUGE_VAL;
   };
   const CheckpointScore* best = &scores.front();
   for (const auto& s : scores) {
     const bool better =
-        s.safe_rate > best->safe_rate ||
-        (s.safe_rate == best->safe_rate &&
+        safety(s) > safety(*best) ||
+        (safety(s) == safety(*best) &&
          (cost(s) < cost(*best) || (cost(s) == cost(*best) && s.checkpoint > best->checkpoint)));
     if (better) best = &s;
   }
   return best->checkpoint;
+}
+
+int64_t first_candidate(double from, int64_t latest) {
+  // Less a relative 1e-12, so a product that lands a rounding error above an integer
+  // (0.55 * 100 = 55.000000000000007) keeps that integer.
+  return static_cast<int64_t>(std::ceil(from * static_cast<double>(latest) * (1 - 1e-12)));
 }
 
 std::string selection_file(const std::string& run_dir) { return run_dir + "/eval/selection.json"; }
@@ -96,19 +105,18 @@ Selection select_checkpoints(const std::string& dir, const SelectionOptions& opt
       entry.seed = run.seed;
       entry.latest = *latest;
       const ExperimentSpec spec = load_run_spec(run.run_dir, registries);
-      const double first = std::ceil(options.from * static_cast<double>(*latest));
+      const int64_t first = first_candidate(options.from, *latest);
       std::vector<int64_t> checkpoints = checkpoints_newest_first(run.run_dir);
       std::sort(checkpoints.begin(), checkpoints.end());
       for (int64_t k : checkpoints) {
-        if (static_cast<double>(k) < first) continue;
+        if (k < first) continue;
         EvalRunOptions eval;
         eval.checkpoint = k;
         eval.episodes = options.episodes;
         eval.seed = options.seed;
         const Json env = eval_env_config(spec.env_config, eval);
         const std::string file = eval_json_path(run.run_dir, k, env.value("num_agents", 0), eval);
-        if (const auto doc = read_saved_evaluation(file, k, options.episodes, env);
-            doc && doc->value("seed", uint64_t{0}) == options.seed) {
+        if (const auto doc = read_saved_evaluation(file, k, options.episodes, env, options.seed)) {
           entry.candidates.push_back(score_of(k, doc->at("metrics")));
           ++selection.reused;
         } else {
@@ -192,17 +200,18 @@ void write_selection_table(const Selection& selection, const SelectionOptions& o
 std::optional<int64_t> selected_checkpoint(const std::string& run_dir) {
   const std::string file = selection_file(run_dir);
   if (!fs::is_regular_file(file)) return std::nullopt;
-  Json doc;
+  int64_t chosen = -1, chosen_among = -1;
   try {
-    doc = Json::parse(core::read_file(file));
+    const Json doc = Json::parse(core::read_file(file));
+    chosen = doc.at("chosen").get<int64_t>();
+    chosen_among = doc.at("latest").get<int64_t>();
   } catch (const std::exception& e) {
     throw core::Error(file + ": cannot be read (" + e.what() + "); run `smarl select` again");
   }
-  const auto chosen = doc.value("chosen", int64_t{-1});
   const auto latest = latest_checkpoint(run_dir);
-  if (!latest || doc.value("latest", int64_t{-1}) != *latest) {
+  if (!latest || chosen_among != *latest) {
     throw core::Error(file + ": chosen among the checkpoints up to " +
-                      std::to_string(doc.value("latest", int64_t{-1})) + ", the run's latest is " +
+                      std::to_string(chosen_among) + ", the run's latest is " +
                       (latest ? std::to_string(*latest) : std::string("none")) +
                       "; run `smarl select` again");
   }

@@ -24,9 +24,9 @@ namespace smarl::experiments {
 
 struct SelectionOptions {
   int episodes = 64;
-  // Root seed of the selection's episodes: not smarl eval's default (1234, what `smarl scaling`
-  // evaluates on) nor a training seed (the trainer evaluates on train.seed), so the chosen
-  // checkpoint is not scored again on the episodes it was chosen on.
+  // Root seed of the selection's episodes. Not smarl eval's default (EvalRunOptions::seed, what
+  // `smarl scaling` evaluates on: refused), so the chosen checkpoint is not scored again on the
+  // episodes it was chosen on; and best not a run's train.seed (the trainer's own evaluations).
   uint64_t seed = 4242;
   // Candidates: the checkpoints at iteration >= from * the run's final iteration.
   double from = 0.5;
@@ -38,8 +38,13 @@ struct CheckpointScore {
   double safe_rate = 0, normalized_cost = 0, reward = 0;
 };
 
-// The rule: the highest safe rate; among equal ones the lowest normalised cost (NaN counts as
-// the highest); then the latest checkpoint. Throws core::Error for an empty list.
+// The first candidate iteration: ceil(from * latest), where a product a rounding error above an
+// integer counts as that integer (0.55 * 100 -> 55).
+int64_t first_candidate(double from, int64_t latest);
+
+// The rule: the highest safe rate (NaN counts as the lowest); among equal ones the lowest
+// normalised cost (NaN counts as the highest); then the latest checkpoint. Throws core::Error for
+// an empty list.
 int64_t choose_checkpoint(const std::vector<CheckpointScore>& scores);
 
 struct RunSelection {

@@ -114,7 +114,7 @@ std::string eval_json_path(const std::string& run_dir, int64_t checkpoint, int n
 }
 
 std::optional<Json> read_saved_evaluation(const std::string& file, int64_t checkpoint, int episodes,
-                                          const Json& env) {
+                                          const Json& env, uint64_t seed) {
   if (!fs::is_regular_file(file)) return std::nullopt;
   try {
     Json doc = Json::parse(core::read_file(file));
@@ -122,7 +122,7 @@ std::optional<Json> read_saved_evaluation(const std::string& file, int64_t check
       return std::nullopt;
     if (doc.value("checkpoint", int64_t{-1}) != checkpoint ||
         doc.value("episodes", -1) != episodes || doc.value("env", Json()) != env ||
-        doc.value("stochastic", true)) {
+        doc.value("stochastic", true) || doc.value("seed", EvalRunOptions{}.seed) != seed) {
       return std::nullopt;
     }
     return doc;

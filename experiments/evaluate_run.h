@@ -69,10 +69,11 @@ std::string eval_json_path(const std::string& run_dir, int64_t checkpoint, int n
                            const EvalRunOptions& options);
 
 // The evaluation saved in `file` when it is there, whole, deterministic, of this checkpoint,
-// episode count and env, and has the normalised cost (older ones do not); nullopt otherwise (a
-// torn or foreign file too: it is evaluated again and rewritten atomically).
+// episode count, env and episode seed (a file without one has the default's), and has the
+// normalised cost (older ones do not); nullopt otherwise (a torn or foreign file too: it is
+// evaluated again and rewritten atomically).
 std::optional<core::Json> read_saved_evaluation(const std::string& file, int64_t checkpoint,
-                                                int episodes, const core::Json& env);
+                                                int episodes, const core::Json& env, uint64_t seed);
 
 // Throws CheckpointError for a run without that checkpoint (naming the latest one), ConfigError
 // for an env the options make invalid.

@@ -91,7 +91,7 @@ CountFigures figures_of(const Json& doc) {
 // The saved evaluation's figures (read_saved_evaluation).
 std::optional<CountFigures> saved_figures(const std::string& file, int64_t checkpoint, int episodes,
                                           const Json& env) {
-  const auto doc = read_saved_evaluation(file, checkpoint, episodes, env);
+  const auto doc = read_saved_evaluation(file, checkpoint, episodes, env, EvalRunOptions{}.seed);
   if (!doc) return std::nullopt;
   return figures_of(*doc);
 }
@@ -410,6 +410,7 @@ void write_scaling_files(const ScalingStudy& study, const std::string& dir,
                     {"env", row.env_id},
                     {"trained_agents", row.trained_agents},
                     {"points", points}});
+    if (study.selected_checkpoints) rows.back()["checkpoints"] = row.checkpoints;
   }
   if (!study.skipped.empty()) {
     md << "\nLeft out (unfinished, or no checkpoint):\n\n";

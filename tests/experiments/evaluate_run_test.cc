@@ -316,7 +316,22 @@ TEST(CheckpointSelection, ChoosesTheSafestThenTheCheapestThenTheLatest) {
             200);
   EXPECT_EQ(choose_checkpoint({{100, 0.95, nan, -1}, {200, 0.95, nan, -1}}), 200);
   EXPECT_EQ(choose_checkpoint({{7, 0.5, 0.5, -1}}), 7);
+  // An unknown safe rate loses to any known one, first in the list or not.
+  EXPECT_EQ(choose_checkpoint({{100, nan, 0.1, -1}, {200, 0.1, 0.9, -1}}), 200);
+  EXPECT_EQ(choose_checkpoint({{100, 0.1, 0.9, -1}, {200, nan, 0.1, -1}}), 100);
   EXPECT_THROW(choose_checkpoint({}), core::Error);
+}
+
+// The candidates' first iteration: ceil(from * latest), not one step later where the product
+// lands a rounding error above an integer (0.55 * 100 = 55.000000000000007 in doubles).
+TEST(CheckpointSelection, FirstCandidateIsTheCeilingOfTheShare) {
+  EXPECT_EQ(first_candidate(0.55, 100), 55);
+  EXPECT_EQ(first_candidate(0.55, 200), 110);
+  EXPECT_EQ(first_candidate(0.5, 500), 250);
+  EXPECT_EQ(first_candidate(0.5, 1), 1);
+  EXPECT_EQ(first_candidate(0.555, 100), 56);
+  EXPECT_EQ(first_candidate(0, 1000), 0);
+  EXPECT_EQ(first_candidate(1, 1000), 1000);
 }
 
 // smarl select on the fixture's run (checkpoints 0 and 1): every candidate scored as `smarl eval
@@ -344,7 +359,12 @@ TEST_F(EvaluateRun, SelectChoosesOnHeldOutEpisodesAndScalingEvaluatesTheChoice) 
     EXPECT_DOUBLE_EQ(run.candidates[k].normalized_cost, direct.eval.normalized_cost);
     EXPECT_DOUBLE_EQ(run.candidates[k].reward, direct.eval.metrics.reward);
   }
-  EXPECT_EQ(run.chosen, choose_checkpoint(run.candidates));
+  // The chosen one: no candidate safer, none as safe and cheaper.
+  const auto& best = run.candidates[run.chosen];
+  for (const auto& c : run.candidates) {
+    EXPECT_LE(c.safe_rate, best.safe_rate);
+    if (c.safe_rate == best.safe_rate) EXPECT_GE(c.normalized_cost, best.normalized_cost);
+  }
   EXPECT_EQ(selected_checkpoint(*run_), run.chosen);
   const auto again = select_checkpoints(dir, options, *registries_, [](const std::string&) {});
   EXPECT_EQ(again.evaluated, 0);
@@ -372,7 +392,16 @@ TEST_F(EvaluateRun, SelectChoosesOnHeldOutEpisodesAndScalingEvaluatesTheChoice) 
   scaling.episodes = 2;
   scaling.selected_checkpoints = true;
   EXPECT_EQ(scaling_files_stem(scaling), "scaling_selected");
+  EvalRunOptions at_three;
+  at_three.checkpoint = 0;
+  at_three.episodes = 2;
+  at_three.agents = 3;
+  at_three.keep_density = true;
+  const std::string ckpt0_file = eval_json_path(*run_, 0, 3, at_three);
+  fs::remove(ckpt0_file);
   const auto study = run_scaling_study(dir, scaling, *registries_, [](const std::string&) {});
+  EXPECT_EQ(study.evaluated, 1);
+  EXPECT_EQ(core::read_json_file(ckpt0_file)["checkpoint"].get<int64_t>(), 0);
   ASSERT_EQ(study.rows.size(), 1u);
   EXPECT_EQ(study.rows[0].checkpoints, (std::vector<int64_t>{0}));
   {
@@ -385,12 +414,22 @@ TEST_F(EvaluateRun, SelectChoosesOnHeldOutEpisodesAndScalingEvaluatesTheChoice) 
     EXPECT_DOUBLE_EQ(study.rows[0].points[0].safe_rate.mean, direct.eval.metrics.safe_rate);
     EXPECT_DOUBLE_EQ(study.rows[0].points[0].reward.mean, direct.eval.metrics.reward);
   }
-  const auto out =
-      testing::run_smarl("scaling " + dir + " --agents 3 --episodes 2 --checkpoints selected");
+  // As `smarl eval` processes: the new count's evaluation of checkpoint 0 too.
+  const auto out = testing::run_smarl("scaling " + dir +
+                                      " --agents 3 4 --episodes 2 --checkpoints selected --jobs 2");
   ASSERT_EQ(out.exit_code, 0) << out.output;
+  EXPECT_THAT(out.output, HasSubstr("1 evaluations run, 1 read back"));
   EXPECT_THAT(out.output, HasSubstr("scaling_selected.md"));
+  at_three.agents = 4;
+  EXPECT_EQ(
+      core::read_json_file(eval_json_path(*run_, 0, 4, at_three))["checkpoint"].get<int64_t>(), 0);
   EXPECT_THAT(core::read_file(dir + "/scaling_selected.md"), HasSubstr("` (checkpoint 0)\n"));
+  EXPECT_EQ(core::read_json_file(dir + "/scaling_selected.json")["rows"][0]["checkpoints"],
+            core::Json::array({0}));
 
+  core::write_file_atomic(selection_file(*run_), "[1, 2]");
+  EXPECT_THROW(run_scaling_study(dir, scaling, *registries_, [](const std::string&) {}),
+               core::Error);
   doc["latest"] = 7;  // chosen before the run went on: stale
   core::write_file_atomic(selection_file(*run_), doc.dump());
   EXPECT_THROW(run_scaling_study(dir, scaling, *registries_, [](const std::string&) {}),

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "experiments/checkpoint_selection.h"
+#include "experiments/evaluate_run.h"
 #include "experiments/report_origin.h"
 #include "tools/cli/command.h"
 
@@ -39,7 +40,9 @@ Command add_select_command(CLI::App& root) {
                   "Episodes per checkpoint, at the trained agent count")
       ->check(CLI::Range(1, 100000));
   app->add_option("--seed", o->selection.seed,
-                  "Root seed of the selection's episodes (not 1234, smarl eval's default)");
+                  "Root seed of the selection's episodes (not " +
+                      std::to_string(experiments::EvalRunOptions{}.seed) +
+                      ", smarl eval's default)");
   app->add_option("--from", o->selection.from,
                   "Candidates: the checkpoints from this share of training on (0 to 1)")
       ->check(CLI::Range(0.0, 1.0));
