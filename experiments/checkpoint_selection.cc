@@ -71,6 +71,10 @@ int64_t first_candidate(double from, int64_t latest) {
   return static_cast<int64_t>(std::ceil(from * static_cast<double>(latest) * (1 - 1e-12)));
 }
 
+bool on_save_schedule(int64_t checkpoint, int64_t latest, int64_t save_every) {
+  return checkpoint == latest || (save_every > 0 && checkpoint % save_every == 0);
+}
+
 std::string selection_file(const std::string& run_dir) { return run_dir + "/eval/selection.json"; }
 
 Selection select_checkpoints(const std::string& dir, const SelectionOptions& options,
@@ -109,7 +113,7 @@ Selection select_checkpoints(const std::string& dir, const SelectionOptions& opt
       std::vector<int64_t> checkpoints = checkpoints_newest_first(run.run_dir);
       std::sort(checkpoints.begin(), checkpoints.end());
       for (int64_t k : checkpoints) {
-        if (k < first) continue;
+        if (k < first || !on_save_schedule(k, *latest, spec.train.save_every)) continue;
         EvalRunOptions eval;
         eval.checkpoint = k;
         eval.episodes = options.episodes;

@@ -28,7 +28,8 @@ struct SelectionOptions {
   // `smarl scaling` evaluates on: refused), so the chosen checkpoint is not scored again on the
   // episodes it was chosen on; and best not a run's train.seed (the trainer's own evaluations).
   uint64_t seed = 4242;
-  // Candidates: the checkpoints at iteration >= from * the run's final iteration.
+  // Candidates: the scheduled checkpoints (on_save_schedule) at iteration >= from * the run's
+  // final iteration.
   double from = 0.5;
 };
 
@@ -41,6 +42,12 @@ struct CheckpointScore {
 // The first candidate iteration: ceil(from * latest), where a product a rounding error above an
 // integer counts as that integer (0.55 * 100 -> 55).
 int64_t first_candidate(double from, int64_t latest);
+
+// Whether a checkpoint is one the trainer writes on schedule (every save_every iterations, and
+// the final one) rather than one a stop wrote (SIGTERM or SIGINT): only those are
+// candidates, so that every run of a study offers the same iterations however often it was
+// stopped and resumed.
+bool on_save_schedule(int64_t checkpoint, int64_t latest, int64_t save_every);
 
 // The rule: the highest safe rate (NaN counts as the lowest); among equal ones the lowest
 // normalised cost (NaN counts as the highest); then the latest checkpoint. Throws core::Error for

@@ -322,6 +322,16 @@ TEST(CheckpointSelection, ChoosesTheSafestThenTheCheapestThenTheLatest) {
   EXPECT_THROW(choose_checkpoint({}), core::Error);
 }
 
+// Candidates are the checkpoints the trainer writes on schedule, not those of a stop.
+TEST(CheckpointSelection, OnlyScheduledCheckpointsAreCandidates) {
+  EXPECT_TRUE(on_save_schedule(300, 500, 100));
+  EXPECT_TRUE(on_save_schedule(500, 500, 100));
+  EXPECT_FALSE(on_save_schedule(348, 500, 100));  // a SIGTERM's checkpoint
+  EXPECT_TRUE(on_save_schedule(460, 460, 100));   // the final one, whatever the schedule
+  EXPECT_FALSE(on_save_schedule(100, 500, 0));    // no periodic checkpoints
+  EXPECT_TRUE(on_save_schedule(500, 500, 0));
+}
+
 // The candidates' first iteration: ceil(from * latest), not one step later where the product
 // lands a rounding error above an integer (0.55 * 100 = 55.000000000000007 in doubles).
 TEST(CheckpointSelection, FirstCandidateIsTheCeilingOfTheShare) {
