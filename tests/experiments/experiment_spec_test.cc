@@ -216,8 +216,10 @@ TEST(ExperimentFiles, EveryComparisonAblationAndGeneralisationRunSharesOneRecipe
   size_t checked = 0;
   std::set<std::string> algos;
   for (const auto& name : list_experiments()) {
-    // (A *_lr_linear or *_2x file is the recipe with one key changed, pinned by the next tests.)
-    const bool variant = ends_with(name, "_lr_linear") || ends_with(name, "_2x");
+    // (A *_lr_linear, *_2x or *_4x file is the recipe with one key changed, pinned by the next
+    // tests.)
+    const bool variant =
+        ends_with(name, "_lr_linear") || ends_with(name, "_2x") || ends_with(name, "_4x");
     const bool shares = name.rfind("compare/", 0) == 0 || name.rfind("ablations/", 0) == 0 ||
                         name.rfind("generalise/", 0) == 0;
     if (!shares || variant) continue;
@@ -267,27 +269,29 @@ TEST(ExperimentFiles, TheLinearDecayStudiesChangeOnlyTheLearningRateSchedule) {
   }
 }
 
-// generalise/LidarTarget_relative_goal_clip_2x is the clipped LidarTarget study with twice the
-// recipe's iterations for both algorithms and nothing else changed.
-TEST(ExperimentFiles, TheTwiceTheBudgetStudyDoublesOnlyTheIterations) {
+// generalise/LidarTarget_relative_goal_clip_2x and _4x are the clipped LidarTarget study with
+// twice and four times the recipe's iterations for both algorithms and nothing else changed.
+TEST(ExperimentFiles, TheLargerBudgetStudiesMultiplyOnlyTheIterations) {
   const Registries registries = make_builtin_registries();
   const auto base = plan_sweep(find_experiment_file("generalise/LidarTarget_relative_goal_clip"),
                                SweepOptions{}, registries);
-  const auto twice =
-      plan_sweep(find_experiment_file("generalise/LidarTarget_relative_goal_clip_2x"),
-                 SweepOptions{}, registries);
-  ASSERT_EQ(twice.runs.size(), 6u);
-  ASSERT_EQ(base.runs.size(), twice.runs.size());
-  for (size_t i = 0; i < twice.runs.size(); ++i) {
-    const auto& a = base.runs[i].spec;
-    const auto& b = twice.runs[i].spec;
-    EXPECT_EQ(a.algo_id, b.algo_id);
-    EXPECT_EQ(a.algo_config, b.algo_config) << twice.runs[i].label;
-    EXPECT_EQ(a.env_config, b.env_config);
-    EXPECT_EQ(b.train.iterations, 2 * a.train.iterations);
-    Json train = core::config_to_json(b.train);
-    train["iterations"] = a.train.iterations;
-    EXPECT_EQ(train, core::config_to_json(a.train)) << twice.runs[i].label;
+  for (const auto& [suffix, factor] : {std::pair<std::string, int>{"_2x", 2}, {"_4x", 4}}) {
+    const auto more =
+        plan_sweep(find_experiment_file("generalise/LidarTarget_relative_goal_clip" + suffix),
+                   SweepOptions{}, registries);
+    ASSERT_EQ(more.runs.size(), 6u) << suffix;
+    ASSERT_EQ(base.runs.size(), more.runs.size());
+    for (size_t i = 0; i < more.runs.size(); ++i) {
+      const auto& a = base.runs[i].spec;
+      const auto& b = more.runs[i].spec;
+      EXPECT_EQ(a.algo_id, b.algo_id);
+      EXPECT_EQ(a.algo_config, b.algo_config) << more.runs[i].label;
+      EXPECT_EQ(a.env_config, b.env_config);
+      EXPECT_EQ(b.train.iterations, factor * a.train.iterations) << suffix;
+      Json train = core::config_to_json(b.train);
+      train["iterations"] = a.train.iterations;
+      EXPECT_EQ(train, core::config_to_json(a.train)) << more.runs[i].label;
+    }
   }
 }
 
