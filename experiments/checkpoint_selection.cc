@@ -176,9 +176,9 @@ void write_selection_table(const Selection& selection, const SelectionOptions& o
   std::ostringstream md;
   md << "# Checkpoint selection\n\nMade with `" << origin.command << "` on " << origin.made_at
      << "; machine: " << origin.machine << ".\n\n"
-     << "Every checkpoint from " << format3(options.from)
-     << " of training on, evaluated at the trained agent count on " << options.episodes
-     << " episodes of root seed " << options.seed
+     << "Every scheduled checkpoint (every save_every iterations, and the final one) from "
+     << format3(options.from) << " of training on, evaluated at the trained agent count on "
+     << options.episodes << " episodes of root seed " << options.seed
      << " (not those `smarl eval` and `smarl scaling` evaluate on); chosen: " << kRule
      << " (marked **). `smarl scaling DIR --checkpoints selected` evaluates the chosen ones.\n";
   for (const auto& run : selection.runs) {
