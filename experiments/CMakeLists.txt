@@ -16,6 +16,7 @@ add_library(smarl_experiments
   scaling_study.cc
   report_origin.cc
   report_verdict.cc
+  report_numbers.cc
   checkpoint_manifest.cc
   deployed_policy.cc
   policy_export.cc

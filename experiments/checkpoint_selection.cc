@@ -9,6 +9,7 @@
 #include "core/errors.h"
 #include "experiments/evaluate_run.h"
 #include "experiments/report.h"
+#include "experiments/report_numbers.h"
 #include "experiments/run_folder.h"
 #include "experiments/trainer.h"
 
@@ -22,26 +23,14 @@ namespace {
 constexpr const char* kRule =
     "highest safe rate, then lowest normalised cost, then latest checkpoint";
 
-double number_or_nan(const Json& value) {
-  return value.is_number() ? value.get<double>() : std::nan("");
-}
-
-Json number_or_null(double value) { return std::isfinite(value) ? Json(value) : Json(nullptr); }
-
+// A saved evaluation's metrics (RUN/eval/<name>.json) as a candidate's score.
 CheckpointScore score_of(int64_t checkpoint, const Json& metrics) {
   CheckpointScore score;
   score.checkpoint = checkpoint;
-  score.safe_rate = number_or_nan(metrics.value("safe_rate", Json()));
-  score.normalized_cost = number_or_nan(metrics.value("normalized_cost", Json()));
-  score.reward = number_or_nan(metrics.value("reward", Json()));
+  score.safe_rate = json_number_or_nan(metrics, "safe_rate");
+  score.normalized_cost = json_number_or_nan(metrics, "normalized_cost");
+  score.reward = json_number_or_nan(metrics, "reward");
   return score;
-}
-
-std::string format3(double value) {
-  if (!std::isfinite(value)) return "n/a";
-  char buffer[32];
-  std::snprintf(buffer, sizeof(buffer), "%.3f", value);
-  return buffer;
 }
 
 }  // namespace
@@ -92,7 +81,8 @@ Selection select_checkpoints(const std::string& dir, const SelectionOptions& opt
   const Report report = build_report(dir, {}, &registries);
   Selection selection;
   struct Pending {
-    size_t run = 0;
+    size_t run = 0;        // index into selection.runs
+    size_t candidate = 0;  // index into that run's candidates
     EvalRunOptions eval;
   };
   std::vector<Pending> pending;  // the candidates without a saved evaluation
@@ -124,8 +114,8 @@ Selection select_checkpoints(const std::string& dir, const SelectionOptions& opt
           entry.candidates.push_back(score_of(k, doc->at("metrics")));
           ++selection.reused;
         } else {
+          pending.push_back({selection.runs.size(), entry.candidates.size(), eval});
           entry.candidates.push_back(CheckpointScore{k});
-          pending.push_back({selection.runs.size(), eval});
         }
       }
       selection.runs.push_back(std::move(entry));
@@ -143,13 +133,10 @@ Selection select_checkpoints(const std::string& dir, const SelectionOptions& opt
              std::to_string(pending[i].eval.checkpoint) + " (" + std::to_string(options.episodes) +
              " episodes)");
     const EvalRunResult result = evaluate_run(run.run_dir, pending[i].eval, registries);
-    Json metrics = {{"safe_rate", result.eval.metrics.safe_rate},
-                    {"normalized_cost", number_or_null(result.eval.normalized_cost)},
-                    {"reward", result.eval.metrics.reward}};
-    for (auto& candidate : run.candidates) {
-      if (candidate.checkpoint == result.checkpoint)
-        candidate = score_of(result.checkpoint, metrics);
-    }
+    CheckpointScore& score = run.candidates[pending[i].candidate];
+    score.safe_rate = result.eval.metrics.safe_rate;
+    score.normalized_cost = result.eval.normalized_cost;
+    score.reward = result.eval.metrics.reward;
   }
   selection.evaluated = static_cast<int>(pending.size());
   for (auto& run : selection.runs) {
@@ -157,9 +144,9 @@ Selection select_checkpoints(const std::string& dir, const SelectionOptions& opt
     Json candidates = Json::array();
     for (const auto& c : run.candidates) {
       candidates.push_back({{"checkpoint", c.checkpoint},
-                            {"safe_rate", number_or_null(c.safe_rate)},
-                            {"normalized_cost", number_or_null(c.normalized_cost)},
-                            {"reward", number_or_null(c.reward)}});
+                            {"safe_rate", json_number(c.safe_rate)},
+                            {"normalized_cost", json_number(c.normalized_cost)},
+                            {"reward", json_number(c.reward)}});
     }
     const Json doc = {{"rule", kRule},          {"episodes", options.episodes},
                       {"seed", options.seed},   {"from", options.from},
@@ -177,7 +164,7 @@ void write_selection_table(const Selection& selection, const SelectionOptions& o
   md << "# Checkpoint selection\n\nMade with `" << origin.command << "` on " << origin.made_at
      << "; machine: " << origin.machine << ".\n\n"
      << "Every scheduled checkpoint (every save_every iterations, and the final one) from "
-     << format3(options.from) << " of training on, evaluated at the trained agent count on "
+     << table_number(options.from) << " of training on, evaluated at the trained agent count on "
      << options.episodes << " episodes of root seed " << options.seed
      << " (not those `smarl eval` and `smarl scaling` evaluate on); chosen: " << kRule
      << " (marked **). `smarl scaling DIR --checkpoints selected` evaluates the chosen ones.\n";
@@ -188,8 +175,8 @@ void write_selection_table(const Selection& selection, const SelectionOptions& o
        << "| checkpoint | safe rate | normalised cost | reward |\n|---|---|---|---|\n";
     for (const auto& c : run.candidates) {
       const char* mark = c.checkpoint == run.chosen ? "**" : "";
-      md << "| " << mark << c.checkpoint << mark << " | " << format3(c.safe_rate) << " | "
-         << format3(c.normalized_cost) << " | " << format3(c.reward) << " |\n";
+      md << "| " << mark << c.checkpoint << mark << " | " << table_number(c.safe_rate) << " | "
+         << table_number(c.normalized_cost) << " | " << table_number(c.reward) << " |\n";
     }
   }
   if (!selection.skipped.empty()) {

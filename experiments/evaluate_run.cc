@@ -11,6 +11,7 @@
 #include "core/metrics.h"
 #include "envs/video.h"
 #include "experiments/checkpoint_manifest.h"
+#include "experiments/report_numbers.h"
 #include "experiments/run_folder.h"
 #include "experiments/trainer.h"
 
@@ -162,10 +163,8 @@ EvalRunResult evaluate_run(const std::string& run_dir, const EvalRunOptions& opt
                 {"unsafe_agents", result.eval.metrics.first_unsafe_step_counts}}}};
   // Always present (null where the idle episodes cost nothing), so a reader can tell an
   // evaluation from before the figure existed.
-  doc["metrics"]["normalized_cost"] =
-      std::isfinite(result.eval.normalized_cost) ? Json(result.eval.normalized_cost) : Json(nullptr);
-  doc["metrics"]["idle_safe_rate"] =
-      std::isfinite(result.eval.idle_safe_rate) ? Json(result.eval.idle_safe_rate) : Json(nullptr);
+  doc["metrics"]["normalized_cost"] = json_number(result.eval.normalized_cost);
+  doc["metrics"]["idle_safe_rate"] = json_number(result.eval.idle_safe_rate);
   result.json_path = eval_json_path(run_dir, result.checkpoint, result.num_agents, options);
   core::write_file_atomic(result.json_path, doc.dump(2) + "\n");
   for (size_t v = 0; v < result.eval.videos.size(); ++v) {

@@ -13,11 +13,12 @@
 #include <sstream>
 
 #include "core/atomic_file.h"
-#include "core/install_paths.h"
 #include "core/errors.h"
+#include "core/install_paths.h"
 #include "core/metrics.h"
 #include "experiments/child_process.h"
 #include "experiments/experiment_spec.h"
+#include "experiments/report_numbers.h"
 #include "experiments/report_verdict.h"
 #include "experiments/run_folder.h"
 
@@ -121,13 +122,6 @@ void label_groups(std::vector<ConfigGroup>& groups) {
   }
 }
 
-std::string format_number(double value, const char* format) {
-  if (!std::isfinite(value)) return "";
-  char buffer[64];
-  std::snprintf(buffer, sizeof(buffer), format, value);
-  return buffer;
-}
-
 std::string quoted_csv_field(const std::string& text) {
   if (text.find_first_of(",\"\n") == std::string::npos) return text;
   std::string quoted = "\"";
@@ -136,16 +130,13 @@ std::string quoted_csv_field(const std::string& text) {
 }
 
 std::string mean_std(const SeedStat& stat, const char* format) {
-  if (!std::isfinite(stat.mean)) return "n/a";
-  const std::string mean = format_number(stat.mean, format);
-  return std::isfinite(stat.std) ? mean + " ± " + format_number(stat.std, format) : mean;
+  return table_mean_std(stat.mean, stat.std, format);
 }
 
 Json stat_json(const SeedStat& stat, const std::vector<double>& values) {
-  auto number = [](double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); };
   Json list = Json::array();
-  for (double v : values) list.push_back(number(v));
-  return {{"mean", number(stat.mean)}, {"std", number(stat.std)}, {"values", list}};
+  for (double v : values) list.push_back(json_number(v));
+  return {{"mean", json_number(stat.mean)}, {"std", json_number(stat.std)}, {"values", list}};
 }
 
 template <class F>

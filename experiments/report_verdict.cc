@@ -6,6 +6,8 @@
 #include <map>
 #include <sstream>
 
+#include "experiments/report_numbers.h"
+
 namespace smarl::experiments {
 
 using core::Json;
@@ -30,15 +32,9 @@ bool is_unconstrained_informarl(const ConfigGroup& group) {
 double task_cost(const ConfigGroup& group) { return -group.reward.mean; }
 double std_or_zero(double std) { return std::isfinite(std) ? std : 0.0; }
 
-std::string number(double value) {
-  if (!std::isfinite(value)) return "n/a";
-  char buffer[32];
-  std::snprintf(buffer, sizeof(buffer), "%.3f", value);
-  return buffer;
-}
-
 std::string mean_pm(double mean, double std) {
-  return std::isfinite(std) ? number(mean) + " ± " + number(std) : number(mean) + " (one seed)";
+  return std::isfinite(std) ? table_number(mean) + " ± " + table_number(std)
+                            : table_number(mean) + " (one seed)";
 }
 
 // 1 + the number of values strictly better (higher when `higher_is_better`); 0 for a missing value.
@@ -70,9 +66,9 @@ Claim judge_safety(const ConfigGroup& dgppo, const std::vector<const ConfigGroup
   claim.detail = "DGPPO " + mean_pm(dgppo.safe_rate.mean, dgppo.safe_rate.std) +
                  " against the safest baseline, " + safest->label + ", " +
                  mean_pm(safest->safe_rate.mean, safest->safe_rate.std) + ": " +
-                 (gap >= 0 ? "safer by " + number(gap)
-                           : "less safe by " + number(-gap) + (gap >= -sigma ? " ≤ " : " > ") + "σ " +
-                                 number(sigma));
+                 (gap >= 0 ? "safer by " + table_number(gap)
+                           : "less safe by " + table_number(-gap) +
+                                 (gap >= -sigma ? " ≤ " : " > ") + "σ " + table_number(sigma));
   return claim;
 }
 
@@ -92,9 +88,9 @@ Claim judge_performance(const ConfigGroup& dgppo, const ConfigGroup* unconstrain
   claim.detail = "DGPPO task cost " + mean_pm(task_cost(dgppo), dgppo.reward.std) + " against " +
                  unconstrained->label + " " +
                  mean_pm(task_cost(*unconstrained), unconstrained->reward.std) + ": " +
-                 (excess <= 0 ? "lower by " + number(-excess)
-                              : "higher by " + number(excess) + (excess <= sigma ? " ≤ " : " > ") +
-                                    "σ " + number(sigma));
+                 (excess <= 0 ? "lower by " + table_number(-excess)
+                              : "higher by " + table_number(excess) +
+                                    (excess <= sigma ? " ≤ " : " > ") + "σ " + table_number(sigma));
   return claim;
 }
 
@@ -170,8 +166,8 @@ std::string verdict_markdown(const std::vector<EnvVerdict>& verdicts) {
        << "| configuration | safe rate | rank | task cost | rank |\n|---|---|---|---|---|\n";
     for (const auto& r : v.ranks) {
       auto rank = [](int value) { return value > 0 ? std::to_string(value) : std::string("n/a"); };
-      md << "| " << r.label << " | " << number(r.safe_rate) << " | " << rank(r.safe_rank) << " | "
-         << number(r.task_cost) << " | " << rank(r.cost_rank) << " |\n";
+      md << "| " << r.label << " | " << table_number(r.safe_rate) << " | " << rank(r.safe_rank)
+         << " | " << table_number(r.task_cost) << " | " << rank(r.cost_rank) << " |\n";
     }
   }
   return md.str();

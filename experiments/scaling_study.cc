@@ -12,6 +12,7 @@
 #include "experiments/child_queue.h"
 #include "experiments/episode_metrics.h"
 #include "experiments/evaluate_run.h"
+#include "experiments/report_numbers.h"
 #include "experiments/run_folder.h"
 #include "experiments/trainer.h"
 
@@ -61,20 +62,15 @@ Value value_named(const Named<Value>& list, const std::string& name, Value missi
   return missing;
 }
 
-double number_or_nan(const Json& metrics, const char* key) {
-  const auto it = metrics.find(key);
-  return it != metrics.end() && it->is_number() ? it->get<double>() : std::nan("");
-}
-
 CountFigures figures_of(const Json& doc) {
   const Json& metrics = doc.at("metrics");
   CountFigures f;
-  f.safe_rate = number_or_nan(metrics, "safe_rate");
-  f.normalized_cost = number_or_nan(metrics, "normalized_cost");
-  f.reward = number_or_nan(metrics, "reward");
-  f.goal_rate = number_or_nan(metrics, "goal_rate");
-  f.idle_safe_rate = number_or_nan(metrics, "idle_safe_rate");
-  f.goal_rate_agent_radius = number_or_nan(metrics, "goal_rate_agent_radius");
+  f.safe_rate = json_number_or_nan(metrics, "safe_rate");
+  f.normalized_cost = json_number_or_nan(metrics, "normalized_cost");
+  f.reward = json_number_or_nan(metrics, "reward");
+  f.goal_rate = json_number_or_nan(metrics, "goal_rate");
+  f.idle_safe_rate = json_number_or_nan(metrics, "idle_safe_rate");
+  f.goal_rate_agent_radius = json_number_or_nan(metrics, "goal_rate_agent_radius");
   const std::string prefix = kUnsafeFracPrefix;
   for (const auto& [key, value] : metrics.items()) {
     if (key.size() > prefix.size() && key.compare(0, prefix.size(), prefix) == 0 &&
@@ -119,27 +115,12 @@ std::vector<std::string> eval_command(const ScalingOptions& options, const std::
   return argv;
 }
 
-std::string format_stat(const SeedStat& stat) {
-  if (!std::isfinite(stat.mean)) return "n/a";
-  char buffer[64];
-  if (std::isfinite(stat.std)) {
-    std::snprintf(buffer, sizeof(buffer), "%.3f ± %.3f", stat.mean, stat.std);
-  } else {
-    std::snprintf(buffer, sizeof(buffer), "%.3f", stat.mean);
-  }
-  return buffer;
-}
+std::string format_stat(const SeedStat& stat) { return table_mean_std(stat.mean, stat.std); }
 
-std::string format_full(double value) {
-  if (!std::isfinite(value)) return "";
-  char buffer[32];
-  std::snprintf(buffer, sizeof(buffer), "%.10g", value);
-  return buffer;
-}
+std::string format_full(double value) { return format_number(value, "%.10g"); }
 
 Json stat_json(const SeedStat& stat) {
-  return {{"mean", std::isfinite(stat.mean) ? Json(stat.mean) : Json(nullptr)},
-          {"std", std::isfinite(stat.std) ? Json(stat.std) : Json(nullptr)}};
+  return {{"mean", json_number(stat.mean)}, {"std", json_number(stat.std)}};
 }
 
 }  // namespace

@@ -26,6 +26,7 @@ smarl_test_binary(smarl_experiments_tests
   plugin_test.cc
   ${CMAKE_SOURCE_DIR}/tools/plugin_template/lidar_swap.cc
   ${CMAKE_SOURCE_DIR}/tools/plugin_template/pid_lagrangian.cc
+  report_numbers_test.cc
   report_test.cc
   report_verdict_test.cc
   run_archive_test.cc
