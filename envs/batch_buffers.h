@@ -92,6 +92,29 @@ torch::Tensor batch_goal_rates(core::ThreadPool& pool, int64_t num_envs,
   return out;
 }
 
+// agent_goal_distance() of a batched env with assigned goals: [B,N] float32, row b the distances
+// |targets_of(b)[i] - positions_of(b)[i]| (both [N] per env).
+template <class Targets, class Positions>
+torch::Tensor batch_goal_distances(core::ThreadPool& pool, int64_t num_envs, int64_t num_agents,
+                                   const Targets& targets_of, const Positions& positions_of) {
+  torch::Tensor out = torch::empty({num_envs, num_agents}, torch::kFloat32);
+  float* distance = out.data_ptr<float>();
+  pool.parallel_for(num_envs, [&](int64_t begin, int64_t end, int) {
+    for (int64_t b = begin; b < end; ++b) {
+      const auto& targets = targets_of(b);
+      const auto& positions = positions_of(b);
+      SMARL_CHECK(static_cast<int64_t>(targets.size()) == num_agents &&
+                      static_cast<int64_t>(positions.size()) == num_agents,
+                  "assigned goals need one target per agent: " << targets.size() << " targets, "
+                                                               << positions.size() << " agents");
+      for (int64_t i = 0; i < num_agents; ++i) {
+        distance[b * num_agents + i] = (targets[i] - positions[i]).norm();
+      }
+    }
+  });
+  return out;
+}
+
 // One env's part of a step: its actions as the policy gave them, and where its results go.
 struct EnvStepRows {
   const float* action;  // [N,A], not yet clipped

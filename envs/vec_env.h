@@ -71,6 +71,11 @@ class VecEnv {
   // within the radius of their own goal (target tasks), or 1 / 0 for an object at / off its goal
   // (contact tasks). Evaluations read it on the state after the episode's last step.
   virtual torch::Tensor goal_rate(GoalRadius radius) const = 0;
+  // Each agent's distance to its own goal in the current state, [B,N] float32, for the tasks that
+  // assign one goal to each agent (LidarTarget, LidarBicycleTarget, MPETarget); an undefined
+  // tensor for the others. Evaluations read it at every step to say how far from its goal each
+  // unsafe agent was when it first broke a constraint (docs/glossary.md).
+  virtual torch::Tensor agent_goal_distance() const { return {}; }
 
   virtual Frame render_frame(int env_index) const = 0;
 };

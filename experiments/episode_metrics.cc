@@ -6,6 +6,23 @@
 
 namespace smarl::experiments {
 
+namespace {
+
+// The unsafe (episode, agent) pairs as safe_rate has them (not h < 0, so a NaN cost counts too)
+// and the first step at which each was unsafe. costs [E,T,N,H].
+struct FirstUnsafe {
+  torch::Tensor ever;   // [E·N] bool
+  torch::Tensor first;  // [E·N] int64, the first unsafe t (0 where never unsafe)
+};
+
+FirstUnsafe first_unsafe(const torch::Tensor& costs) {
+  const auto unsafe = costs.amax(3).lt(0.0).logical_not();  // [E,T,N]
+  return {unsafe.any(1).flatten(),
+          unsafe.to(torch::kUInt8).argmax(1).flatten().to(torch::kInt64)};  // first max: first true
+}
+
+}  // namespace
+
 EpisodeMetrics compute_episode_metrics(const torch::Tensor& rewards_in,
                                        const torch::Tensor& costs_in) {
   SMARL_CHECK(rewards_in.dim() == 2, "rewards must be [E,T], got " << rewards_in.sizes());
@@ -40,11 +57,8 @@ EpisodeMetrics compute_episode_metrics(const torch::Tensor& rewards_in,
   m.safe_rate = safe.mean().item<double>();
   m.safe_rate_std = safe.std(/*unbiased=*/false).item<double>();
 
-  // Unsafe as safe_rate has it (not h < 0, so a NaN cost counts too).
-  const auto unsafe = costs.amax(3).lt(0.0).logical_not();          // [E,T,N]
-  const auto ever_unsafe = unsafe.any(1).flatten();                 // [E·N]
-  const auto first = unsafe.to(torch::kUInt8).argmax(1).flatten();  // [E·N] first max: first true
-  const auto first_of_unsafe = first.masked_select(ever_unsafe).to(torch::kInt64);
+  const FirstUnsafe onset = first_unsafe(costs);
+  const auto first_of_unsafe = onset.first.masked_select(onset.ever);
   for (int64_t edge = 0; edge < T; edge = edge == 0 ? 1 : 2 * edge) {
     m.first_unsafe_step_edges.push_back(edge);
   }
@@ -55,6 +69,36 @@ EpisodeMetrics compute_episode_metrics(const torch::Tensor& rewards_in,
     m.first_unsafe_step_counts.push_back(in_bin.sum().item<int64_t>());
   }
   return m;
+}
+
+void add_goal_distances(EpisodeMetrics& m, const torch::Tensor& costs,
+                        const torch::Tensor& goal_distances) {
+  SMARL_CHECK(
+      costs.dim() == 4 && goal_distances.dim() == 3 && goal_distances.size(0) == costs.size(0) &&
+          goal_distances.size(1) == costs.size(1) && goal_distances.size(2) == costs.size(2),
+      "goal distances must be [E,T,N] matching costs " << costs.sizes() << ", got "
+                                                       << goal_distances.sizes());
+  const int64_t E = costs.size(0), T = costs.size(1), N = costs.size(2);
+  const FirstUnsafe onset = first_unsafe(costs);
+  // [E·N]: each pair's distance at its first unsafe step.
+  const auto at_onset = goal_distances.to(torch::kFloat64)
+                            .permute({0, 2, 1})
+                            .reshape({E * N, T})
+                            .gather(1, onset.first.unsqueeze(1))
+                            .squeeze(1)
+                            .masked_select(onset.ever);
+  const auto all = goal_distances.to(torch::kFloat64).flatten();
+  m.first_unsafe_goal_distance_counts.clear();
+  m.goal_distance_step_shares.clear();
+  for (size_t k = 0; k < kGoalDistanceEdges.size(); ++k) {
+    const auto in_bin = [&](const torch::Tensor& d) {
+      auto in = d.ge(kGoalDistanceEdges[k]);
+      if (k + 1 < kGoalDistanceEdges.size()) in = in.logical_and(d.lt(kGoalDistanceEdges[k + 1]));
+      return in;
+    };
+    m.first_unsafe_goal_distance_counts.push_back(in_bin(at_onset).sum().item<int64_t>());
+    m.goal_distance_step_shares.push_back(in_bin(all).to(torch::kFloat64).mean().item<double>());
+  }
 }
 
 void EpisodeMetrics::add_to(core::MetricsRow& row, const std::string& prefix) const {

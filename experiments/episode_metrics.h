@@ -38,12 +38,19 @@ struct EpisodeMetrics {
   std::vector<double> unsafe_frac_by_cost;  // [H]
   std::vector<std::string> cost_names;      // [H] or empty
   // When the unsafe agents first broke a constraint: the (episode, agent) pairs with some h >= 0
-  // (those safe_rate counts as unsafe) by the first such step t (0: the state after the first
-  // action), counted in the bins [edges[k], edges[k+1]) of first_unsafe_step_edges: 0, 1, 2, 4,
-  // 8, ... (powers of two), T. Violations at the first steps come from the start states; late
-  // ones from the policy.
+  // (those safe_rate counts as unsafe) by the first such step t (0: the start state; costs are
+  // those of the pre-step states x_0 ... x_{T-1}, as the reference's), counted in the bins
+  // [edges[k], edges[k+1]) of first_unsafe_step_edges: 0, 1, 2, 4, 8, ... (powers of two), T.
+  // Violations at the first steps come from the start states; late ones from the policy.
   std::vector<int64_t> first_unsafe_step_edges;   // [bins + 1]
   std::vector<int64_t> first_unsafe_step_counts;  // [bins], sums to the unsafe pairs
+  // Where they were then, for envs that assign each agent a goal (VecEnv::agent_goal_distance):
+  // the unsafe pairs by their distance to their own goal in the state of their first unsafe step,
+  // counted in the bins [edges[k], edges[k+1]) of kGoalDistanceEdges, the last bin open; beside it
+  // the share of all (episode, step, agent) triples in each bin, which says how often an agent is
+  // there at all. Empty for other envs (set by add_goal_distances).
+  std::vector<int64_t> first_unsafe_goal_distance_counts;  // [bins], sums to the unsafe pairs
+  std::vector<double> goal_distance_step_shares;           // [bins], sums to 1
   int64_t episodes = 0;
 
   // "eval/reward", "eval/violation", "eval/max_h", "eval/safe_rate", ... (prefix + name; the
@@ -53,11 +60,20 @@ struct EpisodeMetrics {
   void add_to(core::MetricsRow& row, const std::string& prefix) const;
 };
 
+// Lower edges of the goal-distance bins: the agent radius of the LiDAR and MPE envs (0.05), its
+// diameter, then 0.2, 0.5, 1 (the last bin [1, inf)).
+inline const std::vector<double> kGoalDistanceEdges = {0.0, 0.05, 0.1, 0.2, 0.5, 1.0};
+
 // "unsafe_frac_" + the cost name with spaces as underscores.
 std::string unsafe_frac_key(const std::string& cost_name);
 
 // rewards [E,T], costs [E,T,N,H] (E episodes, time-major or not: only the axes' meaning matters,
 // so pass time as dim 1). Leaves goal_rate unset.
 EpisodeMetrics compute_episode_metrics(const torch::Tensor& rewards, const torch::Tensor& costs);
+
+// Fills m's goal-distance counts from costs [E,T,N,H] and goal_distances [E,T,N], the distance of
+// each agent to its goal in the state whose cost is costs[:, t] (the same axes as costs).
+void add_goal_distances(EpisodeMetrics& m, const torch::Tensor& costs,
+                        const torch::Tensor& goal_distances);
 
 }  // namespace smarl::experiments

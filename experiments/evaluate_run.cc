@@ -161,6 +161,12 @@ EvalRunResult evaluate_run(const std::string& run_dir, const EvalRunOptions& opt
               {"first_unsafe_steps",
                {{"bin_edges", result.eval.metrics.first_unsafe_step_edges},
                 {"unsafe_agents", result.eval.metrics.first_unsafe_step_counts}}}};
+  if (!result.eval.metrics.first_unsafe_goal_distance_counts.empty()) {
+    doc["first_unsafe_goal_distances"] = {
+        {"bin_lower_edges", kGoalDistanceEdges},
+        {"unsafe_agents", result.eval.metrics.first_unsafe_goal_distance_counts},
+        {"agent_step_shares", result.eval.metrics.goal_distance_step_shares}};
+  }
   // Always present (null where the idle episodes cost nothing), so a reader can tell an
   // evaluation from before the figure existed.
   doc["metrics"]["normalized_cost"] = json_number(result.eval.normalized_cost);

@@ -287,6 +287,14 @@ void LidarVecEnv::recast_lidar() {
   });
 }
 
+torch::Tensor LidarVecEnv::agent_goal_distance() const {
+  if (task_->goal_reward() != GoalReward::kAssigned) return {};
+  return batch_goal_distances(
+      pool_, num_envs(), params_.num_agents,
+      [&](int64_t b) -> const std::vector<Eigen::Vector2f>& { return envs_[b]->scene.targets; },
+      [&](int64_t b) -> const std::vector<Eigen::Vector2f>& { return envs_[b]->positions; });
+}
+
 Frame LidarVecEnv::render_frame(int env_index) const {
   check_env_index(env_index, num_envs());
   const Instance& env = *envs_[env_index];

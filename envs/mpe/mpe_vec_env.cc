@@ -326,6 +326,14 @@ torch::Tensor MpeVecEnv::goal_rate(GoalRadius radius) const {
   });
 }
 
+torch::Tensor MpeVecEnv::agent_goal_distance() const {
+  if (task_->goal_reward() != GoalReward::kAssigned) return {};
+  return batch_goal_distances(
+      pool_, num_envs(), params_.num_agents,
+      [&](int64_t b) -> const std::vector<Eigen::Vector2f>& { return envs_[b]->targets; },
+      [&](int64_t b) -> const std::vector<Eigen::Vector2f>& { return envs_[b]->positions; });
+}
+
 Frame MpeVecEnv::render_frame(int env_index) const {
   check_env_index(env_index, num_envs());
   const Instance& env = *envs_[env_index];

@@ -56,6 +56,8 @@ class MpeVecEnv : public VecEnv {
   // car_radius) of an agent
   // (coverage tasks: the nearest agent) or of their own agent (MPETarget).
   torch::Tensor goal_rate(GoalRadius radius) const override;
+  // [B,N] float32 for the tasks with an own goal per agent; undefined for the coverage tasks.
+  torch::Tensor agent_goal_distance() const override;
   Frame render_frame(int env_index) const override;
 
   // The graph of the current states of all envs.

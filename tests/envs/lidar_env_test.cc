@@ -238,6 +238,27 @@ TEST(LidarGoalRate, TargetCountsTheAgentsOnTheirOwnGoal) {
   EXPECT_DOUBLE_EQ(covered[1].item<double>(), 1.0);
 }
 
+TEST(LidarGoalDistance, TargetGivesEachAgentsDistanceToItsOwnGoalSpreadNone) {
+  LidarTarget env(config_with(2, 1), EnvBuildOptions{2, 1});
+  const std::vector<V2> goals{V2(0.5f, 0.5f), V2(1.0f, 1.0f)};
+  // Env 0: the agents swapped (each 0.5 sqrt 2 from its own goal); env 1: a 3-4-5 triangle
+  // (0.03, 0.04) off goal 0, and agent 1 on its goal.
+  env.set_scene(0, di_scene({{1.0f, 1.0f, 0, 0}, {0.5f, 0.5f, 0, 0}}, goals, {kFarBox}));
+  env.set_scene(1, di_scene({{0.53f, 0.54f, 0.2f, 0}, {1.0f, 1.0f, 0, 0}}, goals, {kFarBox}));
+  const torch::Tensor d = env.agent_goal_distance();
+  ASSERT_EQ(d.sizes(), (std::vector<int64_t>{2, 2}));
+  EXPECT_NEAR(d[0][0].item<float>(), 0.5f * std::sqrt(2.0f), 1e-6f);
+  EXPECT_NEAR(d[0][1].item<float>(), 0.5f * std::sqrt(2.0f), 1e-6f);
+  EXPECT_NEAR(d[1][0].item<float>(), 0.05f, 1e-6f);
+  EXPECT_EQ(d[1][1].item<float>(), 0.0f);
+  // After a step the distances are those of the new positions: agent 0 moved 0.2 * 0.03 in x.
+  env.step(torch::zeros({2, 2, 2}));
+  EXPECT_NEAR(env.agent_goal_distance()[1][0].item<float>(), std::hypot(0.036f, 0.04f), 1e-6f);
+  // Coverage tasks have no goal of an agent's own.
+  LidarSpread spread(config_with(2, 1), kOne);
+  EXPECT_FALSE(spread.agent_goal_distance().defined());
+}
+
 TEST(LidarGoalRate, LineCoversItsDerivedPointsNotTheLandmarks) {
   LidarLineConfig config;
   config.num_agents = 3;

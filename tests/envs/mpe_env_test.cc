@@ -133,6 +133,18 @@ TEST(MpeDynamics, CorridorAndConnectSpreadClipYAtTwiceTheArena) {
   EXPECT_EQ(spread.step(torch::zeros({1, 3, 2})).graph.nodes[0][1][1].item<float>(), 1.5f);
 }
 
+TEST(MpeGoalDistance, TargetGivesEachAgentsDistanceToItsOwnGoalSpreadNone) {
+  MpeTarget env(config_with(2, 0), kOne);
+  env.set_scene(0, scene_of({{0.2f, 0.3f, 0, 0}, {1.0f, 1.0f, 0, 0}},
+                            {V2(0.5f, 0.7f), V2(1.0f, 1.0f)}, {}));  // 0.3, 0.4 off: 0.5
+  const torch::Tensor d = env.agent_goal_distance();
+  ASSERT_EQ(d.sizes(), (std::vector<int64_t>{1, 2}));
+  EXPECT_NEAR(d[0][0].item<float>(), 0.5f, 1e-6f);
+  EXPECT_EQ(d[0][1].item<float>(), 0.0f);
+  MpeSpread spread(config_with(2, 0), kOne);
+  EXPECT_FALSE(spread.agent_goal_distance().defined());
+}
+
 TEST(MpeGraph, NodeRowsSlotsAndEdgeFeatures) {
   // Agents 0 and 1 are 0.3 apart, agent 2 is far; obstacle 0 is 0.4 from agent 0, obstacle 1 far.
   MpeTarget env(config_with(3, 2), kOne);

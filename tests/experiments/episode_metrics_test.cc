@@ -46,6 +46,38 @@ TEST(EpisodeMetrics, FirstUnsafeStepsByPowerOfTwoBins) {
   EXPECT_EQ(late.first_unsafe_step_counts, (std::vector<int64_t>{0, 0, 0, 0, 0, 0, 0, 3}));
 }
 
+// Goal distances at the first unsafe step, T = 3, 3 agents: agent 0 first unsafe at t = 1 at
+// distance 0.07 (bin [0.05, 0.1)), agent 1 at t = 0 at 0.0 (bin [0, 0.05)), agent 2 at t = 2 at
+// 3.0 (the open bin [1, inf)); agent 2's earlier distances (0.2, 0.6) are not where it broke.
+TEST(EpisodeMetrics, GoalDistanceAtTheFirstUnsafeStep) {
+  auto costs = torch::full({1, 3, 3, 2}, -0.5, torch::kFloat64);
+  costs[0][1][0][1] = 0.5;  // obstacle
+  costs[0][2][0][0] = 0.5;  // later again: counted at t = 1
+  costs[0][0][1][0] = 0.0;  // h = 0 counts as unsafe
+  costs[0][2][2][1] = 0.7;
+  const auto distances = torch::tensor(
+                             {// t = 0: agents 0, 1, 2
+                              0.30, 0.00, 0.20,
+                              // t = 1
+                              0.07, 0.04, 0.60,
+                              // t = 2
+                              0.01, 0.12, 3.00},
+                             torch::kFloat32)
+                             .reshape({1, 3, 3});
+  auto m = compute_episode_metrics(torch::zeros({1, 3}), costs);
+  EXPECT_TRUE(m.first_unsafe_goal_distance_counts.empty());  // no distances given
+  add_goal_distances(m, costs, distances);
+  EXPECT_EQ(m.first_unsafe_goal_distance_counts, (std::vector<int64_t>{1, 1, 0, 0, 0, 1}));
+  // The 9 (step, agent) distances: [0, 0.05): 0.00, 0.04, 0.01; [0.05, 0.1): 0.07; [0.1, 0.2):
+  // 0.12; [0.2, 0.5): 0.30, 0.20; [0.5, 1): 0.60; [1, inf): 3.00.
+  const std::vector<double> shares = {3 / 9.0, 1 / 9.0, 1 / 9.0, 2 / 9.0, 1 / 9.0, 1 / 9.0};
+  ASSERT_EQ(m.goal_distance_step_shares.size(), shares.size());
+  for (size_t k = 0; k < shares.size(); ++k) {
+    EXPECT_DOUBLE_EQ(m.goal_distance_step_shares[k], shares[k]) << "bin " << k;
+  }
+  EXPECT_THROW(add_goal_distances(m, costs, distances.slice(1, 0, 2)), std::exception);
+}
+
 // 2 episodes x 3 steps x 2 agents x 2 costs, values chosen so every metric is easy to check.
 TEST(EpisodeMetrics, HandComputed) {
   const auto rewards = torch::tensor({-1.0, -2.0, -3.0, 0.5, 0.5, 1.0}).reshape({2, 3});
@@ -170,6 +202,13 @@ TEST(EvaluatePolicy, GoalRateIsTheEnvsShareOnTheFinalState) {
   EXPECT_EQ(eval.metrics.cost_names, (std::vector<std::string>{"position"}));
   EXPECT_DOUBLE_EQ(row.get("eval/unsafe_frac_position"), 0.75);
   EXPECT_DOUBLE_EQ(row.get("eval/unsafe_frac"), 0.75);
+  // Goal distances |x| at the first unsafe steps (all at t = 0: x = 1, 3, 4), and of all 12
+  // pre-step (episode, step, agent) states: 0 twice (env 0 at t = 0 and 1), the rest >= 1.
+  EXPECT_EQ(eval.metrics.first_unsafe_goal_distance_counts,
+            (std::vector<int64_t>{0, 0, 0, 0, 0, 3}));
+  ASSERT_EQ(eval.metrics.goal_distance_step_shares.size(), 6u);
+  EXPECT_DOUBLE_EQ(eval.metrics.goal_distance_step_shares[0], 2 / 12.0);
+  EXPECT_DOUBLE_EQ(eval.metrics.goal_distance_step_shares[5], 10 / 12.0);
   // The video observer still records x_0 .. x_T.
   ASSERT_EQ(eval.videos.size(), 1u);
   EXPECT_EQ(eval.videos[0].size(), 4u);

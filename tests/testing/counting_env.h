@@ -2,7 +2,7 @@
 // reward −Σ_i x_t(i) and cost x_t(i) − 0.5 of the pre-step state. Env b starts at x = seed_b / 10
 // (every agent i at seed_b / 10 + i). Graph: one node per agent, feature x, one masked slot.
 // Goal: x = 0 with radius 0.5 (kReward) or 1 (kAgent): goal_rate is the share of agents with |x|
-// within it.
+// within it; each agent's goal distance is |x|.
 // resets() counts the episodes started (calls of reset).
 #pragma once
 
@@ -52,6 +52,8 @@ class CountingEnv : public envs::VecEnv {
   torch::Tensor goal_rate(envs::GoalRadius radius) const override {  // [B] float64
     return x_.abs().le(radius == envs::GoalRadius::kReward ? 0.5 : 1.0).to(torch::kFloat64).mean(1);
   }
+
+  torch::Tensor agent_goal_distance() const override { return x_.abs().to(torch::kFloat32); }
 
   envs::Frame render_frame(int) const override { return envs::Frame{1, 1, {0, 0, 0}}; }
   int resets() const { return resets_; }
