@@ -80,14 +80,14 @@ void add_goal_distances(EpisodeMetrics& m, const torch::Tensor& costs,
                                                        << goal_distances.sizes());
   const int64_t E = costs.size(0), T = costs.size(1), N = costs.size(2);
   const FirstUnsafe onset = first_unsafe(costs);
+  const auto distances = goal_distances.to(torch::kFloat64);
   // [E·N]: each pair's distance at its first unsafe step.
-  const auto at_onset = goal_distances.to(torch::kFloat64)
-                            .permute({0, 2, 1})
+  const auto at_onset = distances.permute({0, 2, 1})
                             .reshape({E * N, T})
                             .gather(1, onset.first.unsqueeze(1))
                             .squeeze(1)
                             .masked_select(onset.ever);
-  const auto all = goal_distances.to(torch::kFloat64).flatten();
+  const auto all = distances.flatten();
   m.first_unsafe_goal_distance_counts.clear();
   m.goal_distance_step_shares.clear();
   for (size_t k = 0; k < kGoalDistanceEdges.size(); ++k) {

@@ -295,6 +295,34 @@ TEST(ExperimentFiles, TheLargerBudgetStudiesMultiplyOnlyTheIterations) {
   }
 }
 
+// generalise/LidarTarget_relative_goal_clip_strict is the clipped LidarTarget study with one key of
+// each algorithm's safety condition made stricter (DGPPO alpha 10 -> 5, CRPO cost_tolerance
+// 0.05 -> 0) and nothing else changed: the same runs, seeds, envs and training.
+TEST(ExperimentFiles, TheStrictStudyChangesOneSafetyKeyPerAlgorithm) {
+  const Registries registries = make_builtin_registries();
+  const auto base = plan_sweep(find_experiment_file("generalise/LidarTarget_relative_goal_clip"),
+                               SweepOptions{}, registries);
+  const auto strict =
+      plan_sweep(find_experiment_file("generalise/LidarTarget_relative_goal_clip_strict"),
+                 SweepOptions{}, registries);
+  ASSERT_EQ(strict.runs.size(), 6u);
+  ASSERT_EQ(base.runs.size(), strict.runs.size());
+  for (size_t i = 0; i < strict.runs.size(); ++i) {
+    const auto& a = base.runs[i].spec;
+    const auto& b = strict.runs[i].spec;
+    ASSERT_EQ(a.algo_id, b.algo_id);
+    const std::string key = a.algo_id == "dgppo" ? "alpha" : "cost_tolerance";
+    ASSERT_TRUE(a.algo_id == "dgppo" || a.algo_id == "crpo") << a.algo_id;
+    EXPECT_DOUBLE_EQ(a.algo_config.at(key).get<double>(), a.algo_id == "dgppo" ? 10.0 : 0.05);
+    EXPECT_DOUBLE_EQ(b.algo_config.at(key).get<double>(), a.algo_id == "dgppo" ? 5.0 : 0.0);
+    Json changed = b.algo_config;
+    changed[key] = a.algo_config.at(key);
+    EXPECT_EQ(changed, a.algo_config) << strict.runs[i].label;
+    EXPECT_EQ(core::config_to_json(a.train), core::config_to_json(b.train));
+    EXPECT_EQ(a.env_config, b.env_config);
+  }
+}
+
 // The paper's "baselines with twice the samples still lose": budget/LidarSpread_baselines_2x runs
 // the six baseline rows of compare/LidarSpread with twice the recipe's iterations (so twice the
 // env steps and gradient steps) and nothing else changed; DGPPO is not in it (its 1x runs are).
