@@ -295,9 +295,9 @@ TEST(ExperimentFiles, TheLargerBudgetStudiesMultiplyOnlyTheIterations) {
   }
 }
 
-// generalise/LidarTarget_relative_goal_clip_strict is the clipped LidarTarget study with one key of
-// each algorithm's safety condition made stricter (DGPPO alpha 10 -> 5, CRPO cost_tolerance
-// 0.05 -> 0) and nothing else changed: the same runs, seeds, envs and training.
+// generalise/LidarTarget_relative_goal_clip_strict (and _strict_crpo) is the clipped LidarTarget
+// study with one key of each algorithm's safety condition made stricter (DGPPO alpha 10 -> 5, CRPO
+// cost_tolerance 0.05 -> 0) and nothing else changed: the same runs, seeds, envs and training.
 TEST(ExperimentFiles, TheStrictStudyChangesOneSafetyKeyPerAlgorithm) {
   const Registries registries = make_builtin_registries();
   const auto base = plan_sweep(find_experiment_file("generalise/LidarTarget_relative_goal_clip"),
@@ -318,6 +318,24 @@ TEST(ExperimentFiles, TheStrictStudyChangesOneSafetyKeyPerAlgorithm) {
     Json changed = b.algo_config;
     changed[key] = a.algo_config.at(key);
     EXPECT_EQ(changed, a.algo_config) << strict.runs[i].label;
+    EXPECT_EQ(core::config_to_json(a.train), core::config_to_json(b.train));
+    EXPECT_EQ(a.env_config, b.env_config);
+  }
+  // _strict_crpo: CRPO's tolerance halved (0.025) instead of 0, the clipped study's CRPO runs
+  // (its sweep entries 3-5) otherwise.
+  const auto halved =
+      plan_sweep(find_experiment_file("generalise/LidarTarget_relative_goal_clip_strict_crpo"),
+                 SweepOptions{}, registries);
+  ASSERT_EQ(halved.runs.size(), 3u);
+  for (size_t i = 0; i < halved.runs.size(); ++i) {
+    const auto& a = base.runs[3 + i].spec;
+    const auto& b = halved.runs[i].spec;
+    ASSERT_EQ(a.algo_id, "crpo");
+    ASSERT_EQ(b.algo_id, "crpo");
+    EXPECT_DOUBLE_EQ(b.algo_config.at("cost_tolerance").get<double>(), 0.025);
+    Json changed = b.algo_config;
+    changed["cost_tolerance"] = a.algo_config.at("cost_tolerance");
+    EXPECT_EQ(changed, a.algo_config) << halved.runs[i].label;
     EXPECT_EQ(core::config_to_json(a.train), core::config_to_json(b.train));
     EXPECT_EQ(a.env_config, b.env_config);
   }
