@@ -295,49 +295,49 @@ TEST(ExperimentFiles, TheLargerBudgetStudiesMultiplyOnlyTheIterations) {
   }
 }
 
+// `changed` is `base` with the algorithm key `key` set to `value` and nothing else: the same
+// algorithm, other keys, training and env.
+void expect_only_algo_key_differs(const ExperimentSpec& base, const ExperimentSpec& changed,
+                                  const std::string& key, double value, const std::string& label) {
+  ASSERT_EQ(base.algo_id, changed.algo_id) << label;
+  EXPECT_DOUBLE_EQ(changed.algo_config.at(key).get<double>(), value) << label;
+  Json restored = changed.algo_config;
+  restored[key] = base.algo_config.at(key);
+  EXPECT_EQ(restored, base.algo_config) << label;
+  EXPECT_EQ(core::config_to_json(base.train), core::config_to_json(changed.train)) << label;
+  EXPECT_EQ(base.env_config, changed.env_config) << label;
+}
+
 // generalise/LidarTarget_relative_goal_clip_strict (and _strict_crpo) is the clipped LidarTarget
 // study with one key of each algorithm's safety condition made stricter (DGPPO alpha 10 -> 5, CRPO
-// cost_tolerance 0.05 -> 0) and nothing else changed: the same runs, seeds, envs and training.
+// cost_tolerance 0.05 -> 0, or 0.025 in _strict_crpo) and nothing else changed: the same runs,
+// seeds, envs and training.
 TEST(ExperimentFiles, TheStrictStudyChangesOneSafetyKeyPerAlgorithm) {
   const Registries registries = make_builtin_registries();
-  const auto base = plan_sweep(find_experiment_file("generalise/LidarTarget_relative_goal_clip"),
-                               SweepOptions{}, registries);
-  const auto strict =
-      plan_sweep(find_experiment_file("generalise/LidarTarget_relative_goal_clip_strict"),
-                 SweepOptions{}, registries);
+  const auto plan = [&](const std::string& suffix) {
+    return plan_sweep(find_experiment_file("generalise/LidarTarget_relative_goal_clip" + suffix),
+                      SweepOptions{}, registries);
+  };
+  const auto base = plan("");
+  const auto strict = plan("_strict");
   ASSERT_EQ(strict.runs.size(), 6u);
   ASSERT_EQ(base.runs.size(), strict.runs.size());
   for (size_t i = 0; i < strict.runs.size(); ++i) {
     const auto& a = base.runs[i].spec;
-    const auto& b = strict.runs[i].spec;
-    ASSERT_EQ(a.algo_id, b.algo_id);
-    const std::string key = a.algo_id == "dgppo" ? "alpha" : "cost_tolerance";
     ASSERT_TRUE(a.algo_id == "dgppo" || a.algo_id == "crpo") << a.algo_id;
-    EXPECT_DOUBLE_EQ(a.algo_config.at(key).get<double>(), a.algo_id == "dgppo" ? 10.0 : 0.05);
-    EXPECT_DOUBLE_EQ(b.algo_config.at(key).get<double>(), a.algo_id == "dgppo" ? 5.0 : 0.0);
-    Json changed = b.algo_config;
-    changed[key] = a.algo_config.at(key);
-    EXPECT_EQ(changed, a.algo_config) << strict.runs[i].label;
-    EXPECT_EQ(core::config_to_json(a.train), core::config_to_json(b.train));
-    EXPECT_EQ(a.env_config, b.env_config);
+    const bool dgppo = a.algo_id == "dgppo";
+    const std::string key = dgppo ? "alpha" : "cost_tolerance";
+    EXPECT_DOUBLE_EQ(a.algo_config.at(key).get<double>(), dgppo ? 10.0 : 0.05);
+    expect_only_algo_key_differs(a, strict.runs[i].spec, key, dgppo ? 5.0 : 0.0,
+                                 strict.runs[i].label);
   }
-  // _strict_crpo: CRPO's tolerance halved (0.025) instead of 0, the clipped study's CRPO runs
-  // (its sweep entries 3-5) otherwise.
-  const auto halved =
-      plan_sweep(find_experiment_file("generalise/LidarTarget_relative_goal_clip_strict_crpo"),
-                 SweepOptions{}, registries);
+  // _strict_crpo: the clipped study's CRPO runs (its sweep entries 3-5) with the tolerance halved.
+  const auto halved = plan("_strict_crpo");
   ASSERT_EQ(halved.runs.size(), 3u);
   for (size_t i = 0; i < halved.runs.size(); ++i) {
-    const auto& a = base.runs[3 + i].spec;
-    const auto& b = halved.runs[i].spec;
-    ASSERT_EQ(a.algo_id, "crpo");
-    ASSERT_EQ(b.algo_id, "crpo");
-    EXPECT_DOUBLE_EQ(b.algo_config.at("cost_tolerance").get<double>(), 0.025);
-    Json changed = b.algo_config;
-    changed["cost_tolerance"] = a.algo_config.at("cost_tolerance");
-    EXPECT_EQ(changed, a.algo_config) << halved.runs[i].label;
-    EXPECT_EQ(core::config_to_json(a.train), core::config_to_json(b.train));
-    EXPECT_EQ(a.env_config, b.env_config);
+    ASSERT_EQ(base.runs[3 + i].spec.algo_id, "crpo");
+    expect_only_algo_key_differs(base.runs[3 + i].spec, halved.runs[i].spec, "cost_tolerance",
+                                 0.025, halved.runs[i].label);
   }
 }
 
