@@ -216,10 +216,10 @@ TEST(ExperimentFiles, EveryComparisonAblationAndGeneralisationRunSharesOneRecipe
   size_t checked = 0;
   std::set<std::string> algos;
   for (const auto& name : list_experiments()) {
-    // (A *_lr_linear, *_2x or *_4x file is the recipe with one key changed, pinned by the next
-    // tests.)
-    const bool variant =
-        ends_with(name, "_lr_linear") || ends_with(name, "_2x") || ends_with(name, "_4x");
+    // (A *_lr_linear, *_2x, *_4x or *_8x file is the recipe with one key changed, pinned by the
+    // next tests.)
+    const bool variant = ends_with(name, "_lr_linear") || ends_with(name, "_2x") ||
+                         ends_with(name, "_4x") || ends_with(name, "_8x");
     const bool shares = name.rfind("compare/", 0) == 0 || name.rfind("ablations/", 0) == 0 ||
                         name.rfind("generalise/", 0) == 0;
     if (!shares || variant) continue;
@@ -269,13 +269,14 @@ TEST(ExperimentFiles, TheLinearDecayStudiesChangeOnlyTheLearningRateSchedule) {
   }
 }
 
-// generalise/LidarTarget_relative_goal_clip_2x and _4x are the clipped LidarTarget study with
-// twice and four times the recipe's iterations for both algorithms and nothing else changed.
+// generalise/LidarTarget_relative_goal_clip_2x, _4x and _8x are the clipped LidarTarget study with
+// two, four and eight times the recipe's iterations for both algorithms and nothing else changed.
 TEST(ExperimentFiles, TheLargerBudgetStudiesMultiplyOnlyTheIterations) {
   const Registries registries = make_builtin_registries();
   const auto base = plan_sweep(find_experiment_file("generalise/LidarTarget_relative_goal_clip"),
                                SweepOptions{}, registries);
-  for (const auto& [suffix, factor] : {std::pair<std::string, int>{"_2x", 2}, {"_4x", 4}}) {
+  for (const auto& [suffix, factor] :
+       {std::pair<std::string, int>{"_2x", 2}, {"_4x", 4}, {"_8x", 8}}) {
     const auto more =
         plan_sweep(find_experiment_file("generalise/LidarTarget_relative_goal_clip" + suffix),
                    SweepOptions{}, registries);
