@@ -13,6 +13,8 @@ add_library(smarl_experiments
   report.cc
   run_archive.cc
   checkpoint_selection.cc
+  checkpoint_averaging.cc
+  module_archive_average.cc
   scaling_study.cc
   report_origin.cc
   report_verdict.cc

@@ -64,6 +64,20 @@ bool on_save_schedule(int64_t checkpoint, int64_t latest, int64_t save_every) {
   return checkpoint == latest || (save_every > 0 && checkpoint % save_every == 0);
 }
 
+std::vector<int64_t> scheduled_candidates(const std::string& run_dir, int64_t latest,
+                                          int64_t save_every, double from) {
+  const int64_t first = first_candidate(from, latest);
+  std::vector<int64_t> checkpoints = checkpoints_newest_first(run_dir);
+  std::sort(checkpoints.begin(), checkpoints.end());
+  std::vector<int64_t> candidates;
+  for (int64_t k : checkpoints) {
+    if (k >= first && k <= latest && on_save_schedule(k, latest, save_every)) {
+      candidates.push_back(k);
+    }
+  }
+  return candidates;
+}
+
 std::string selection_file(const std::string& run_dir) { return run_dir + "/eval/selection.json"; }
 
 Selection select_checkpoints(const std::string& dir, const SelectionOptions& options,
@@ -99,11 +113,8 @@ Selection select_checkpoints(const std::string& dir, const SelectionOptions& opt
       entry.seed = run.seed;
       entry.latest = *latest;
       const ExperimentSpec spec = load_run_spec(run.run_dir, registries);
-      const int64_t first = first_candidate(options.from, *latest);
-      std::vector<int64_t> checkpoints = checkpoints_newest_first(run.run_dir);
-      std::sort(checkpoints.begin(), checkpoints.end());
-      for (int64_t k : checkpoints) {
-        if (k < first || !on_save_schedule(k, *latest, spec.train.save_every)) continue;
+      for (int64_t k :
+           scheduled_candidates(run.run_dir, *latest, spec.train.save_every, options.from)) {
         EvalRunOptions eval;
         eval.checkpoint = k;
         eval.episodes = options.episodes;

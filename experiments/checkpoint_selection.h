@@ -49,6 +49,11 @@ int64_t first_candidate(double from, int64_t latest);
 // stopped and resumed.
 bool on_save_schedule(int64_t checkpoint, int64_t latest, int64_t save_every);
 
+// The candidates of a run whose latest checkpoint is `latest`: its scheduled checkpoints at
+// iteration >= first_candidate(from, latest), increasing (`smarl select` and `smarl average`).
+std::vector<int64_t> scheduled_candidates(const std::string& run_dir, int64_t latest,
+                                          int64_t save_every, double from);
+
 // The rule: the highest safe rate (NaN counts as the lowest); among equal ones the lowest
 // normalised cost (NaN counts as the highest); then the latest checkpoint. Throws core::Error for
 // an empty list.

@@ -57,8 +57,12 @@ DeployedPolicy DeployedPolicy::load(const std::string& path, const DeployedPolic
                                 e.what_without_backtrace());
   }
   policy.actor_->eval();
-  // <run>/checkpoints/<iteration>/ lies two levels below its run folder.
-  const fs::path run = fs::path(policy.checkpoint_dir_).lexically_normal().parent_path().parent_path();
+  // <run>/checkpoints/<iteration>/ lies two levels below its run folder, <run>/averaged/ (smarl
+  // average, experiments/checkpoint_averaging.h) one.
+  const fs::path checkpoint = fs::path(policy.checkpoint_dir_).lexically_normal();
+  const fs::path run = is_run_folder(checkpoint.parent_path())
+                           ? checkpoint.parent_path()
+                           : checkpoint.parent_path().parent_path();
   const fs::path run_dir = is_run_folder(path) ? fs::path(path) : run;
   if (is_run_folder(run_dir)) {
     const core::Json resolved = read_resolved_config(run_dir.string());

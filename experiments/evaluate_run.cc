@@ -10,6 +10,7 @@
 #include "core/fnv1a.h"
 #include "core/metrics.h"
 #include "envs/video.h"
+#include "experiments/checkpoint_averaging.h"
 #include "experiments/checkpoint_manifest.h"
 #include "experiments/report_numbers.h"
 #include "experiments/run_folder.h"
@@ -87,8 +88,23 @@ EvalSetup prepare_evaluation(const std::string& run_dir, const EvalRunOptions& o
   const auto last = latest_checkpoint(run_dir);
   if (!last) throw core::CheckpointError(run_dir + ": the run has no checkpoint");
   EvalSetup setup;
-  setup.checkpoint = options.checkpoint >= 0 ? options.checkpoint : *last;
-  const std::string checkpoint = intact_checkpoint_dir(run_dir, setup.checkpoint);
+  std::string checkpoint;
+  if (options.averaged) {
+    if (options.checkpoint >= 0) {
+      throw core::ConfigError("--averaged", "evaluates RUN/averaged: give no --checkpoint");
+    }
+    const auto averaged = averaged_checkpoints(run_dir);  // throws if stale or damaged
+    if (!averaged) {
+      throw core::CheckpointError(run_dir + ": no averaged checkpoint (" + averaged_dir(run_dir) +
+                                  "); run `smarl average` on its folder first");
+    }
+    setup.averaged_checkpoints = *averaged;
+    setup.checkpoint = averaged->back();
+    checkpoint = averaged_dir(run_dir);
+  } else {
+    setup.checkpoint = options.checkpoint >= 0 ? options.checkpoint : *last;
+    checkpoint = intact_checkpoint_dir(run_dir, setup.checkpoint);
+  }
   setup.env_config = eval_env_config(spec.env_config, options);
   const auto& env_entry = registries.envs.get(spec.env_id);
   env_entry.validate(setup.env_config, "env");
@@ -105,17 +121,19 @@ EvalSetup prepare_evaluation(const std::string& run_dir, const EvalRunOptions& o
 
 std::string eval_json_path(const std::string& run_dir, int64_t checkpoint, int num_agents,
                            const EvalRunOptions& options) {
-  return run_dir + "/eval/ckpt" + std::to_string(checkpoint) + "_n" + std::to_string(num_agents) +
-         "_ep" + std::to_string(options.episodes) +
+  return run_dir + (options.averaged ? "/eval/avg" : "/eval/ckpt") + std::to_string(checkpoint) +
+         "_n" + std::to_string(num_agents) + "_ep" + std::to_string(options.episodes) +
          (options.obstacles >= 0 ? "_obs" + std::to_string(options.obstacles) : "") +
          (options.keep_density ? "_density" : "") +
          (options.env_overrides.empty() ? "" : "_set" + overrides_tag(options.env_overrides)) +
-         (options.stochastic ? "_stochastic" : "") + (options.seed == EvalRunOptions{}.seed ? "" : "_seed" + std::to_string(options.seed)) +
+         (options.stochastic ? "_stochastic" : "") +
+         (options.seed == EvalRunOptions{}.seed ? "" : "_seed" + std::to_string(options.seed)) +
          ".json";
 }
 
 std::optional<Json> read_saved_evaluation(const std::string& file, int64_t checkpoint, int episodes,
-                                          const Json& env, uint64_t seed) {
+                                          const Json& env, uint64_t seed,
+                                          const std::vector<int64_t>& averaged) {
   if (!fs::is_regular_file(file)) return std::nullopt;
   try {
     Json doc = Json::parse(core::read_file(file));
@@ -123,7 +141,8 @@ std::optional<Json> read_saved_evaluation(const std::string& file, int64_t check
       return std::nullopt;
     if (doc.value("checkpoint", int64_t{-1}) != checkpoint ||
         doc.value("episodes", -1) != episodes || doc.value("env", Json()) != env ||
-        doc.value("stochastic", true) || doc.value("seed", EvalRunOptions{}.seed) != seed) {
+        doc.value("stochastic", true) || doc.value("seed", EvalRunOptions{}.seed) != seed ||
+        doc.value("averaged_checkpoints", std::vector<int64_t>{}) != averaged) {
       return std::nullopt;
     }
     return doc;
@@ -137,6 +156,7 @@ EvalRunResult evaluate_run(const std::string& run_dir, const EvalRunOptions& opt
   EvalSetup setup = prepare_evaluation(run_dir, options, registries);
   EvalRunResult result;
   result.checkpoint = setup.checkpoint;
+  result.averaged_checkpoints = setup.averaged_checkpoints;
   result.env_config = setup.env_config;
   result.num_agents = setup.env->spec().num_agents;
   result.eval = evaluate_policy(*setup.algorithm, *setup.env,
@@ -161,6 +181,7 @@ EvalRunResult evaluate_run(const std::string& run_dir, const EvalRunOptions& opt
               {"first_unsafe_steps",
                {{"bin_edges", result.eval.metrics.first_unsafe_step_edges},
                 {"unsafe_agents", result.eval.metrics.first_unsafe_step_counts}}}};
+  if (options.averaged) doc["averaged_checkpoints"] = result.averaged_checkpoints;
   if (!result.eval.metrics.first_unsafe_goal_distance_counts.empty()) {
     doc["first_unsafe_goal_distances"] = {
         {"bin_lower_edges", kGoalDistanceEdges},
@@ -174,12 +195,12 @@ EvalRunResult evaluate_run(const std::string& run_dir, const EvalRunOptions& opt
   result.json_path = eval_json_path(run_dir, result.checkpoint, result.num_agents, options);
   core::write_file_atomic(result.json_path, doc.dump(2) + "\n");
   for (size_t v = 0; v < result.eval.videos.size(); ++v) {
-    const std::string video = run_dir + "/videos/" + std::to_string(result.checkpoint) + "/n" +
-                              std::to_string(result.num_agents) + "_epi" + (v < 10 ? "0" : "") +
-                              std::to_string(v) + "_reward" +
-                              format("%.3f", result.eval.episode_rewards[v]) + "_maxh" +
-                              format("%.3f", result.eval.episode_max_h[v]) + "_sr" +
-                              format("%.0f", 100 * result.eval.episode_safe_rates[v]) + ".mp4";
+    const std::string video =
+        run_dir + "/videos/" + (options.averaged ? "avg" : "") + std::to_string(result.checkpoint) +
+        "/n" + std::to_string(result.num_agents) + "_epi" + (v < 10 ? "0" : "") +
+        std::to_string(v) + "_reward" + format("%.3f", result.eval.episode_rewards[v]) + "_maxh" +
+        format("%.3f", result.eval.episode_max_h[v]) + "_sr" +
+        format("%.0f", 100 * result.eval.episode_safe_rates[v]) + ".mp4";
     fs::create_directories(fs::path(video).parent_path());
     envs::write_mp4(result.eval.videos[v], video);
     result.video_paths.push_back(video);

@@ -17,6 +17,9 @@ namespace smarl::experiments {
 
 struct EvalRunOptions {
   int64_t checkpoint = -1;  // -1: the latest
+  // Evaluate RUN/averaged, the actor averaged over checkpoints by `smarl average`
+  // (experiments/checkpoint_averaging.h), instead of a checkpoint; needs checkpoint -1.
+  bool averaged = false;
   int episodes = 32;
   int agents = 0;           // 0: as trained
   int obstacles = -1;       // -1: as trained (scaled with keep_density)
@@ -31,7 +34,8 @@ struct EvalRunOptions {
 };
 
 struct EvalRunResult {
-  int64_t checkpoint = 0;
+  int64_t checkpoint = 0;  // with `averaged`, the last averaged checkpoint (the run's latest)
+  std::vector<int64_t> averaged_checkpoints;  // empty unless `averaged`
   core::Json env_config;     // the env the policy was evaluated in
   int num_agents = 0;
   EvalResult eval;
@@ -48,6 +52,7 @@ core::Json eval_env_config(const core::Json& trained, const EvalRunOptions& opti
 // thread count for the env pool; LibTorch set to one thread). Throws as evaluate_run does.
 struct EvalSetup {
   int64_t checkpoint = 0;
+  std::vector<int64_t> averaged_checkpoints;
   core::Json env_config;
   std::unique_ptr<envs::VecEnv> env;
   std::unique_ptr<algos::Algorithm> algorithm;
@@ -64,16 +69,19 @@ std::string overrides_tag(const std::vector<std::string>& overrides);
 
 // The JSON file evaluate_run writes for checkpoint `checkpoint` at `num_agents` agents:
 // RUN/eval/ckpt<K>_n<N>_ep<E>[_obs<M>][_density][_set<h>][_stochastic][_seed<S>].json (the seed
-// only when it is not EvalRunOptions' default).
+// only when it is not EvalRunOptions' default); avg<K>_... instead of ckpt<K>_... with `averaged`
+// (K the last averaged checkpoint).
 std::string eval_json_path(const std::string& run_dir, int64_t checkpoint, int num_agents,
                            const EvalRunOptions& options);
 
 // The evaluation saved in `file` when it is there, whole, deterministic, of this checkpoint,
-// episode count, env and episode seed (a file without one has the default's), and has the
-// normalised cost (older ones do not); nullopt otherwise (a torn or foreign file too: it is
-// evaluated again and rewritten atomically).
+// episode count, env and episode seed (a file without one has the default's), of an actor
+// averaged over exactly `averaged` (empty: a plain checkpoint), and has the normalised cost
+// (older ones do not); nullopt otherwise (a torn or foreign file too: it is evaluated again and
+// rewritten atomically).
 std::optional<core::Json> read_saved_evaluation(const std::string& file, int64_t checkpoint,
-                                                int episodes, const core::Json& env, uint64_t seed);
+                                                int episodes, const core::Json& env, uint64_t seed,
+                                                const std::vector<int64_t>& averaged = {});
 
 // Throws CheckpointError for a run without that checkpoint (naming the latest one), ConfigError
 // for an env the options make invalid.

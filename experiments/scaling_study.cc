@@ -8,6 +8,7 @@
 
 #include "core/atomic_file.h"
 #include "core/errors.h"
+#include "experiments/checkpoint_averaging.h"
 #include "experiments/checkpoint_selection.h"
 #include "experiments/child_queue.h"
 #include "experiments/episode_metrics.h"
@@ -86,8 +87,9 @@ CountFigures figures_of(const Json& doc) {
 
 // The saved evaluation's figures (read_saved_evaluation).
 std::optional<CountFigures> saved_figures(const std::string& file, int64_t checkpoint, int episodes,
-                                          const Json& env) {
-  const auto doc = read_saved_evaluation(file, checkpoint, episodes, env, EvalRunOptions{}.seed);
+                                          const Json& env, const std::vector<int64_t>& averaged) {
+  const auto doc =
+      read_saved_evaluation(file, checkpoint, episodes, env, EvalRunOptions{}.seed, averaged);
   if (!doc) return std::nullopt;
   return figures_of(*doc);
 }
@@ -101,10 +103,16 @@ std::string log_path_of(const std::string& eval_file) {
 std::vector<std::string> eval_command(const ScalingOptions& options, const std::string& run_dir,
                                       const EvalRunOptions& eval) {
   std::vector<std::string> argv = smarl_command(options.smarl_binary, options.plugins);
-  for (const std::string& arg :
-       {std::string("eval"), run_dir, std::string("--checkpoint"), std::to_string(eval.checkpoint),
-        std::string("--episodes"), std::to_string(eval.episodes), std::string("--agents"),
-        std::to_string(eval.agents)}) {
+  argv.push_back("eval");
+  argv.push_back(run_dir);
+  if (eval.averaged) {
+    argv.push_back("--averaged");
+  } else {
+    argv.push_back("--checkpoint");
+    argv.push_back(std::to_string(eval.checkpoint));
+  }
+  for (const std::string& arg : {std::string("--episodes"), std::to_string(eval.episodes),
+                                 std::string("--agents"), std::to_string(eval.agents)}) {
     argv.push_back(arg);
   }
   if (eval.keep_density) argv.push_back("--keep-density");
@@ -148,7 +156,7 @@ ScalingStudy run_scaling_study(const std::string& dir, const ScalingOptions& opt
   };
   const Report report = build_report(dir, {}, &registries);
   ScalingStudy study;
-  study.selected_checkpoints = options.selected_checkpoints;
+  study.checkpoints = options.checkpoints;
   // Every (run, count) of the study in table order; those without a saved evaluation are run
   // below, then every figure is read from its file.
   struct Evaluation {
@@ -170,12 +178,22 @@ ScalingStudy run_scaling_study(const std::string& dir, const ScalingOptions& opt
         study.skipped.push_back(run.run_dir);
         continue;
       }
-      if (options.selected_checkpoints) {
+      std::vector<int64_t> averaged;  // with kAveraged
+      if (options.checkpoints == ScalingCheckpoints::kSelected) {
         checkpoint = selected_checkpoint(run.run_dir);
         if (!checkpoint) {
           throw core::Error(run.run_dir + ": no checkpoint chosen (" + selection_file(run.run_dir) +
                             "); run `smarl select " + dir + "` first");
         }
+      } else if (options.checkpoints == ScalingCheckpoints::kAveraged) {
+        const auto mean = averaged_checkpoints(run.run_dir);  // throws if stale or damaged
+        if (!mean) {
+          throw core::Error(run.run_dir + ": no averaged checkpoint (" + averaged_dir(run.run_dir) +
+                            "); run `smarl average " + dir + "` first");
+        }
+        averaged = *mean;
+        checkpoint = averaged.back();
+        row.averaged.push_back(averaged);
       }
       row.runs.push_back(run.run_dir);
       row.checkpoints.push_back(*checkpoint);
@@ -190,7 +208,8 @@ ScalingStudy run_scaling_study(const std::string& dir, const ScalingOptions& opt
         e.run_dir = run.run_dir;
         e.label = group.label;
         e.seed = run.seed;
-        e.options.checkpoint = *checkpoint;
+        e.options.averaged = !averaged.empty();
+        e.options.checkpoint = e.options.averaged ? -1 : *checkpoint;
         e.options.episodes = episodes_at(counts[c]);
         e.options.agents = counts[c];
         e.options.keep_density = options.keep_density;
@@ -200,7 +219,7 @@ ScalingStudy run_scaling_study(const std::string& dir, const ScalingOptions& opt
         registries.envs.get(spec.env_id).validate(env, "env");
         e.file =
             eval_json_path(run.run_dir, *checkpoint, env.value("num_agents", counts[c]), e.options);
-        e.figures = saved_figures(e.file, *checkpoint, e.options.episodes, env);
+        e.figures = saved_figures(e.file, *checkpoint, e.options.episodes, env, averaged);
         evaluations.push_back(std::move(e));
       }
     }
@@ -312,9 +331,12 @@ void write_scaling_files(const ScalingStudy& study, const std::string& dir,
         "with every action 0. Goal rate: within dist2goal; at r: within the agent radius. Unsafe: "
         "<constraint>: the share of agents that broke that constraint (an agent may break "
         "several).\n";
-  if (study.selected_checkpoints) {
+  if (study.checkpoints == ScalingCheckpoints::kSelected) {
     md << "\nEach run's checkpoint is the one `smarl select` chose (RUN/eval/selection.json, "
           "named in the runs' lists), not its latest.\n";
+  } else if (study.checkpoints == ScalingCheckpoints::kAveraged) {
+    md << "\nEach run's policy is its actor averaged over the checkpoints named in the runs' "
+          "lists (`smarl average`, RUN/averaged), not its latest checkpoint.\n";
   }
   csv << "config,algo,env,trained_agents,agents,area_size,num_obstacles,episodes,seeds,"
          "safe_rate_mean,safe_rate_std,normalized_cost_mean,normalized_cost_std,reward_mean,"
@@ -383,7 +405,12 @@ void write_scaling_files(const ScalingStudy& study, const std::string& dir,
     md << "\nRuns:\n\n";
     for (size_t r = 0; r < row.runs.size(); ++r) {
       md << "- `" << fs::relative(row.runs[r], fs::weakly_canonical(dir)).string() << "`";
-      if (study.selected_checkpoints) md << " (checkpoint " << row.checkpoints[r] << ")";
+      if (study.checkpoints == ScalingCheckpoints::kSelected) {
+        md << " (checkpoint " << row.checkpoints[r] << ")";
+      } else if (study.checkpoints == ScalingCheckpoints::kAveraged) {
+        md << " (averaged over checkpoints " << row.averaged[r].front() << "-"
+           << row.averaged[r].back() << ", " << row.averaged[r].size() << ")";
+      }
       md << "\n";
     }
     rows.push_back({{"label", row.label},
@@ -391,7 +418,11 @@ void write_scaling_files(const ScalingStudy& study, const std::string& dir,
                     {"env", row.env_id},
                     {"trained_agents", row.trained_agents},
                     {"points", points}});
-    if (study.selected_checkpoints) rows.back()["checkpoints"] = row.checkpoints;
+    if (study.checkpoints == ScalingCheckpoints::kSelected) {
+      rows.back()["checkpoints"] = row.checkpoints;
+    } else if (study.checkpoints == ScalingCheckpoints::kAveraged) {
+      rows.back()["averaged_checkpoints"] = row.averaged;
+    }
   }
   if (!study.skipped.empty()) {
     md << "\nLeft out (unfinished, or no checkpoint):\n\n";
@@ -410,7 +441,10 @@ PlotOutcome draw_scaling_plot(const std::string& dir, const std::string& python,
 }
 
 std::string scaling_files_stem(const ScalingOptions& options) {
-  return std::string(options.selected_checkpoints ? "scaling_selected" : "scaling") +
+  const char* stem = options.checkpoints == ScalingCheckpoints::kSelected   ? "scaling_selected"
+                     : options.checkpoints == ScalingCheckpoints::kAveraged ? "scaling_averaged"
+                                                                            : "scaling";
+  return std::string(stem) +
          (options.env_overrides.empty() ? "" : "_set" + overrides_tag(options.env_overrides));
 }
 

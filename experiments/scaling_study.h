@@ -22,6 +22,8 @@
 
 namespace smarl::experiments {
 
+enum class ScalingCheckpoints { kLatest, kSelected, kAveraged };
+
 struct ScalingOptions {
   std::vector<int> agents;   // the agent counts, e.g. 8, 16, ..., 512 (tabulated sorted, each once)
   int episodes = 32;         // per run and count
@@ -36,17 +38,19 @@ struct ScalingOptions {
   // of smarl_binary (with the plugins), each writing the file evaluate_run would and its output
   // beside it (RUN/eval/<name>.log); the same figures, since an evaluation is deterministic.
   int jobs = 1;
-  // Evaluate each run's checkpoint chosen by `smarl select` (RUN/eval/selection.json,
-  // experiments/checkpoint_selection.h) instead of its latest; a run without a selection fails
-  // the study. The files are then scaling_selected*.
-  bool selected_checkpoints = false;
+  // Which checkpoint of each run: its latest; the one `smarl select` chose
+  // (RUN/eval/selection.json, experiments/checkpoint_selection.h), files scaling_selected*; or the
+  // actor `smarl average` averaged (RUN/averaged, experiments/checkpoint_averaging.h), files
+  // scaling_averaged*. A run without the selection or average (or with a stale one) fails the
+  // study.
+  ScalingCheckpoints checkpoints = ScalingCheckpoints::kLatest;
   std::string smarl_binary;
   std::vector<std::string> plugins;
 };
 
 // The study's file names without extension: "scaling", "scaling_selected" with the selected
-// checkpoints, then "_set<h>" with env overrides (h: overrides_tag), so each variant keeps the
-// plain study's files.
+// checkpoints or "scaling_averaged" with the averaged ones, then "_set<h>" with env overrides (h:
+// overrides_tag), so each variant keeps the plain study's files.
 std::string scaling_files_stem(const ScalingOptions& options);
 
 struct ScalingPoint {
@@ -69,7 +73,8 @@ struct ScalingRow {
   std::string env_id;
   int trained_agents = 0;
   std::vector<std::string> runs;      // run folders, by seed
-  std::vector<int64_t> checkpoints;   // the checkpoint evaluated of each run
+  std::vector<int64_t> checkpoints;   // the checkpoint evaluated of each run (averaged: the last)
+  std::vector<std::vector<int64_t>> averaged;  // with kAveraged: the checkpoints of each run's mean
   std::vector<ScalingPoint> points;   // by increasing agent count
 };
 
@@ -77,7 +82,7 @@ struct ScalingStudy {
   std::vector<ScalingRow> rows;
   std::vector<std::string> skipped;  // run folders without a final checkpoint (unfinished, archived)
   int evaluated = 0, reused = 0;     // evaluations run now / read back
-  bool selected_checkpoints = false;  // ScalingOptions::selected_checkpoints
+  ScalingCheckpoints checkpoints = ScalingCheckpoints::kLatest;  // ScalingOptions::checkpoints
 };
 
 // `progress` gets one line before each evaluation it runs. Throws core::Error when DIR has no

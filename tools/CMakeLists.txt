@@ -17,6 +17,7 @@ add_executable(smarl
   cli/report_command.cc
   cli/scaling_command.cc
   cli/select_command.cc
+  cli/average_command.cc
   cli/sweep_command.cc
   cli/train_command.cc
 )

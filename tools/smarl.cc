@@ -30,6 +30,7 @@ int run(int argc, char** argv) {
       cli::add_report_command(app),
       cli::add_archive_command(app),
       cli::add_select_command(app),
+      cli::add_average_command(app),
       cli::add_scaling_command(app, &plugins),
       cli::add_list_command(app),
       cli::add_check_command(app),

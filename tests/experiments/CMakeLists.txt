@@ -22,6 +22,7 @@ smarl_test_binary(smarl_experiments_tests
   fault_test.cc
   experiment_spec_test.cc
   learning_test.cc
+  module_archive_average_test.cc
   plugin_template_test.cc
   plugin_test.cc
   ${CMAKE_SOURCE_DIR}/tools/plugin_template/lidar_swap.cc

@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <functional>
 #include <sstream>
 
 #include <gmock/gmock.h>
@@ -13,7 +14,10 @@
 
 #include "core/atomic_file.h"
 #include "core/errors.h"
+#include "experiments/checkpoint_averaging.h"
+#include "experiments/checkpoint_manifest.h"
 #include "experiments/checkpoint_selection.h"
+#include "experiments/deployed_policy.h"
 #include "experiments/run_folder.h"
 #include "experiments/scaling_study.h"
 #include "experiments/trainer.h"
@@ -400,7 +404,7 @@ TEST_F(EvaluateRun, SelectChoosesOnHeldOutEpisodesAndScalingEvaluatesTheChoice) 
   ScalingOptions scaling;
   scaling.agents = {3};
   scaling.episodes = 2;
-  scaling.selected_checkpoints = true;
+  scaling.checkpoints = ScalingCheckpoints::kSelected;
   EXPECT_EQ(scaling_files_stem(scaling), "scaling_selected");
   EvalRunOptions at_three;
   at_three.checkpoint = 0;
@@ -456,6 +460,152 @@ TEST_F(EvaluateRun, SelectChoosesOnHeldOutEpisodesAndScalingEvaluatesTheChoice) 
   EXPECT_THAT(cli.output, HasSubstr("select: 1 runs, 0 evaluations run, 2 read back"));
   EXPECT_THAT(core::read_file(dir + "/selection.md"), HasSubstr("--seed 4242 --from 0`"));
   fs::remove(selection_file(*run_));
+}
+
+// smarl average on the fixture's run (checkpoints 0 and 1): RUN/averaged holds the mean of the
+// two actors, tensor by tensor; an average of checkpoint 1 alone evaluates exactly as checkpoint 1;
+// `smarl scaling --checkpoints averaged` evaluates RUN/averaged into files of its own (through
+// `smarl eval --averaged` processes too); a stale, damaged or missing average fails the study.
+TEST_F(EvaluateRun, AverageMeansTheActorsAndScalingEvaluatesTheMean) {
+  const std::string dir = (*root_ / "runs" / "gen").string();
+  AveragingOptions options;
+  options.from = 0;
+  const auto averaging = average_checkpoints(dir, options, *registries_, [](const std::string&) {});
+  ASSERT_EQ(averaging.runs.size(), 1u);
+  EXPECT_EQ(averaging.runs[0].checkpoints, (std::vector<int64_t>{0, 1}));
+  EXPECT_EQ(averaged_checkpoints(*run_), (std::vector<int64_t>{0, 1}));
+  {
+    torch::serialize::InputArchive a, b, mean;
+    a.load_from(checkpoint_dir(*run_, 0) + "/actor.pt");
+    b.load_from(checkpoint_dir(*run_, 1) + "/actor.pt");
+    mean.load_from(averaged_dir(*run_) + "/actor.pt");
+    size_t floats = 0;
+    std::function<void(torch::serialize::InputArchive&, torch::serialize::InputArchive&,
+                       torch::serialize::InputArchive&)>
+        compare = [&](auto& x, auto& y, auto& m) {
+          for (const auto& key : m.keys()) {
+            torch::Tensor tx, ty, tm;
+            if (m.try_read(key, tm)) {
+              x.read(key, tx);
+              y.read(key, ty);
+              if (!tm.is_floating_point()) continue;
+              ++floats;
+              const auto want =
+                  ((tx.to(torch::kFloat64) + ty.to(torch::kFloat64)) / 2).to(tm.dtype());
+              EXPECT_TRUE(torch::equal(tm, want)) << key;
+              continue;
+            }
+            torch::serialize::InputArchive nx, ny, nm;
+            m.read(key, nm);
+            x.read(key, nx);
+            y.read(key, ny);
+            compare(nx, ny, nm);
+          }
+        };
+    compare(a, b, mean);
+    EXPECT_GT(floats, 4u);
+  }
+  // The critics and the rest are the latest checkpoint's.
+  EXPECT_EQ(core::read_file(averaged_dir(*run_) + "/Vl.pt"),
+            core::read_file(checkpoint_dir(*run_, 1) + "/Vl.pt"));
+
+  // The mean of checkpoint 1 alone is checkpoint 1.
+  write_averaged_checkpoint(*run_, {1}, 1.0);
+  EvalRunOptions plain;
+  plain.episodes = 3;
+  plain.checkpoint = 1;
+  EvalRunOptions mean = plain;
+  mean.checkpoint = -1;
+  mean.averaged = true;
+  const auto direct = evaluate_run(*run_, plain, *registries_);
+  const auto of_mean = evaluate_run(*run_, mean, *registries_);
+  EXPECT_EQ(of_mean.checkpoint, 1);
+  EXPECT_EQ(of_mean.averaged_checkpoints, (std::vector<int64_t>{1}));
+  EXPECT_DOUBLE_EQ(of_mean.eval.metrics.reward, direct.eval.metrics.reward);
+  EXPECT_DOUBLE_EQ(of_mean.eval.metrics.safe_rate, direct.eval.metrics.safe_rate);
+  EXPECT_EQ(of_mean.json_path, *run_ + "/eval/avg1_n2_ep3.json");
+  EXPECT_EQ(core::read_json_file(of_mean.json_path)["averaged_checkpoints"],
+            core::Json::array({1}));
+  // It deploys as a checkpoint of its run: the same actions as checkpoint 1, the run's env.
+  {
+    auto deployed = DeployedPolicy::load(averaged_dir(*run_));
+    auto of_one = DeployedPolicy::load(checkpoint_dir(*run_, 1));
+    EXPECT_EQ(deployed.env_id(), std::optional<std::string>("LidarSpread"));
+    const EvalSetup setup = prepare_evaluation(*run_, plain, *registries_);
+    std::vector<uint64_t> seeds = {1, 2, 3};
+    const core::GraphBatch graph = setup.env->reset(seeds);
+    EXPECT_TRUE(torch::equal(deployed.act(graph), of_one.act(graph)));
+  }
+  EXPECT_THROW(
+      {
+        EvalRunOptions both = mean;
+        both.checkpoint = 1;
+        evaluate_run(*run_, both, *registries_);
+      },
+      core::ConfigError);
+
+  // Scaling over the two-checkpoint mean: its own files, the averaged checkpoints listed.
+  average_checkpoints(dir, options, *registries_, [](const std::string&) {});
+  ScalingOptions scaling;
+  scaling.agents = {3};
+  scaling.episodes = 2;
+  scaling.checkpoints = ScalingCheckpoints::kAveraged;
+  EXPECT_EQ(scaling_files_stem(scaling), "scaling_averaged");
+  const auto study = run_scaling_study(dir, scaling, *registries_, [](const std::string&) {});
+  EXPECT_EQ(study.evaluated, 1);
+  ASSERT_EQ(study.rows.size(), 1u);
+  EXPECT_EQ(study.rows[0].averaged, (std::vector<std::vector<int64_t>>{{0, 1}}));
+  EvalRunOptions at_three = mean;
+  at_three.episodes = 2;
+  at_three.agents = 3;
+  at_three.keep_density = true;
+  const auto at_three_direct = evaluate_run(*run_, at_three, *registries_);
+  EXPECT_DOUBLE_EQ(study.rows[0].points[0].safe_rate.mean, at_three_direct.eval.metrics.safe_rate);
+  EXPECT_DOUBLE_EQ(study.rows[0].points[0].reward.mean, at_three_direct.eval.metrics.reward);
+  // The mean of checkpoint 1 alone, saved under the same name, is not read back for this one.
+  write_averaged_checkpoint(*run_, {1}, 1.0);
+  EXPECT_EQ(run_scaling_study(dir, scaling, *registries_, [](const std::string&) {}).evaluated, 1);
+  // Back to the two-checkpoint mean, as `smarl eval --averaged` processes: 3 agents again (the
+  // file holds the one-checkpoint mean's figures now) and 4.
+  average_checkpoints(dir, options, *registries_, [](const std::string&) {});
+  const auto out = testing::run_smarl("scaling " + dir +
+                                      " --agents 3 4 --episodes 2 --checkpoints averaged --jobs 2");
+  ASSERT_EQ(out.exit_code, 0) << out.output;
+  EXPECT_THAT(out.output, HasSubstr("2 evaluations run, 0 read back"));
+  EXPECT_DOUBLE_EQ(
+      core::read_json_file(at_three_direct.json_path)["metrics"]["safe_rate"].get<double>(),
+      at_three_direct.eval.metrics.safe_rate);
+  EXPECT_THAT(core::read_file(dir + "/scaling_averaged.md"),
+              HasSubstr("` (averaged over checkpoints 0-1, 2)\n"));
+  EXPECT_EQ(core::read_json_file(dir + "/scaling_averaged.json")["rows"][0]["averaged_checkpoints"],
+            core::Json::parse("[[0, 1]]"));
+  const auto both = testing::run_smarl("eval " + *run_ + " --averaged --checkpoint 1");
+  EXPECT_EQ(both.exit_code, 2) << both.output;
+
+  // Stale (made before the run went on), damaged, missing.
+  const std::string file = averaged_dir(*run_) + "/averaged.json";
+  core::Json doc = core::read_json_file(file);
+  doc["latest"] = 0;
+  core::write_file_atomic(file, doc.dump());
+  write_checkpoint_manifest(averaged_dir(*run_));
+  EXPECT_THROW(run_scaling_study(dir, scaling, *registries_, [](const std::string&) {}),
+               core::Error);
+  average_checkpoints(dir, options, *registries_, [](const std::string&) {});
+  core::write_file_atomic(averaged_dir(*run_) + "/actor.pt", "torn");
+  try {
+    averaged_checkpoints(*run_);
+    ADD_FAILURE() << "a damaged average was read";
+  } catch (const core::Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("damaged"));
+  }
+  fs::remove_all(averaged_dir(*run_));
+  EXPECT_EQ(averaged_checkpoints(*run_), std::nullopt);
+  try {
+    run_scaling_study(dir, scaling, *registries_, [](const std::string&) {});
+    ADD_FAILURE() << "a run without an average was evaluated";
+  } catch (const core::Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("run `smarl average " + dir + "` first"));
+  }
 }
 
 // smarl scaling --jobs 2: the missing evaluations as `smarl eval` processes, two at a time, each

@@ -40,6 +40,7 @@ Command add_report_command(CLI::App& root);
 Command add_archive_command(CLI::App& root);
 Command add_scaling_command(CLI::App& root, const std::vector<std::string>* plugins);
 Command add_select_command(CLI::App& root);
+Command add_average_command(CLI::App& root);
 // smarl bench env (tools/cli/bench_env.cc), added by add_bench_command.
 Command add_bench_env(CLI::App& bench);
 // smarl bench bullet (tools/cli/bench_bullet.cc), added by add_bench_command.

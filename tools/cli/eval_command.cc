@@ -1,4 +1,5 @@
-// smarl eval RUN [--checkpoint K] [--episodes E] [--agents N]... [--keep-density] [--obstacles M]
+// smarl eval RUN [--checkpoint K | --averaged] [--episodes E] [--agents N]... [--keep-density]
+// [--obstacles M]
 //                [--set env.key=value]... [--stochastic] [--video [--video-episodes V]] [--seed S]
 // Evaluates a checkpoint of a run on fixed episodes, as the reference's test.py, once per agent
 // count, and writes the figures as JSON under RUN/eval/ (and MP4s under RUN/videos/<K>/)
@@ -29,9 +30,15 @@ struct EvalCommandOptions {
 void print_result(const std::string& env_id, const experiments::EvalRunResult& r, int episodes,
                   bool stochastic) {
   const auto& m = r.eval.metrics;
-  std::printf("%s, checkpoint %lld, %d agents, %d episodes%s\n", env_id.c_str(),
-              static_cast<long long>(r.checkpoint), r.num_agents, episodes,
-              stochastic ? ", stochastic" : "");
+  std::string checkpoint = "checkpoint " + std::to_string(r.checkpoint);
+  if (!r.averaged_checkpoints.empty()) {
+    checkpoint = "the actor averaged over checkpoints " +
+                 std::to_string(r.averaged_checkpoints.front()) + "-" +
+                 std::to_string(r.averaged_checkpoints.back()) + " (" +
+                 std::to_string(r.averaged_checkpoints.size()) + ")";
+  }
+  std::printf("%s, %s, %d agents, %d episodes%s\n", env_id.c_str(), checkpoint.c_str(),
+              r.num_agents, episodes, stochastic ? ", stochastic" : "");
   std::printf("reward: %.4f, min/max reward: %.4f/%.4f\n", m.reward, m.reward_min, m.reward_max);
   std::printf("max_h: %.4f, min/max max_h: %.4f/%.4f\n", m.max_h, m.max_h_min, m.max_h_max);
   std::printf("violation: %.4f\n", m.violation);
@@ -78,8 +85,12 @@ Command add_eval_command(CLI::App& root) {
   auto o = std::make_shared<EvalCommandOptions>();
   CLI::App* app = root.add_subcommand("eval", "Evaluate a trained run on fixed episodes");
   app->add_option("run", o->run, "Run folder")->required();
-  app->add_option("--checkpoint", o->eval.checkpoint, "Checkpoint iteration (default: the latest)")
-      ->check(CLI::Range(int64_t{0}, int64_t{1} << 62));
+  CLI::Option* checkpoint = app->add_option("--checkpoint", o->eval.checkpoint,
+                                            "Checkpoint iteration (default: the latest)")
+                                ->check(CLI::Range(int64_t{0}, int64_t{1} << 62));
+  app->add_flag("--averaged", o->eval.averaged,
+                "Evaluate RUN/averaged, the actor averaged over checkpoints by `smarl average`")
+      ->excludes(checkpoint);
   app->add_option("--episodes", o->eval.episodes, "Episodes (one env each)")
       ->check(CLI::Range(1, 100000));
   app->add_option("--agents", o->agents,

@@ -1,7 +1,7 @@
 // smarl scaling DIR --agents N... [--episodes E] [--episodes-at N=E...] [--no-keep-density]
-// [--set env.K=V...] [--jobs J] [--checkpoints latest|selected] [--python PY] : every finished run
-// under DIR evaluated at each agent count (trained densities kept), and the table and plot of safe
-// rate and normalised cost against N (experiments/scaling_study.h).
+// [--set env.K=V...] [--jobs J] [--checkpoints latest|selected|averaged] [--python PY] : every
+// finished run under DIR evaluated at each agent count (trained densities kept), and the table and
+// plot of safe rate and normalised cost against N (experiments/scaling_study.h).
 #include <iostream>
 #include <memory>
 #include <string>
@@ -70,14 +70,18 @@ Command add_scaling_command(CLI::App& root, const std::vector<std::string>* plug
                   "Evaluations at a time, each a `smarl eval` process (default 1: in this process)")
       ->check(CLI::Range(1, 1024));
   app->add_option("--checkpoints", o->checkpoints,
-                  "Which checkpoint of each run: latest (default), or selected (the one `smarl "
-                  "select DIR` chose; the files are then scaling_selected*)")
-      ->check(CLI::IsMember({"latest", "selected"}));
+                  "Which checkpoint of each run: latest (default), selected (the one `smarl "
+                  "select DIR` chose; the files are then scaling_selected*) or averaged (the "
+                  "actor `smarl average DIR` averaged; scaling_averaged*)")
+      ->check(CLI::IsMember({"latest", "selected", "averaged"}));
   app->add_option("--python", o->python,
                   "Python with matplotlib for the plot (default: /usr/bin/python3, else python3)");
   return {app, [o, plugins](Registries& registries) {
             o->study.keep_density = !o->no_keep_density;
-            o->study.selected_checkpoints = o->checkpoints == "selected";
+            o->study.checkpoints =
+                o->checkpoints == "selected"   ? experiments::ScalingCheckpoints::kSelected
+                : o->checkpoints == "averaged" ? experiments::ScalingCheckpoints::kAveraged
+                                               : experiments::ScalingCheckpoints::kLatest;
             o->study.smarl_binary = experiments::current_executable("smarl");
             o->study.plugins = *plugins;
             o->study.env_overrides = env_overrides_of(o->overrides, "scaling");
@@ -102,7 +106,7 @@ Command add_scaling_command(CLI::App& root, const std::vector<std::string>* plug
               command += " --episodes-at " + std::to_string(count) + "=" + std::to_string(episodes);
             }
             if (o->no_keep_density) command += " --no-keep-density";
-            if (o->study.selected_checkpoints) command += " --checkpoints selected";
+            if (o->checkpoints != "latest") command += " --checkpoints " + o->checkpoints;
             for (const auto& assignment : o->overrides) command += " --set " + assignment;
             experiments::write_scaling_files(study, o->dir, experiments::report_origin_now(command),
                                              stem);
