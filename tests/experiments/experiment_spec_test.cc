@@ -216,10 +216,11 @@ TEST(ExperimentFiles, EveryComparisonAblationAndGeneralisationRunSharesOneRecipe
   size_t checked = 0;
   std::set<std::string> algos;
   for (const auto& name : list_experiments()) {
-    // (A *_lr_linear, *_2x, *_4x or *_8x file is the recipe with one key changed, pinned by the
-    // next tests.)
+    // (A *_lr_linear, *_2x, *_4x, *_8x or *_dense file is the recipe with one key changed, pinned
+    // by the next tests.)
     const bool variant = ends_with(name, "_lr_linear") || ends_with(name, "_2x") ||
-                         ends_with(name, "_4x") || ends_with(name, "_8x");
+                         ends_with(name, "_4x") || ends_with(name, "_8x") ||
+                         ends_with(name, "_dense");
     const bool shares = name.rfind("compare/", 0) == 0 || name.rfind("ablations/", 0) == 0 ||
                         name.rfind("generalise/", 0) == 0;
     if (!shares || variant) continue;
@@ -293,6 +294,33 @@ TEST(ExperimentFiles, TheLargerBudgetStudiesMultiplyOnlyTheIterations) {
       train["iterations"] = a.train.iterations;
       EXPECT_EQ(train, core::config_to_json(a.train)) << more.runs[i].label;
     }
+  }
+}
+
+// generalise/LidarTarget_relative_goal_clip_dense is the clipped LidarTarget study with a
+// checkpoint every 25 iterations instead of 100 and nothing else changed (so its runs train as the
+// clipped study's do).
+TEST(ExperimentFiles, TheDenseStudyChangesOnlyTheCheckpointInterval) {
+  const Registries registries = make_builtin_registries();
+  const auto plan = [&](const std::string& suffix) {
+    return plan_sweep(find_experiment_file("generalise/LidarTarget_relative_goal_clip" + suffix),
+                      SweepOptions{}, registries);
+  };
+  const auto base = plan("");
+  const auto dense = plan("_dense");
+  ASSERT_EQ(dense.runs.size(), 6u);
+  ASSERT_EQ(base.runs.size(), dense.runs.size());
+  for (size_t i = 0; i < dense.runs.size(); ++i) {
+    const auto& a = base.runs[i].spec;
+    const auto& b = dense.runs[i].spec;
+    EXPECT_EQ(a.algo_id, b.algo_id);
+    EXPECT_EQ(a.algo_config, b.algo_config) << dense.runs[i].label;
+    EXPECT_EQ(a.env_config, b.env_config);
+    EXPECT_EQ(a.train.save_every, 100);
+    EXPECT_EQ(b.train.save_every, 25);
+    Json train = core::config_to_json(b.train);
+    train["save_every"] = a.train.save_every;
+    EXPECT_EQ(train, core::config_to_json(a.train)) << dense.runs[i].label;
   }
 }
 
