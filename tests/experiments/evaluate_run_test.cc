@@ -582,6 +582,12 @@ TEST_F(EvaluateRun, AverageMeansTheActorsAndScalingEvaluatesTheMean) {
   const auto both = testing::run_smarl("eval " + *run_ + " --averaged --checkpoint 1");
   EXPECT_EQ(both.exit_code, 2) << both.output;
 
+  const auto cli = testing::run_smarl("average " + dir + " --from 0");
+  ASSERT_EQ(cli.exit_code, 0) << cli.output;
+  EXPECT_THAT(cli.output, HasSubstr("(checkpoints 0-1, 2)"));
+  EXPECT_THAT(cli.output, HasSubstr("average: 1 runs"));
+  EXPECT_EQ(testing::run_smarl("average " + dir + " --from 1.5").exit_code, 2);
+
   // Stale (made before the run went on), damaged, missing.
   const std::string file = averaged_dir(*run_) + "/averaged.json";
   core::Json doc = core::read_json_file(file);
