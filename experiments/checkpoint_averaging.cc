@@ -1,6 +1,5 @@
 #include "experiments/checkpoint_averaging.h"
 
-#include <algorithm>
 #include <filesystem>
 
 #include "core/atomic_file.h"

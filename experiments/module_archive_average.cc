@@ -102,18 +102,18 @@ void average_module_archives(const std::vector<std::string>& inputs, const std::
   if (inputs.empty()) throw core::Error("average_module_archives: no archive to average");
   torch::NoGradGuard no_grad;
   Sums sums;
+  InputArchive layout = load_archive(inputs.front());  // its nesting is the output's
   size_t first_count = 0;
-  for (size_t i = 0; i < inputs.size(); ++i) {
+  accumulate(layout, "", /*first=*/true, inputs.front(), &sums, &first_count);
+  for (size_t i = 1; i < inputs.size(); ++i) {
     InputArchive in = load_archive(inputs[i]);
     size_t seen = 0;
-    accumulate(in, "", i == 0, inputs[i], &sums, &seen);
-    if (i == 0) first_count = seen;
+    accumulate(in, "", /*first=*/false, inputs[i], &sums, &seen);
     if (seen != first_count) {
       throw core::Error(inputs[i] + ": holds " + std::to_string(seen) + " tensors, the first " +
                         std::to_string(first_count));
     }
   }
-  InputArchive layout = load_archive(inputs.front());
   OutputArchive out;
   write_means(layout, "", sums, static_cast<double>(inputs.size()), &out);
   try {

@@ -270,6 +270,18 @@ TEST(ExperimentFiles, TheLinearDecayStudiesChangeOnlyTheLearningRateSchedule) {
   }
 }
 
+// `changed` is `base` with the train key `key` changed and nothing else: the same algorithm and
+// its keys, env and other training keys.
+void expect_only_train_key_differs(const ExperimentSpec& base, const ExperimentSpec& changed,
+                                   const std::string& key, const std::string& label) {
+  EXPECT_EQ(base.algo_id, changed.algo_id) << label;
+  EXPECT_EQ(base.algo_config, changed.algo_config) << label;
+  EXPECT_EQ(base.env_config, changed.env_config) << label;
+  Json train = core::config_to_json(changed.train);
+  train[key] = core::config_to_json(base.train).at(key);
+  EXPECT_EQ(train, core::config_to_json(base.train)) << label;
+}
+
 // generalise/LidarTarget_relative_goal_clip_2x, _4x and _8x are the clipped LidarTarget study with
 // two, four and eight times the recipe's iterations for both algorithms and nothing else changed.
 TEST(ExperimentFiles, TheLargerBudgetStudiesMultiplyOnlyTheIterations) {
@@ -286,13 +298,8 @@ TEST(ExperimentFiles, TheLargerBudgetStudiesMultiplyOnlyTheIterations) {
     for (size_t i = 0; i < more.runs.size(); ++i) {
       const auto& a = base.runs[i].spec;
       const auto& b = more.runs[i].spec;
-      EXPECT_EQ(a.algo_id, b.algo_id);
-      EXPECT_EQ(a.algo_config, b.algo_config) << more.runs[i].label;
-      EXPECT_EQ(a.env_config, b.env_config);
       EXPECT_EQ(b.train.iterations, factor * a.train.iterations) << suffix;
-      Json train = core::config_to_json(b.train);
-      train["iterations"] = a.train.iterations;
-      EXPECT_EQ(train, core::config_to_json(a.train)) << more.runs[i].label;
+      expect_only_train_key_differs(a, b, "iterations", more.runs[i].label);
     }
   }
 }
@@ -313,14 +320,9 @@ TEST(ExperimentFiles, TheDenseStudyChangesOnlyTheCheckpointInterval) {
   for (size_t i = 0; i < dense.runs.size(); ++i) {
     const auto& a = base.runs[i].spec;
     const auto& b = dense.runs[i].spec;
-    EXPECT_EQ(a.algo_id, b.algo_id);
-    EXPECT_EQ(a.algo_config, b.algo_config) << dense.runs[i].label;
-    EXPECT_EQ(a.env_config, b.env_config);
     EXPECT_EQ(a.train.save_every, 100);
     EXPECT_EQ(b.train.save_every, 25);
-    Json train = core::config_to_json(b.train);
-    train["save_every"] = a.train.save_every;
-    EXPECT_EQ(train, core::config_to_json(a.train)) << dense.runs[i].label;
+    expect_only_train_key_differs(a, b, "save_every", dense.runs[i].label);
   }
 }
 
