@@ -1,5 +1,5 @@
 // The agents of every contact task: discs that translate without turning, with the mass, damping,
-// friction and restitution of ContactPhysics.
+// friction and restitution of ContactPhysics; and its solver settings for the task's world.
 #pragma once
 
 #include <vector>
@@ -18,6 +18,10 @@ inline BodyMaterial agent_material(const ContactPhysics& physics) {
   m.friction = static_cast<float>(physics.friction);
   m.restitution = static_cast<float>(physics.restitution);
   return m;
+}
+
+inline SolverStopping solver_stopping(const ContactPhysics& physics) {
+  return {physics.solver_iterations, static_cast<float>(physics.solver_residual_threshold)};
 }
 
 // Adds `count` agent discs of `radius` to `world`; returns their body indices, agent 0 first.

@@ -23,6 +23,13 @@ struct ContactPhysics {
   // Rigid contact keeps touching bodies at (nearly) zero gap, where the reference's soft contact
   // let them overlap; two bodies closer than this gap count as colliding in the costs.
   double collision_gap = 0.005;
+  // The contact solver's stopping (PlanarWorld's SolverStopping): at most Bullet's 10 sweeps a
+  // substep, and none after a sweep that changed no contact's velocity by more than 1e-5 m/s
+  // (squared, 1e-10). Bullet's default threshold 0 ran all 10 in nearly every ReverseTransport
+  // substep; with 1e-10 they average 6.5 (Transport 5.5 -> 4.8, Wheel 5.0 -> 3.4), and the
+  // trajectories stay about as close to a converged solve as 10 full sweeps (docs/envs.md).
+  int solver_iterations = 10;
+  double solver_residual_threshold = 1e-10;
 
   template <class V>
   void visit(V& v) {
@@ -31,6 +38,8 @@ struct ContactPhysics {
     v("friction", friction, core::Range<double>{0.0, 10.0});
     v("restitution", restitution, core::Range<double>{0.0, 1.0});
     v("collision_gap", collision_gap, core::Range<double>{0.0, 0.1});
+    v("solver_iterations", solver_iterations, core::Range<int>{1, 1000});
+    v("solver_residual_threshold", solver_residual_threshold, core::Range<double>{0.0, 1.0});
   }
 };
 

@@ -101,4 +101,15 @@ btScalar FrictionlessContactSolver::solveGroupCacheFriendlyFinish(btCollisionObj
   return 0;
 }
 
+btScalar FrictionlessContactSolver::solveGroupCacheFriendlyIterations(
+    btCollisionObject** bodies, int num_bodies, btPersistentManifold** manifolds, int num_manifolds,
+    btTypedConstraint** constraints, int num_constraints, const btContactSolverInfo& info,
+    btIDebugDraw* debug_drawer) {
+  const btScalar result = btSequentialImpulseConstraintSolver::solveGroupCacheFriendlyIterations(
+      bodies, num_bodies, manifolds, num_manifolds, constraints, num_constraints, info,
+      debug_drawer);
+  sweeps_ += m_analyticsData.m_numIterationsUsed;  // written by Bullet's loop as it stops
+  return result;
+}
+
 }  // namespace smarl::envs::contact

@@ -21,18 +21,27 @@ class FrictionlessContactSolver : public btSequentialImpulseConstraintSolver {
  public:
   // Contacts converted with their normal row only since construction (a counter for tests).
   int64_t normal_only_contacts() const { return normal_only_contacts_; }
+  // Sweeps over the rows (Bullet's solver iterations) in every solve since construction.
+  int64_t sweeps() const { return sweeps_; }
 
  protected:
   void convertContacts(btPersistentManifold** manifolds, int num_manifolds,
                        const btContactSolverInfo& info) override;
   btScalar solveGroupCacheFriendlyFinish(btCollisionObject** bodies, int num_bodies,
                                          const btContactSolverInfo& info) override;
+  // Bullet's iterations, counted.
+  btScalar solveGroupCacheFriendlyIterations(btCollisionObject** bodies, int num_bodies,
+                                             btPersistentManifold** manifolds, int num_manifolds,
+                                             btTypedConstraint** constraints, int num_constraints,
+                                             const btContactSolverInfo& info,
+                                             btIDebugDraw* debug_drawer) override;
 
  private:
   // The normal rows of one manifold, as Bullet's convertContact writes them.
   void convert_normal_rows(btPersistentManifold& manifold, const btContactSolverInfo& info);
 
   int64_t normal_only_contacts_ = 0;
+  int64_t sweeps_ = 0;
 };
 
 }  // namespace smarl::envs::contact

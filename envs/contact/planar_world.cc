@@ -78,9 +78,11 @@ struct PlanarWorld::Impl {
   std::unique_ptr<btDiscreteDynamicsWorld> world;
   std::vector<Body> bodies;
   bool detached = false;  // bodies removed by restart(), re-added by the next step()
+  bool bullet_defaults = false;  // BulletPipeline::kBulletDefaults
   float last_dt = 0.0f;
 
-  explicit Impl(BulletPipeline pipeline) {
+  explicit Impl(BulletPipeline pipeline)
+      : bullet_defaults(pipeline == BulletPipeline::kBulletDefaults) {
     if (pipeline == BulletPipeline::kPlanar) {
       auto planar = std::make_unique<FrictionlessContactSolver>();
       frictionless_solver = planar.get();
@@ -247,6 +249,26 @@ int PlanarWorld::num_bodies() const { return static_cast<int>(impl_->bodies.size
 int64_t PlanarWorld::normal_only_contact_rows() const {
   const auto* solver = impl_->frictionless_solver;
   return solver ? solver->normal_only_contacts() : 0;
+}
+
+int64_t PlanarWorld::solver_sweeps() const {
+  const auto* solver = impl_->frictionless_solver;
+  return solver ? solver->sweeps() : 0;
+}
+
+void PlanarWorld::set_solver_stopping(const SolverStopping& stopping) {
+  SMARL_CHECK(stopping.iterations >= 1,
+              "the contact solver needs at least 1 iteration, got " << stopping.iterations);
+  SMARL_CHECK(stopping.residual_threshold >= 0.0f && std::isfinite(stopping.residual_threshold),
+              "the contact solver's residual threshold must be finite and >= 0, got "
+                  << stopping.residual_threshold);
+  btContactSolverInfo& info = impl_->world->getSolverInfo();
+  SMARL_CHECK(!impl_->bullet_defaults ||
+                  (stopping.iterations == info.m_numIterations &&
+                   stopping.residual_threshold == info.m_leastSquaresResidualThreshold),
+              "BulletPipeline::kBulletDefaults keeps Bullet's solver stopping");
+  info.m_numIterations = stopping.iterations;
+  info.m_leastSquaresResidualThreshold = stopping.residual_threshold;
 }
 
 void PlanarWorld::restart() {

@@ -52,6 +52,16 @@ struct BodyState {
 // differs from kPlanar's at the solver's tolerance (the test bounds it), for that comparison only.
 enum class BulletPipeline { kPlanar, kStock, kBulletDefaults };
 
+// When the contact solver stops in a step (Bullet's btContactSolverInfo): after `iterations`
+// sweeps over the contact rows, or after the first sweep in which no row's velocity changed by
+// more than sqrt(residual_threshold) m/s (Bullet's m_leastSquaresResidualThreshold, compared with
+// the sweep's largest squared change). The defaults are Bullet's: 10 sweeps, and 0, which stops
+// early only after a sweep that changed nothing.
+struct SolverStopping {
+  int iterations = 10;
+  float residual_threshold = 0.0f;
+};
+
 class PlanarWorld {
  public:
   explicit PlanarWorld(BulletPipeline pipeline = BulletPipeline::kPlanar);
@@ -72,6 +82,12 @@ class PlanarWorld {
   // Contact points solved with their normal row only (no friction row) since construction: every
   // contact of a frictionless pair with kPlanar, 0 with kStock.
   int64_t normal_only_contact_rows() const;
+  // Sweeps the contact solver made over the contact rows since construction, all steps together:
+  // with kPlanar (one solve a step), 0 with kStock.
+  int64_t solver_sweeps() const;
+
+  // Applies from the next step on; kBulletDefaults keeps Bullet's defaults and refuses others.
+  void set_solver_stopping(const SolverStopping& stopping);
 
   // Restores a fresh world (see the header comment); every body keeps its last set state.
   void restart();

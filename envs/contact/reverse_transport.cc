@@ -30,6 +30,7 @@ ReverseTransportTask::ReverseTransportTask(const ReverseTransportConfig& config)
       world_.add_hollow_box(Eigen::Vector2f(kBoxInnerHalf, kBoxInnerHalf),
                             static_cast<float>(config_.wall_thickness), Motion::kTranslating, box);
   agents_ = add_agent_discs(world_, config_.physics, config_.num_agents, kAgentRadius);
+  world_.set_solver_stopping(solver_stopping(config_.physics));
   world_.add_arena_walls(kArenaHalf, kWallThickness);
 }
 

@@ -32,6 +32,7 @@ TransportTask::TransportTask(const TransportConfig& config) : config_(config) {
   const float half = 0.5f * static_cast<float>(config_.box_size);
   box_ = world_.add_box(Eigen::Vector2f(half, half), Motion::kFree, box);
   agents_ = add_agent_discs(world_, p, config_.num_agents, kAgentRadius);
+  world_.set_solver_stopping(solver_stopping(config_.physics));
   world_.add_arena_walls(kArenaHalf, kWallThickness);
 }
 

@@ -40,6 +40,7 @@ WheelTask::WheelTask(const WheelConfig& config) : config_(config) {
                      Motion::kPinned, bar);
   world_.set_max_angular_speed(bar_, static_cast<float>(config_.max_angular_speed));
   agents_ = add_agent_discs(world_, p, config_.num_agents, kAgentRadius);
+  world_.set_solver_stopping(solver_stopping(config_.physics));
   world_.add_arena_walls(kArenaHalf, kWallThickness);
   contact_forces_.assign(config_.num_agents, Eigen::Vector2f::Zero());
 }

@@ -19,6 +19,7 @@
 #include <BulletCollision/CollisionDispatch/btSphereBoxCollisionAlgorithm.h>
 #include <btBulletDynamicsCommon.h>
 
+#include "envs/contact/agent_bodies.h"
 #include "envs/contact/compound_pair_algorithm.h"
 #include "envs/contact/frictionless_contact_solver.h"
 #include "envs/contact/planar_world.h"
@@ -109,12 +110,14 @@ struct Trajectory {
   std::vector<float> contact_forces;  // per step and ordered pair: fx, fy
   float max_contact_force = 0.0f;
   int64_t normal_only_rows = 0;
+  int64_t solver_sweeps = 0;
 };
 
-Trajectory run(const Scene& scene, BulletPipeline pipeline, const Friction& friction,
-               int substeps) {
+Trajectory run(const Scene& scene, BulletPipeline pipeline, const Friction& friction, int substeps,
+               const SolverStopping& stopping = {}) {
   PlanarWorld world(pipeline);
   scene.build(world, friction);
+  if (pipeline != BulletPipeline::kBulletDefaults) world.set_solver_stopping(stopping);
   Trajectory out;
   for (int episode = 0; episode < 2; ++episode) {
     world.restart();
@@ -142,6 +145,7 @@ Trajectory run(const Scene& scene, BulletPipeline pipeline, const Friction& fric
     }
   }
   out.normal_only_rows = world.normal_only_contact_rows();
+  out.solver_sweeps = world.solver_sweeps();
   return out;
 }
 
@@ -187,8 +191,9 @@ class PlanarPipeline : public ::testing::TestWithParam<int> {
     }
   }
   // The parameter's scene, 2 x 400 substeps.
-  Trajectory run_scene(BulletPipeline pipeline, const Friction& friction) const {
-    return run(scene(), pipeline, friction, 400);
+  Trajectory run_scene(BulletPipeline pipeline, const Friction& friction,
+                       const SolverStopping& stopping = {}) const {
+    return run(scene(), pipeline, friction, 400, stopping);
   }
   // The parameter's scene through both pipelines.
   struct Both {
@@ -275,6 +280,48 @@ TEST_P(PlanarPipeline, StaysWithinTheSolversToleranceOfBulletsDefaultSettings) {
   EXPECT_GT(position, 0.0f);
   EXPECT_GT(velocity, 0.0f);
   EXPECT_GT(defaults.max_contact_force, 0.1f);  // the scene has contacts to solve
+}
+
+// The contact envs' solver stopping (ContactPhysics: at most 10 sweeps, residual threshold 1e-10)
+// against Bullet's (10 sweeps, threshold 0) and a converged solve (200 sweeps, threshold 0). Over
+// 2 x 400 substeps, measured (largest state difference to the converged solve, Bullet's / the
+// envs'; mean sweeps per substep, Bullet's / the envs'): Transport 1.3e-4 / 9.1e-5, 6.31 / 2.47;
+// ReverseTransport (jammed discs, far from converged after 10 sweeps either way) 0.085 / 0.085,
+// 9.76 / 6.33; Wheel 1.6e-6 / 4.1e-6, 4.55 / 2.05. The envs' stopping is bounded by twice its own
+// figure: a threshold of 1e-8 would fail it (Transport 4.3e-4, Wheel 1.5e-4).
+TEST_P(PlanarPipeline, StopsEarlyAboutAsCloseToAConvergedSolveAsTenFullSweeps) {
+  const SolverStopping envs = solver_stopping(ContactPhysics{});
+  const Trajectory full = run_scene(BulletPipeline::kPlanar, Friction{});
+  const Trajectory early = run_scene(BulletPipeline::kPlanar, Friction{}, envs);
+  const Trajectory converged = run_scene(BulletPipeline::kPlanar, Friction{}, {200, 0.0f});
+  const float full_error = largest_difference(full.states, converged.states);
+  const float early_error = largest_difference(early.states, converged.states);
+  const double substeps = 2 * 400;
+  std::printf(
+      "to the converged solve: full sweeps %.3g, early stop %.3g; sweeps per substep: "
+      "full %.2f, early %.2f, converged %.2f\n",
+      full_error, early_error, full.solver_sweeps / substeps, early.solver_sweeps / substeps,
+      converged.solver_sweeps / substeps);
+  static const float kEarlyBound[] = {1.8e-4f, 0.17f,
+                                      8.2e-6f};  // Transport, ReverseTransport, Wheel
+  EXPECT_LT(early_error, kEarlyBound[GetParam()]);
+  EXPECT_LT(full_error, kEarlyBound[GetParam()]);
+  EXPECT_LT(early.solver_sweeps, 0.75 * full.solver_sweeps);
+  EXPECT_GT(converged.solver_sweeps / substeps, 20.0);  // the 200-sweep limit took effect
+  // The early stop is Bullet's own loop, so kPlanar and kStock still step alike bit for bit.
+  expect_same_motion(early, run_scene(BulletPipeline::kStock, Friction{}, envs));
+}
+
+// Settings the solver cannot take are refused; kBulletDefaults keeps Bullet's.
+TEST(PlanarWorld, RefusesSolverStoppingItCannotTake) {
+  PlanarWorld world;
+  EXPECT_THROW(world.set_solver_stopping({0, 0.0f}), std::exception);
+  EXPECT_THROW(world.set_solver_stopping({10, -1.0f}), std::exception);
+  EXPECT_THROW(world.set_solver_stopping({10, std::nanf("")}), std::exception);
+  world.set_solver_stopping({3, 1e-6f});
+  PlanarWorld defaults(BulletPipeline::kBulletDefaults);
+  defaults.set_solver_stopping({});  // Bullet's own
+  EXPECT_THROW(defaults.set_solver_stopping({10, 1e-10f}), std::exception);
 }
 
 std::string scene_name(const ::testing::TestParamInfo<int>& info) {
