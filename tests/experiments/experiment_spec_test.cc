@@ -304,25 +304,28 @@ TEST(ExperimentFiles, TheLargerBudgetStudiesMultiplyOnlyTheIterations) {
   }
 }
 
-// generalise/LidarTarget_relative_goal_clip_dense is the clipped LidarTarget study with a
-// checkpoint every 25 iterations instead of 100 and nothing else changed (so its runs train as the
-// clipped study's do).
-TEST(ExperimentFiles, TheDenseStudyChangesOnlyTheCheckpointInterval) {
+// generalise/LidarTarget_relative_goal_clip_dense and _2x_dense are the clipped LidarTarget study
+// and its 2x budget with a checkpoint every 25 iterations instead of 100 and nothing else changed
+// (so their runs train as the sparser studies' do).
+TEST(ExperimentFiles, TheDenseStudiesChangeOnlyTheCheckpointInterval) {
   const Registries registries = make_builtin_registries();
   const auto plan = [&](const std::string& suffix) {
     return plan_sweep(find_experiment_file("generalise/LidarTarget_relative_goal_clip" + suffix),
                       SweepOptions{}, registries);
   };
-  const auto base = plan("");
-  const auto dense = plan("_dense");
-  ASSERT_EQ(dense.runs.size(), 6u);
-  ASSERT_EQ(base.runs.size(), dense.runs.size());
-  for (size_t i = 0; i < dense.runs.size(); ++i) {
-    const auto& a = base.runs[i].spec;
-    const auto& b = dense.runs[i].spec;
-    EXPECT_EQ(a.train.save_every, 100);
-    EXPECT_EQ(b.train.save_every, 25);
-    expect_only_train_key_differs(a, b, "save_every", dense.runs[i].label);
+  for (const auto& [sparse_suffix, dense_suffix] :
+       {std::pair<std::string, std::string>{"", "_dense"}, {"_2x", "_2x_dense"}}) {
+    const auto base = plan(sparse_suffix);
+    const auto dense = plan(dense_suffix);
+    ASSERT_EQ(dense.runs.size(), 6u) << dense_suffix;
+    ASSERT_EQ(base.runs.size(), dense.runs.size());
+    for (size_t i = 0; i < dense.runs.size(); ++i) {
+      const auto& a = base.runs[i].spec;
+      const auto& b = dense.runs[i].spec;
+      EXPECT_EQ(a.train.save_every, 100) << sparse_suffix;
+      EXPECT_EQ(b.train.save_every, 25) << dense_suffix;
+      expect_only_train_key_differs(a, b, "save_every", dense_suffix + " " + dense.runs[i].label);
+    }
   }
 }
 
