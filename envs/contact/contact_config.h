@@ -23,11 +23,10 @@ struct ContactPhysics {
   // Rigid contact keeps touching bodies at (nearly) zero gap, where the reference's soft contact
   // let them overlap; two bodies closer than this gap count as colliding in the costs.
   double collision_gap = 0.005;
-  // The contact solver's stopping (PlanarWorld's SolverStopping): at most Bullet's 10 sweeps a
-  // substep, and none after a sweep that changed no contact's velocity by more than 1e-5 m/s
-  // (squared, 1e-10). Bullet's default threshold 0 ran all 10 in nearly every ReverseTransport
-  // substep; with 1e-10 they average 6.5 (Transport 5.5 -> 4.8, Wheel 5.0 -> 3.4), and the
-  // trajectories stay about as close to a converged solve as 10 full sweeps (docs/envs.md).
+  // The contact solver's stopping (PlanarWorld's SolverStopping): at most Bullet's 10 projected
+  // Gauss-Seidel sweeps a substep, and none after a sweep that changed no contact's velocity by
+  // more than 1e-5 m/s (squared, 1e-10; Bullet's default 0 stops only after a sweep that changed
+  // nothing). Why this threshold, and what it saves: docs/envs.md#contact-envs.
   int solver_iterations = 10;
   double solver_residual_threshold = 1e-10;
 

@@ -82,8 +82,10 @@ class PlanarWorld {
   // Contact points solved with their normal row only (no friction row) since construction: every
   // contact of a frictionless pair with kPlanar, 0 with kStock.
   int64_t normal_only_contact_rows() const;
-  // Sweeps the contact solver made over the contact rows since construction, all steps together:
-  // with kPlanar (one solve a step), 0 with kStock.
+  // Projected Gauss-Seidel sweeps the contact solver made over the contact rows since
+  // construction, all steps together (the split-impulse pass's sweeps not counted): with kPlanar,
+  // 0 with kStock. PlanarDynamicsWorld solves once a step; a step that falls back to Bullet's
+  // island passes (planar_dynamics_world.h) also counts the one sweep of Bullet's empty batch.
   int64_t solver_sweeps() const;
 
   // Applies from the next step on; kBulletDefaults keeps Bullet's defaults and refuses others.

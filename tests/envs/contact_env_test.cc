@@ -33,6 +33,39 @@ torch::Tensor actions_of(const std::vector<V2>& u) {
   return torch::tensor(flat).reshape({1, static_cast<int64_t>(u.size()), 2});
 }
 
+// The agents' positions over 60 steps from the reset of seed 7, each agent pushed toward the arena
+// centre (into the box, the bar, each other): [60 x N x 2].
+template <class Env, class Task, class Config>
+std::vector<float> agent_path(const Config& config) {
+  Env env(config, kOne);
+  env.reset({7});
+  auto& task = env.template task<Task>(0);
+  std::vector<float> out;
+  for (int t = 0; t < 60; ++t) {
+    std::vector<V2> u;
+    for (const auto& p : task.scene().agents) u.push_back(unit(-p));
+    env.step(actions_of(u));
+    for (const auto& p : task.scene().agents) out.insert(out.end(), {p.x(), p.y()});
+  }
+  return out;
+}
+
+// Every contact env hands ContactPhysics' solver stopping to its world: with Bullet's stopping
+// (threshold 0) the same pushes move the agents otherwise, and a threshold of 1e-10 set by hand
+// is the default's path.
+template <class Env, class Task, class Config>
+void expect_solver_stopping_applied() {
+  const std::vector<float> envs_default = agent_path<Env, Task>(Config{});
+  Config bullets;
+  bullets.physics.solver_residual_threshold = 0.0;
+  Config by_hand;
+  by_hand.physics.solver_residual_threshold = 1e-10;
+  const std::vector<float> with_bullets = agent_path<Env, Task>(bullets);
+  const std::vector<float> with_by_hand = agent_path<Env, Task>(by_hand);
+  EXPECT_NE(with_bullets, envs_default);
+  EXPECT_EQ(with_by_hand, envs_default);
+}
+
 // ---- The Bullet world ----------------------------------------------------------------------
 
 // Bullet's step: v <- (1 - d)^h v + (F / m) h (damping, then the solver's force impulse), then
@@ -650,6 +683,12 @@ TEST(Wheel, ResetKeepsAgentsOffTheBarAndApart) {
       EXPECT_LE(p.cwiseAbs().maxCoeff(), 1.2f);
     }
   }
+}
+
+TEST(ContactEnvs, EveryTaskAppliesTheSolverStoppingOfItsPhysics) {
+  expect_solver_stopping_applied<Transport, TransportTask, TransportConfig>();
+  expect_solver_stopping_applied<ReverseTransport, ReverseTransportTask, ReverseTransportConfig>();
+  expect_solver_stopping_applied<Wheel, WheelTask, WheelConfig>();
 }
 
 }  // namespace

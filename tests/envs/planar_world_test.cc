@@ -287,8 +287,11 @@ TEST_P(PlanarPipeline, StaysWithinTheSolversToleranceOfBulletsDefaultSettings) {
 // 2 x 400 substeps, measured (largest state difference to the converged solve, Bullet's / the
 // envs'; mean sweeps per substep, Bullet's / the envs'): Transport 1.3e-4 / 9.1e-5, 6.31 / 2.47;
 // ReverseTransport (jammed discs, far from converged after 10 sweeps either way) 0.085 / 0.085,
-// 9.76 / 6.33; Wheel 1.6e-6 / 4.1e-6, 4.55 / 2.05. The envs' stopping is bounded by twice its own
-// figure: a threshold of 1e-8 would fail it (Transport 4.3e-4, Wheel 1.5e-4).
+// 9.76 / 6.33; Wheel 1.6e-6 / 4.1e-6, 4.55 / 2.05. Both errors are bounded by twice the measured
+// figures, and the early stop's by 3x the full sweeps' plus 5e-6 (Wheel's figures are micrometres):
+// a threshold of 1e-8 fails both (Transport 4.3e-4, Wheel 1.5e-4). ReverseTransport's jammed discs
+// are far from converged after 10 sweeps either way, so there the test checks the sweeps saved
+// and the bitwise match more than the error.
 TEST_P(PlanarPipeline, StopsEarlyAboutAsCloseToAConvergedSolveAsTenFullSweeps) {
   const SolverStopping envs = solver_stopping(ContactPhysics{});
   const Trajectory full = run_scene(BulletPipeline::kPlanar, Friction{});
@@ -306,6 +309,7 @@ TEST_P(PlanarPipeline, StopsEarlyAboutAsCloseToAConvergedSolveAsTenFullSweeps) {
                                       8.2e-6f};  // Transport, ReverseTransport, Wheel
   EXPECT_LT(early_error, kEarlyBound[GetParam()]);
   EXPECT_LT(full_error, kEarlyBound[GetParam()]);
+  EXPECT_LT(early_error, 3.0f * full_error + 5e-6f);
   EXPECT_LT(early.solver_sweeps, 0.75 * full.solver_sweeps);
   EXPECT_GT(converged.solver_sweeps / substeps, 20.0);  // the 200-sweep limit took effect
   // The early stop is Bullet's own loop, so kPlanar and kStock still step alike bit for bit.

@@ -10,9 +10,9 @@
 // GJK) and with its analytic sphere-box algorithm registered; the contact envs' PlanarWorld
 // (analytic pairs, small pools, box margin 0.001, no gyroscopic solve; envs/contact/planar_world.h)
 // through Bullet's own world and solver with Bullet's default world settings ("bullet_defaults")
-// and with PlanarWorld's (islands not split, static AABBs not recomputed each step: "stock"), and
-// through PlanarDynamicsWorld and FrictionlessContactSolver ("planar", what the envs use). The
-// last two step the same trajectory bit for bit.
+// and with PlanarWorld's (islands not split, static AABBs not recomputed each step, the envs'
+// solver stopping: "stock"), and through PlanarDynamicsWorld and FrictionlessContactSolver
+// ("planar", what the envs use). The last two step the same trajectory bit for bit.
 #include <array>
 #include <iostream>
 #include <memory>
@@ -21,6 +21,7 @@
 #include <BulletCollision/CollisionDispatch/btSphereBoxCollisionAlgorithm.h>
 #include <btBulletDynamicsCommon.h>
 
+#include "envs/contact/agent_bodies.h"
 #include "envs/contact/contact_config.h"
 #include "envs/contact/planar_world.h"
 #include "tools/bench/bench_runner.h"
@@ -158,6 +159,10 @@ class PlanarBareWorld : public Substepper {
     using envs::contact::BodyState;
     using envs::contact::Motion;
     const Materials m;
+    if (pipeline != envs::contact::BulletPipeline::kBulletDefaults) {
+      world_.set_solver_stopping(
+          envs::contact::solver_stopping(envs::contact::TransportConfig{}.physics));
+    }
     world_.set_state(world_.add_box(Eigen::Vector2f(kBoxHalf, kBoxHalf), Motion::kFree, m.box),
                      BodyState{});
     for (int i = 0; i < num_discs; ++i) {
