@@ -117,7 +117,7 @@ Trajectory run(const Scene& scene, BulletPipeline pipeline, const Friction& fric
                const SolverStopping& stopping = {}) {
   PlanarWorld world(pipeline);
   scene.build(world, friction);
-  if (pipeline != BulletPipeline::kBulletDefaults) world.set_solver_stopping(stopping);
+  world.set_solver_stopping(stopping);  // kBulletDefaults takes only Bullet's own (the default)
   Trajectory out;
   for (int episode = 0; episode < 2; ++episode) {
     world.restart();
@@ -286,12 +286,11 @@ TEST_P(PlanarPipeline, StaysWithinTheSolversToleranceOfBulletsDefaultSettings) {
 // against Bullet's (10 sweeps, threshold 0) and a converged solve (200 sweeps, threshold 0). Over
 // 2 x 400 substeps, measured (largest state difference to the converged solve, Bullet's / the
 // envs'; mean sweeps per substep, Bullet's / the envs'): Transport 1.3e-4 / 9.1e-5, 6.31 / 2.47;
-// ReverseTransport (jammed discs, far from converged after 10 sweeps either way) 0.085 / 0.085,
-// 9.76 / 6.33; Wheel 1.6e-6 / 4.1e-6, 4.55 / 2.05. Both errors are bounded by twice the measured
-// figures, and the early stop's by 3x the full sweeps' plus 5e-6 (Wheel's figures are micrometres):
-// a threshold of 1e-8 fails both (Transport 4.3e-4, Wheel 1.5e-4). ReverseTransport's jammed discs
-// are far from converged after 10 sweeps either way, so there the test checks the sweeps saved
-// and the bitwise match more than the error.
+// ReverseTransport 0.085 / 0.085, 9.76 / 6.33; Wheel 1.6e-6 / 4.1e-6, 4.55 / 2.05. Both errors are
+// bounded by twice the measured figures, and the early stop's by 3x the full sweeps' plus 5e-6
+// (Wheel's figures are micrometres): a threshold of 1e-8 fails both (Transport 4.3e-4, Wheel
+// 1.5e-4). ReverseTransport's jammed discs are far from converged after 10 sweeps either way, so
+// there the test checks the sweeps saved and the bitwise match more than the error.
 TEST_P(PlanarPipeline, StopsEarlyAboutAsCloseToAConvergedSolveAsTenFullSweeps) {
   const SolverStopping envs = solver_stopping(ContactPhysics{});
   const Trajectory full = run_scene(BulletPipeline::kPlanar, Friction{});
@@ -305,8 +304,8 @@ TEST_P(PlanarPipeline, StopsEarlyAboutAsCloseToAConvergedSolveAsTenFullSweeps) {
       "full %.2f, early %.2f, converged %.2f\n",
       full_error, early_error, full.solver_sweeps / substeps, early.solver_sweeps / substeps,
       converged.solver_sweeps / substeps);
-  static const float kEarlyBound[] = {1.8e-4f, 0.17f,
-                                      8.2e-6f};  // Transport, ReverseTransport, Wheel
+  // Transport, ReverseTransport, Wheel.
+  static const float kEarlyBound[] = {1.8e-4f, 0.17f, 8.2e-6f};
   EXPECT_LT(early_error, kEarlyBound[GetParam()]);
   EXPECT_LT(full_error, kEarlyBound[GetParam()]);
   EXPECT_LT(early_error, 3.0f * full_error + 5e-6f);
