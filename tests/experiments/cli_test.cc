@@ -155,6 +155,8 @@ TEST_F(Cli, OutOfRangeFlagsExitTwoNamingTheFlag) {
       {"bench models --network critic", "--network"},
       {"bench matmul --sizes 0", "--sizes"},
       {"bench bullet --agents 0", "--agents"},
+      {"bench bullet --worlds 0", "--worlds"},
+      {"bench bullet --substeps 0", "--substeps"},
       {"eval some_run --checkpoint -3", "--checkpoint"},
   };
   for (const auto& [args, flag] : cases) {
@@ -218,10 +220,33 @@ TEST_F(Cli, BenchBulletTimesTheBareWorldAndPlanarWorldThroughEachPipeline) {
     EXPECT_EQ(rows[i].at("world").get<std::string>(), worlds[i]);
     EXPECT_EQ(rows[i].at("pipeline").get<std::string>(), pipelines[i]);
     EXPECT_EQ(rows[i].at("sphere_box").get<std::string>(), pairs[i]);
+    EXPECT_EQ(rows[i].at("worlds").get<int>(), 1);
+    EXPECT_EQ(rows[i].at("substeps").get<int>(), 20);
     EXPECT_GT(rows[i].at("us_per_substep").get<double>(), 0.0);
+    // One world, 20 substeps per timed iteration.
     EXPECT_DOUBLE_EQ(rows[i].at("us_per_substep").get<double>(),
-                     rows[i].at("real_time_s").get<double>() * 1e6);
+                     rows[i].at("real_time_s").get<double>() * 1e6 / 20.0);
   }
+}
+
+// bench bullet --worlds W --substeps S --world K: W copies of each K world stepped in turn, S
+// substeps each, per-substep cost over all W x S substeps of an iteration.
+TEST_F(Cli, BenchBulletStepsSeveralWorldsInTurn) {
+  const auto out = run_smarl(
+      "bench bullet --agents 2 --world PlanarWorld --worlds 1,3 --substeps 4 "
+      "--min-time 0.01");
+  ASSERT_EQ(out.exit_code, 0) << out.output;
+  const auto rows = printed_json(out.output).at("results");
+  ASSERT_EQ(rows.size(), 6u);  // 3 PlanarWorld pipelines x 2 world counts
+  for (size_t i = 0; i < rows.size(); ++i) {
+    const int worlds = i < 3 ? 1 : 3;
+    EXPECT_EQ(rows[i].at("world").get<std::string>(), "PlanarWorld");
+    EXPECT_EQ(rows[i].at("worlds").get<int>(), worlds);
+    EXPECT_EQ(rows[i].at("substeps").get<int>(), 4);
+    EXPECT_DOUBLE_EQ(rows[i].at("us_per_substep").get<double>(),
+                     rows[i].at("real_time_s").get<double>() * 1e6 / (worlds * 4.0));
+  }
+  EXPECT_EQ(run_smarl("bench bullet --world nothing").exit_code, 2);
 }
 
 }  // namespace

@@ -13,6 +13,12 @@
 // and with PlanarWorld's (islands not split, static AABBs not recomputed each step, the envs'
 // solver stopping: "stock"), and through PlanarDynamicsWorld and FrictionlessContactSolver
 // ("planar", what the envs use). The last two step the same trajectory bit for bit.
+//
+// --worlds W steps W copies of a world in turn, --substeps S (20: an env step of Transport) each,
+// as a vec env of W envs steps its worlds: the per-substep cost over all W x S substeps then
+// includes what a world costs when W - 1 others have run since its last turn. --world picks the
+// kinds timed (bare and PlanarWorld; the bare world's default pools take ~4 MB per copy).
+#include <algorithm>
 #include <array>
 #include <iostream>
 #include <memory>
@@ -32,6 +38,9 @@ namespace smarl::cli {
 namespace {
 struct BulletBenchOptions {
   std::vector<int> agents = {4};
+  std::vector<int> worlds = {1};
+  std::vector<std::string> kinds = {"bare", "PlanarWorld"};
+  int substeps = 20;
   double min_time_s = 0.5;
 };
 
@@ -220,29 +229,57 @@ Command add_bench_bullet(CLI::App& bench) {
   app->add_option("--agents", options->agents, "Disc counts N")
       ->delimiter(',')
       ->check(CLI::Range(1, 64));
+  app->add_option("--worlds", options->worlds,
+                  "World counts W: W copies stepped in turn, each for --substeps substeps")
+      ->delimiter(',')
+      ->check(CLI::Range(1, 1 << 16));
+  app->add_option("--world", options->kinds, "Worlds to time: bare, PlanarWorld")
+      ->check(CLI::IsMember({"bare", "PlanarWorld"}))
+      ->capture_default_str();
+  app->add_option("--substeps", options->substeps, "Substeps per world per turn")
+      ->check(CLI::Range(1, 1000))
+      ->capture_default_str();
   app->add_option("--min-time", options->min_time_s, "Seconds per case")
       ->check(CLI::Range(0.0, 3600.0))
       ->capture_default_str();
   return {app, [options](Registries&) {
             nlohmann::json rows = nlohmann::json::array();
             for (int n : options->agents) {
-              for (const BulletCase& c : kCases) {
-                const auto world = make_world(c, n);
-                for (int k = 0; k < 50; ++k) world->substep();  // contacts established
-                std::vector<bench::BenchCase> cases = {
-                    {"bullet/N=" + std::to_string(n) + "/world=" + c.world +
-                         "/pipeline=" + c.pipeline + "/sphere_box=" + c.sphere_box,
-                     [&](benchmark::State& state) {
-                       for (auto _ : state) world->substep();
-                     },
-                     {{"N", n},
-                      {"world", c.world},
-                      {"pipeline", c.pipeline},
-                      {"sphere_box", c.sphere_box}}}};
-                auto row =
-                    bench::run_bench_cases(cases, bench::BenchOptions{options->min_time_s}).at(0);
-                row["us_per_substep"] = row["real_time_s"].get<double>() * 1e6;
-                rows.push_back(row);
+              for (int w : options->worlds) {
+                for (const BulletCase& c : kCases) {
+                  if (std::find(options->kinds.begin(), options->kinds.end(), c.world) ==
+                      options->kinds.end()) {
+                    continue;
+                  }
+                  std::vector<std::unique_ptr<Substepper>> worlds;
+                  for (int i = 0; i < w; ++i) {
+                    worlds.push_back(make_world(c, n));
+                    for (int k = 0; k < 50; ++k) worlds.back()->substep();  // contacts established
+                  }
+                  const int substeps = options->substeps;
+                  std::vector<bench::BenchCase> cases = {
+                      {"bullet/N=" + std::to_string(n) + "/worlds=" + std::to_string(w) +
+                           "/world=" + c.world + "/pipeline=" + c.pipeline +
+                           "/sphere_box=" + c.sphere_box,
+                       [&](benchmark::State& state) {
+                         for (auto _ : state) {
+                           for (auto& world : worlds) {
+                             for (int k = 0; k < substeps; ++k) world->substep();
+                           }
+                         }
+                       },
+                       {{"N", n},
+                        {"worlds", w},
+                        {"substeps", substeps},
+                        {"world", c.world},
+                        {"pipeline", c.pipeline},
+                        {"sphere_box", c.sphere_box}}}};
+                  auto row =
+                      bench::run_bench_cases(cases, bench::BenchOptions{options->min_time_s}).at(0);
+                  row["us_per_substep"] =
+                      row["real_time_s"].get<double>() * 1e6 / (static_cast<double>(w) * substeps);
+                  rows.push_back(row);
+                }
               }
             }
             std::cout << nlohmann::json{{"benchmark", "bullet"}, {"results", rows}}.dump(2) << "\n";
