@@ -220,6 +220,36 @@ std::unique_ptr<Substepper> make_world(const BulletCase& c, int num_discs) {
   }
   return std::make_unique<BareWorld>(num_discs, std::string(c.sphere_box) == "analytic");
 }
+
+// W copies of case c's world with n discs, stepped in turn, options.substeps substeps each.
+nlohmann::json time_worlds(const BulletCase& c, int n, int w, const BulletBenchOptions& options) {
+  std::vector<std::unique_ptr<Substepper>> worlds;
+  for (int i = 0; i < w; ++i) {
+    worlds.push_back(make_world(c, n));
+    for (int k = 0; k < 50; ++k) worlds.back()->substep();  // contacts established
+  }
+  const int substeps = options.substeps;
+  std::vector<bench::BenchCase> cases = {
+      {"bullet/N=" + std::to_string(n) + "/worlds=" + std::to_string(w) + "/world=" + c.world +
+           "/pipeline=" + c.pipeline + "/sphere_box=" + c.sphere_box,
+       [&](benchmark::State& state) {
+         for (auto _ : state) {
+           for (auto& world : worlds) {
+             for (int k = 0; k < substeps; ++k) world->substep();
+           }
+         }
+       },
+       {{"N", n},
+        {"worlds", w},
+        {"substeps", substeps},
+        {"world", c.world},
+        {"pipeline", c.pipeline},
+        {"sphere_box", c.sphere_box}}}};
+  auto row = bench::run_bench_cases(cases, bench::BenchOptions{options.min_time_s}).at(0);
+  row["us_per_substep"] =
+      row["real_time_s"].get<double>() * 1e6 / (static_cast<double>(w) * substeps);
+  return row;
+}
 }  // namespace
 
 Command add_bench_bullet(CLI::App& bench) {
@@ -251,34 +281,7 @@ Command add_bench_bullet(CLI::App& bench) {
                       options->kinds.end()) {
                     continue;
                   }
-                  std::vector<std::unique_ptr<Substepper>> worlds;
-                  for (int i = 0; i < w; ++i) {
-                    worlds.push_back(make_world(c, n));
-                    for (int k = 0; k < 50; ++k) worlds.back()->substep();  // contacts established
-                  }
-                  const int substeps = options->substeps;
-                  std::vector<bench::BenchCase> cases = {
-                      {"bullet/N=" + std::to_string(n) + "/worlds=" + std::to_string(w) +
-                           "/world=" + c.world + "/pipeline=" + c.pipeline +
-                           "/sphere_box=" + c.sphere_box,
-                       [&](benchmark::State& state) {
-                         for (auto _ : state) {
-                           for (auto& world : worlds) {
-                             for (int k = 0; k < substeps; ++k) world->substep();
-                           }
-                         }
-                       },
-                       {{"N", n},
-                        {"worlds", w},
-                        {"substeps", substeps},
-                        {"world", c.world},
-                        {"pipeline", c.pipeline},
-                        {"sphere_box", c.sphere_box}}}};
-                  auto row =
-                      bench::run_bench_cases(cases, bench::BenchOptions{options->min_time_s}).at(0);
-                  row["us_per_substep"] =
-                      row["real_time_s"].get<double>() * 1e6 / (static_cast<double>(w) * substeps);
-                  rows.push_back(row);
+                  rows.push_back(time_worlds(c, n, w, *options));
                 }
               }
             }
