@@ -40,7 +40,7 @@ struct BulletBenchOptions {
   std::vector<int> agents = {4};
   std::vector<int> worlds = {1};
   std::vector<std::string> kinds = {"bare", "PlanarWorld"};
-  int substeps = 20;
+  int substeps = envs::contact::TransportConfig{}.substeps;  // one Transport env step
   double min_time_s = 0.5;
 };
 
