@@ -1,5 +1,6 @@
 add_library(smarl_core
   atomic_file.cc
+  blas_kernels.cc
   blas_threads.cc
   config.cc
   cpu_set.cc

@@ -8,6 +8,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "core/blas_kernels.h"
 #include "core/config.h"
 #include "tests/experiments/smarl_process.h"
 #include "tests/testing/test_dir.h"
@@ -180,6 +181,8 @@ TEST_F(Cli, BenchModelsNetworkKeepsOnlyThatNetworksCases) {
     EXPECT_EQ(rows[i].at("batch").get<int>(), 8);
   }
   EXPECT_TRUE(json.at("profiles").empty());
+  // The kernel family the figures were measured with, as the process's OpenBLAS names it.
+  EXPECT_EQ(json.at("blas_kernels").get<std::string>(), core::blas_kernels());
 }
 
 // bench models --profile: per network the op table of four forward+backward passes. Vl has two

@@ -5,6 +5,7 @@
 
 #include <torch/torch.h>
 
+#include "core/blas_kernels.h"
 #include "tools/bench/bench_runner.h"
 #include "tools/cli/command.h"
 
@@ -37,7 +38,11 @@ Command add_bench_matmul(CLI::App& bench) {
                                 {"gflops", bench::measure_matmul_gflops(n, options->min_time_s)}});
               }
             }
-            std::cout << nlohmann::json{{"benchmark", "matmul"}, {"results", rows}}.dump(2) << "\n";
+            std::cout << nlohmann::json{{"benchmark", "matmul"},
+                                        {"blas_kernels", core::blas_kernels()},
+                                        {"results", rows}}
+                             .dump(2)
+                      << "\n";
             return 0;
           }};
 }

@@ -11,6 +11,7 @@
 
 #include <torch/torch.h>
 
+#include "core/blas_kernels.h"
 #include "core/blas_threads.h"
 #include "experiments/op_profile.h"
 #include "models/agent_value_net.h"
@@ -176,6 +177,7 @@ Command add_bench_models(CLI::App& bench) {
         std::cout << nlohmann::json{{"benchmark", "models"},
                                     {"graph", {{"V", 31}, {"N", 3}, {"K", 14}, {"F", 7}, {"E", 4}}},
                                     {"threads", torch::get_num_threads()},
+                                    {"blas_kernels", core::blas_kernels()},
                                     {"matmul_gflops", matmul},
                                     {"results", rows},
                                     {"profiles", profiles}}

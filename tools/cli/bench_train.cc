@@ -22,6 +22,7 @@
 #include <memory>
 
 #include "core/atomic_file.h"
+#include "core/blas_kernels.h"
 #include "core/blas_threads.h"
 #include "core/distributed.h"
 #include "core/errors.h"
@@ -237,6 +238,7 @@ Command add_bench_train(CLI::App& bench, const std::vector<std::string>* plugins
             }
             std::cout << nlohmann::json{{"benchmark", "train"},
                                         {"experiment", file},
+                                        {"blas_kernels", core::blas_kernels()},
                                         {"matmul_gflops_1_thread", matmul},
                                         {"matmul_blas_threads", core::blas_threads()},
                                         {"overrides", options->overrides},
