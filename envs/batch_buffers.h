@@ -115,6 +115,20 @@ torch::Tensor batch_goal_distances(core::ThreadPool& pool, int64_t num_envs, int
   return out;
 }
 
+// agent_speed() of a batched env: [B,N] float32, entry (b, i) = speed_of(b, i).
+template <class SpeedOf>
+torch::Tensor batch_agent_speeds(core::ThreadPool& pool, int64_t num_envs, int64_t num_agents,
+                                 const SpeedOf& speed_of) {
+  torch::Tensor out = torch::empty({num_envs, num_agents}, torch::kFloat32);
+  float* speed = out.data_ptr<float>();
+  pool.parallel_for(num_envs, [&](int64_t begin, int64_t end, int) {
+    for (int64_t b = begin; b < end; ++b) {
+      for (int64_t i = 0; i < num_agents; ++i) speed[b * num_agents + i] = speed_of(b, i);
+    }
+  });
+  return out;
+}
+
 // One env's part of a step: its actions as the policy gave them, and where its results go.
 struct EnvStepRows {
   const float* action;  // [N,A], not yet clipped

@@ -76,6 +76,11 @@ class VecEnv {
   // tensor for the others. Evaluations read it at every step to say how far from its goal each
   // unsafe agent was when it first broke a constraint (docs/glossary.md).
   virtual torch::Tensor agent_goal_distance() const { return {}; }
+  // Each agent's speed |(vx, vy)| in the current state, [B,N] float32, for the envs whose agents
+  // carry a planar velocity (the LiDAR and MPE families); an undefined tensor for the others.
+  // Evaluations read it at every step to say how fast the agents move, and how fast the unsafe
+  // ones moved when they first broke a constraint (docs/glossary.md).
+  virtual torch::Tensor agent_speed() const { return {}; }
 
   virtual Frame render_frame(int env_index) const = 0;
 };

@@ -101,6 +101,24 @@ void add_goal_distances(EpisodeMetrics& m, const torch::Tensor& costs,
   }
 }
 
+void add_speeds(EpisodeMetrics& m, const torch::Tensor& costs, const torch::Tensor& speeds) {
+  SMARL_CHECK(
+      costs.dim() == 4 && speeds.dim() == 3 && speeds.size(0) == costs.size(0) &&
+          speeds.size(1) == costs.size(1) && speeds.size(2) == costs.size(2),
+      "speeds must be [E,T,N] matching costs " << costs.sizes() << ", got " << speeds.sizes());
+  const int64_t E = costs.size(0), T = costs.size(1), N = costs.size(2);
+  const FirstUnsafe onset = first_unsafe(costs);
+  const auto values = speeds.to(torch::kFloat64);
+  m.mean_speed = values.mean().item<double>();
+  const auto at_onset = values.permute({0, 2, 1})
+                            .reshape({E * N, T})
+                            .gather(1, onset.first.unsqueeze(1))
+                            .squeeze(1)
+                            .masked_select(onset.ever);
+  m.first_unsafe_speed.reset();
+  if (at_onset.numel() > 0) m.first_unsafe_speed = at_onset.mean().item<double>();
+}
+
 void EpisodeMetrics::add_to(core::MetricsRow& row, const std::string& prefix) const {
   row.set(prefix + "reward", reward)
       .set(prefix + "reward_min", reward_min)

@@ -51,6 +51,12 @@ struct EpisodeMetrics {
   // there at all. Empty for other envs (set by add_goal_distances).
   std::vector<int64_t> first_unsafe_goal_distance_counts;  // [bins], sums to the unsafe pairs
   std::vector<double> goal_distance_step_shares;           // [bins], sums to 1
+  // How fast the agents moved, for envs with planar agent velocities (VecEnv::agent_speed): the
+  // mean speed over all (episode, step, agent) triples, and over the unsafe pairs in the state of
+  // their first unsafe step (unset when no agent was unsafe). Unset for other envs (set by
+  // add_speeds).
+  std::optional<double> mean_speed;
+  std::optional<double> first_unsafe_speed;
   int64_t episodes = 0;
 
   // "eval/reward", "eval/violation", "eval/max_h", "eval/safe_rate", ... (prefix + name; the
@@ -75,5 +81,9 @@ EpisodeMetrics compute_episode_metrics(const torch::Tensor& rewards, const torch
 // each agent to its goal in the state whose cost is costs[:, t] (the same axes as costs).
 void add_goal_distances(EpisodeMetrics& m, const torch::Tensor& costs,
                         const torch::Tensor& goal_distances);
+
+// Fills m's mean_speed and first_unsafe_speed from costs [E,T,N,H] and speeds [E,T,N], each
+// agent's speed in the state whose cost is costs[:, t].
+void add_speeds(EpisodeMetrics& m, const torch::Tensor& costs, const torch::Tensor& speeds);
 
 }  // namespace smarl::experiments

@@ -22,10 +22,12 @@ EvalResult evaluate_policy(algos::Algorithm& algorithm, envs::VecEnv& env,
   const int64_t T = env.spec().max_steps;  // collect.steps = 0: episodes of max_steps steps
   torch::Tensor goal_rates, covered_rates;  // [E] float64, of the final state x_T
   std::vector<torch::Tensor> goal_distances;  // [E,N] of x_0 ... x_{T-1}, where the env has them
+  std::vector<torch::Tensor> speeds;          // [E,N] of x_0 ... x_{T-1}, where the env has them
   collect.observer = [&](const envs::VecEnv& e, int64_t t) {
     for (int v = 0; v < videos; ++v) result.videos[v].push_back(e.render_frame(v));
     if (t < T) {  // the pre-step states, whose costs the rollout stores (spec/algos.md §2.2)
       if (auto d = e.agent_goal_distance(); d.defined()) goal_distances.push_back(std::move(d));
+      if (auto v = e.agent_speed(); v.defined()) speeds.push_back(std::move(v));
     }
     if (t == T) {  // after the last step
       goal_rates = e.goal_rate(envs::GoalRadius::kReward).to(torch::kFloat64);
@@ -49,6 +51,12 @@ EvalResult evaluate_policy(algos::Algorithm& algorithm, envs::VecEnv& env,
                 env.spec().id << ": agent_goal_distance() defined at " << goal_distances.size()
                               << " of " << T << " steps");
     add_goal_distances(result.metrics, costs, torch::stack(goal_distances, 1));  // [E,T,N]
+  }
+  if (!speeds.empty()) {
+    SMARL_CHECK(
+        static_cast<int64_t>(speeds.size()) == T,
+        env.spec().id << ": agent_speed() defined at " << speeds.size() << " of " << T << " steps");
+    add_speeds(result.metrics, costs, torch::stack(speeds, 1));  // [E,T,N]
   }
   SMARL_CHECK(goal_rates.defined() && goal_rates.dim() == 1 && goal_rates.size(0) == episodes,
               env.spec().id << ": goal_rate() must be [" << episodes << "] at the final step");

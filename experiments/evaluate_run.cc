@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 
 #include "core/atomic_file.h"
 #include "core/blas_threads.h"
@@ -192,6 +193,11 @@ EvalRunResult evaluate_run(const std::string& run_dir, const EvalRunOptions& opt
   // evaluation from before the figure existed.
   doc["metrics"]["normalized_cost"] = json_number(result.eval.normalized_cost);
   doc["metrics"]["idle_safe_rate"] = json_number(result.eval.idle_safe_rate);
+  if (result.eval.metrics.mean_speed) {
+    doc["metrics"]["mean_speed"] = *result.eval.metrics.mean_speed;
+    doc["metrics"]["first_unsafe_speed"] = json_number(
+        result.eval.metrics.first_unsafe_speed.value_or(std::numeric_limits<double>::quiet_NaN()));
+  }
   result.json_path = eval_json_path(run_dir, result.checkpoint, result.num_agents, options);
   core::write_file_atomic(result.json_path, doc.dump(2) + "\n");
   for (size_t v = 0; v < result.eval.videos.size(); ++v) {

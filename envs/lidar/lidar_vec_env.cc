@@ -295,6 +295,15 @@ torch::Tensor LidarVecEnv::agent_goal_distance() const {
       [&](int64_t b) -> const std::vector<Eigen::Vector2f>& { return envs_[b]->positions; });
 }
 
+torch::Tensor LidarVecEnv::agent_speed() const {
+  const int s = state_dim_;
+  return batch_agent_speeds(pool_, num_envs(), params_.num_agents, [&](int64_t b, int64_t i) {
+    float feature[kEdgeDim];  // [x, y, vx, vy] of both dynamics (LidarTask::edge_feature)
+    task_->edge_feature(&envs_[b]->scene.agents[i * s], feature);
+    return std::hypot(feature[2], feature[3]);
+  });
+}
+
 Frame LidarVecEnv::render_frame(int env_index) const {
   check_env_index(env_index, num_envs());
   const Instance& env = *envs_[env_index];

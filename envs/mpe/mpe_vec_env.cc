@@ -334,6 +334,13 @@ torch::Tensor MpeVecEnv::agent_goal_distance() const {
       [&](int64_t b) -> const std::vector<Eigen::Vector2f>& { return envs_[b]->positions; });
 }
 
+torch::Tensor MpeVecEnv::agent_speed() const {
+  return batch_agent_speeds(pool_, num_envs(), params_.num_agents, [&](int64_t b, int64_t i) {
+    const float* state = &envs_[b]->scene.agents[i * kStateDim];  // [x, y, vx, vy]
+    return std::hypot(state[2], state[3]);
+  });
+}
+
 Frame MpeVecEnv::render_frame(int env_index) const {
   check_env_index(env_index, num_envs());
   const Instance& env = *envs_[env_index];

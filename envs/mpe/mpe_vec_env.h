@@ -58,6 +58,7 @@ class MpeVecEnv : public VecEnv {
   torch::Tensor goal_rate(GoalRadius radius) const override;
   // [B,N] float32 for the tasks with an own goal per agent; undefined for the coverage tasks.
   torch::Tensor agent_goal_distance() const override;
+  torch::Tensor agent_speed() const override;
   Frame render_frame(int env_index) const override;
 
   // The graph of the current states of all envs.

@@ -259,6 +259,24 @@ TEST(LidarGoalDistance, TargetGivesEachAgentsDistanceToItsOwnGoalSpreadNone) {
   EXPECT_FALSE(spread.agent_goal_distance().defined());
 }
 
+TEST(LidarSpeed, EachAgentsPlanarSpeedBeforeAndAfterAStep) {
+  LidarTarget env(config_with(2, 1), EnvBuildOptions{1, 1});
+  const std::vector<V2> goals{V2(0.5f, 0.5f), V2(1.0f, 1.0f)};
+  // Agent 0 moves at (0.3, 0.4): speed 0.5; agent 1 is at rest.
+  env.set_scene(0, di_scene({{0.2f, 0.2f, 0.3f, 0.4f}, {1.2f, 1.2f, 0, 0}}, goals, {kFarBox}));
+  const torch::Tensor v = env.agent_speed();
+  ASSERT_EQ(v.sizes(), (std::vector<int64_t>{1, 2}));
+  EXPECT_NEAR(v[0][0].item<float>(), 0.5f, 1e-6f);
+  EXPECT_EQ(v[0][1].item<float>(), 0.0f);
+  // Agent 1 accelerates at full action in y from rest: v_y = accel_gain 10 * 1 * dt 0.03 = 0.3;
+  // agent 0 keeps its velocity under a zero action.
+  auto actions = torch::zeros({1, 2, 2});
+  actions[0][1][1] = 1.0f;
+  env.step(actions);
+  EXPECT_NEAR(env.agent_speed()[0][0].item<float>(), 0.5f, 1e-6f);
+  EXPECT_NEAR(env.agent_speed()[0][1].item<float>(), 0.3f, 1e-6f);
+}
+
 TEST(LidarGoalRate, LineCoversItsDerivedPointsNotTheLandmarks) {
   LidarLineConfig config;
   config.num_agents = 3;

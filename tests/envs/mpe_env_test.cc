@@ -145,6 +145,16 @@ TEST(MpeGoalDistance, TargetGivesEachAgentsDistanceToItsOwnGoalSpreadNone) {
   EXPECT_FALSE(spread.agent_goal_distance().defined());
 }
 
+TEST(MpeSpeed, EachAgentsPlanarSpeed) {
+  MpeTarget env(config_with(2, 0), kOne);
+  env.set_scene(0, scene_of({{0.2f, 0.3f, -0.6f, 0.8f}, {1.0f, 1.0f, 0, 0}},
+                            {V2(0.5f, 0.7f), V2(1.0f, 1.0f)}, {}));
+  const torch::Tensor v = env.agent_speed();
+  ASSERT_EQ(v.sizes(), (std::vector<int64_t>{1, 2}));
+  EXPECT_NEAR(v[0][0].item<float>(), 1.0f, 1e-6f);
+  EXPECT_EQ(v[0][1].item<float>(), 0.0f);
+}
+
 TEST(MpeGraph, NodeRowsSlotsAndEdgeFeatures) {
   // Agents 0 and 1 are 0.3 apart, agent 2 is far; obstacle 0 is 0.4 from agent 0, obstacle 1 far.
   MpeTarget env(config_with(3, 2), kOne);

@@ -78,6 +78,38 @@ TEST(EpisodeMetrics, GoalDistanceAtTheFirstUnsafeStep) {
   EXPECT_THROW(add_goal_distances(m, costs, distances.slice(1, 0, 2)), std::exception);
 }
 
+// Speeds, T = 3, 3 agents, the unsafe pattern of GoalDistanceAtTheFirstUnsafeStep: agent 0 first
+// unsafe at t = 1 (speed 0.4), agent 1 at t = 0 (0.1), agent 2 at t = 2 (0.7); the mean over all
+// nine states is 2.7 / 9 = 0.3, over the three onsets 1.2 / 3 = 0.4.
+TEST(EpisodeMetrics, SpeedsOverAllStatesAndAtTheFirstUnsafeStep) {
+  auto costs = torch::full({1, 3, 3, 2}, -0.5, torch::kFloat64);
+  costs[0][1][0][1] = 0.5;
+  costs[0][2][0][0] = 0.5;
+  costs[0][0][1][0] = 0.0;
+  costs[0][2][2][1] = 0.7;
+  const auto speeds = torch::tensor(
+                          {// t = 0: agents 0, 1, 2
+                           0.2, 0.1, 0.0,
+                           // t = 1
+                           0.4, 0.3, 0.5,
+                           // t = 2
+                           0.2, 0.3, 0.7},
+                          torch::kFloat32)
+                          .reshape({1, 3, 3});
+  auto m = compute_episode_metrics(torch::zeros({1, 3}), costs);
+  EXPECT_FALSE(m.mean_speed.has_value());  // no speeds given
+  add_speeds(m, costs, speeds);
+  ASSERT_TRUE(m.mean_speed && m.first_unsafe_speed);
+  EXPECT_NEAR(*m.mean_speed, 0.3, 1e-7);
+  EXPECT_NEAR(*m.first_unsafe_speed, 0.4, 1e-7);
+  // Nobody unsafe: a mean speed, no speed of the unsafe.
+  const auto safe = torch::full({1, 3, 3, 2}, -0.5, torch::kFloat64);
+  add_speeds(m, safe, speeds);
+  EXPECT_NEAR(*m.mean_speed, 0.3, 1e-7);
+  EXPECT_FALSE(m.first_unsafe_speed.has_value());
+  EXPECT_THROW(add_speeds(m, costs, speeds.slice(2, 0, 2)), std::exception);
+}
+
 // 2 episodes x 3 steps x 2 agents x 2 costs, values chosen so every metric is easy to check.
 TEST(EpisodeMetrics, HandComputed) {
   const auto rewards = torch::tensor({-1.0, -2.0, -3.0, 0.5, 0.5, 1.0}).reshape({2, 3});

@@ -102,6 +102,13 @@ TEST_F(EvaluateRun, AsTrainedItReproducesTheTrainersFinalEvaluation) {
   for (const auto& count : onset["unsafe_agents"]) unsafe_pairs += count.get<int64_t>();
   EXPECT_DOUBLE_EQ(static_cast<double>(unsafe_pairs),
                    (1.0 - result.eval.metrics.safe_rate) * 3 * 2);
+  // LiDAR agents move: their mean speed, within the double integrator's |v| <= 0.5 sqrt 2.
+  ASSERT_TRUE(result.eval.metrics.mean_speed.has_value());
+  EXPECT_EQ(written["metrics"]["mean_speed"].get<double>(), *result.eval.metrics.mean_speed);
+  EXPECT_GT(*result.eval.metrics.mean_speed, 0.0);
+  EXPECT_LE(*result.eval.metrics.mean_speed, 0.5 * std::sqrt(2.0) + 1e-6);
+  EXPECT_EQ(written["metrics"]["first_unsafe_speed"].is_null(),
+            !result.eval.metrics.first_unsafe_speed.has_value());
 }
 
 TEST_F(EvaluateRun, MoreAgentsKeepTheTrainedDensitiesOnRequest) {
