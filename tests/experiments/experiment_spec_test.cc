@@ -216,11 +216,11 @@ TEST(ExperimentFiles, EveryComparisonAblationAndGeneralisationRunSharesOneRecipe
   size_t checked = 0;
   std::set<std::string> algos;
   for (const auto& name : list_experiments()) {
-    // (A *_lr_linear, *_2x, *_4x, *_8x or *_dense file is the recipe with one key changed, pinned
-    // by the next tests.)
+    // (A *_lr_linear, *_2x, *_4x, *_8x, *_dense or *_margin file is the recipe with one key
+    // changed, pinned by the next tests.)
     const bool variant = ends_with(name, "_lr_linear") || ends_with(name, "_2x") ||
                          ends_with(name, "_4x") || ends_with(name, "_8x") ||
-                         ends_with(name, "_dense");
+                         ends_with(name, "_dense") || ends_with(name, "_margin");
     const bool shares = name.rfind("compare/", 0) == 0 || name.rfind("ablations/", 0) == 0 ||
                         name.rfind("generalise/", 0) == 0;
     if (!shares || variant) continue;
@@ -372,6 +372,41 @@ TEST(ExperimentFiles, TheStrictStudyChangesOneSafetyKeyPerAlgorithm) {
     ASSERT_EQ(base.runs[3 + i].spec.algo_id, "crpo");
     expect_only_algo_key_differs(base.runs[3 + i].spec, halved.runs[i].spec, "cost_tolerance",
                                  0.025, halved.runs[i].label);
+  }
+}
+
+// generalise/LidarTarget_relative_goal_clip_2x_dense_margin is the 2x dense study's DGPPO runs with
+// the CBF advantage's margin cbf_eps 0.01 -> 0.1, and _half_2x_dense the whole 2x dense study with
+// the agent-goal edge clipped at 0.5 instead of 1: one key each, nothing else changed.
+TEST(ExperimentFiles, TheMarginAndHalfClipStudiesChangeOneKeyOfTheDenseStudy) {
+  const Registries registries = make_builtin_registries();
+  const auto plan = [&](const std::string& suffix) {
+    return plan_sweep(find_experiment_file("generalise/LidarTarget_relative_goal_clip" + suffix),
+                      SweepOptions{}, registries);
+  };
+  const auto base = plan("_2x_dense");
+  ASSERT_EQ(base.runs.size(), 6u);
+  const auto margin = plan("_2x_dense_margin");
+  ASSERT_EQ(margin.runs.size(), 3u);
+  for (size_t i = 0; i < margin.runs.size(); ++i) {
+    ASSERT_EQ(base.runs[i].spec.algo_id, "dgppo");
+    EXPECT_DOUBLE_EQ(base.runs[i].spec.algo_config.at("cbf_eps").get<double>(), 0.01);
+    expect_only_algo_key_differs(base.runs[i].spec, margin.runs[i].spec, "cbf_eps", 0.1,
+                                 margin.runs[i].label);
+  }
+  const auto half = plan("_half_2x_dense");
+  ASSERT_EQ(half.runs.size(), base.runs.size());
+  for (size_t i = 0; i < half.runs.size(); ++i) {
+    const auto& a = base.runs[i].spec;
+    const auto& b = half.runs[i].spec;
+    EXPECT_EQ(a.algo_id, b.algo_id);
+    EXPECT_EQ(a.algo_config, b.algo_config) << half.runs[i].label;
+    EXPECT_EQ(core::config_to_json(a.train), core::config_to_json(b.train)) << half.runs[i].label;
+    EXPECT_DOUBLE_EQ(a.env_config.at("goal_edge_clip").get<double>(), 1.0);
+    EXPECT_DOUBLE_EQ(b.env_config.at("goal_edge_clip").get<double>(), 0.5);
+    Json restored = b.env_config;
+    restored["goal_edge_clip"] = a.env_config.at("goal_edge_clip");
+    EXPECT_EQ(restored, a.env_config) << half.runs[i].label;
   }
 }
 
