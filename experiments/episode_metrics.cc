@@ -21,6 +21,16 @@ FirstUnsafe first_unsafe(const torch::Tensor& costs) {
           unsafe.to(torch::kUInt8).argmax(1).flatten().to(torch::kInt64)};  // first max: first true
 }
 
+// values [E,T,N] of each unsafe pair in the state of its first unsafe step: [unsafe pairs].
+torch::Tensor at_first_unsafe(const torch::Tensor& values, const FirstUnsafe& onset) {
+  const int64_t E = values.size(0), T = values.size(1), N = values.size(2);
+  return values.permute({0, 2, 1})
+      .reshape({E * N, T})
+      .gather(1, onset.first.unsqueeze(1))
+      .squeeze(1)
+      .masked_select(onset.ever);
+}
+
 }  // namespace
 
 EpisodeMetrics compute_episode_metrics(const torch::Tensor& rewards_in,
@@ -78,15 +88,8 @@ void add_goal_distances(EpisodeMetrics& m, const torch::Tensor& costs,
           goal_distances.size(1) == costs.size(1) && goal_distances.size(2) == costs.size(2),
       "goal distances must be [E,T,N] matching costs " << costs.sizes() << ", got "
                                                        << goal_distances.sizes());
-  const int64_t E = costs.size(0), T = costs.size(1), N = costs.size(2);
-  const FirstUnsafe onset = first_unsafe(costs);
   const auto distances = goal_distances.to(torch::kFloat64);
-  // [E·N]: each pair's distance at its first unsafe step.
-  const auto at_onset = distances.permute({0, 2, 1})
-                            .reshape({E * N, T})
-                            .gather(1, onset.first.unsqueeze(1))
-                            .squeeze(1)
-                            .masked_select(onset.ever);
+  const auto at_onset = at_first_unsafe(distances, first_unsafe(costs));
   const auto all = distances.flatten();
   m.first_unsafe_goal_distance_counts.clear();
   m.goal_distance_step_shares.clear();
@@ -106,15 +109,9 @@ void add_speeds(EpisodeMetrics& m, const torch::Tensor& costs, const torch::Tens
       costs.dim() == 4 && speeds.dim() == 3 && speeds.size(0) == costs.size(0) &&
           speeds.size(1) == costs.size(1) && speeds.size(2) == costs.size(2),
       "speeds must be [E,T,N] matching costs " << costs.sizes() << ", got " << speeds.sizes());
-  const int64_t E = costs.size(0), T = costs.size(1), N = costs.size(2);
-  const FirstUnsafe onset = first_unsafe(costs);
   const auto values = speeds.to(torch::kFloat64);
   m.mean_speed = values.mean().item<double>();
-  const auto at_onset = values.permute({0, 2, 1})
-                            .reshape({E * N, T})
-                            .gather(1, onset.first.unsqueeze(1))
-                            .squeeze(1)
-                            .masked_select(onset.ever);
+  const auto at_onset = at_first_unsafe(values, first_unsafe(costs));
   m.first_unsafe_speed.reset();
   if (at_onset.numel() > 0) m.first_unsafe_speed = at_onset.mean().item<double>();
 }

@@ -49,12 +49,19 @@ TEST(EpisodeMetrics, FirstUnsafeStepsByPowerOfTwoBins) {
 // Goal distances at the first unsafe step, T = 3, 3 agents: agent 0 first unsafe at t = 1 at
 // distance 0.07 (bin [0.05, 0.1)), agent 1 at t = 0 at 0.0 (bin [0, 0.05)), agent 2 at t = 2 at
 // 3.0 (the open bin [1, inf)); agent 2's earlier distances (0.2, 0.6) are not where it broke.
-TEST(EpisodeMetrics, GoalDistanceAtTheFirstUnsafeStep) {
+// costs [1,3,3,2] (T = 3, 3 agents, 2 constraints) of the first-unsafe-step tests: agent 0 first
+// unsafe at t = 1, agent 1 at t = 0, agent 2 at t = 2.
+torch::Tensor first_unsafe_pattern() {
   auto costs = torch::full({1, 3, 3, 2}, -0.5, torch::kFloat64);
   costs[0][1][0][1] = 0.5;  // obstacle
   costs[0][2][0][0] = 0.5;  // later again: counted at t = 1
   costs[0][0][1][0] = 0.0;  // h = 0 counts as unsafe
   costs[0][2][2][1] = 0.7;
+  return costs;
+}
+
+TEST(EpisodeMetrics, GoalDistanceAtTheFirstUnsafeStep) {
+  const auto costs = first_unsafe_pattern();
   const auto distances = torch::tensor(
                              {// t = 0: agents 0, 1, 2
                               0.30, 0.00, 0.20,
@@ -82,11 +89,7 @@ TEST(EpisodeMetrics, GoalDistanceAtTheFirstUnsafeStep) {
 // unsafe at t = 1 (speed 0.4), agent 1 at t = 0 (0.1), agent 2 at t = 2 (0.7); the mean over all
 // nine states is 2.7 / 9 = 0.3, over the three onsets 1.2 / 3 = 0.4.
 TEST(EpisodeMetrics, SpeedsOverAllStatesAndAtTheFirstUnsafeStep) {
-  auto costs = torch::full({1, 3, 3, 2}, -0.5, torch::kFloat64);
-  costs[0][1][0][1] = 0.5;
-  costs[0][2][0][0] = 0.5;
-  costs[0][0][1][0] = 0.0;
-  costs[0][2][2][1] = 0.7;
+  const auto costs = first_unsafe_pattern();
   const auto speeds = torch::tensor(
                           {// t = 0: agents 0, 1, 2
                            0.2, 0.1, 0.0,
