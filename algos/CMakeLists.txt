@@ -1,4 +1,5 @@
 add_library(smarl_algos
+  adam_step.cc
   advantage.cc
   builtin_algos.cc
   constraint_value.cc

@@ -4,6 +4,7 @@
 
 #include <ATen/record_function.h>
 
+#include "algos/adam_step.h"
 #include "core/errors.h"
 
 namespace smarl::algos {
@@ -12,9 +13,17 @@ NetworkOptimizer::NetworkOptimizer(std::vector<torch::Tensor> parameters,
                                    const NetworkOptimizerConfig& config)
     : parameters_(std::move(parameters)),
       config_(config),
-      adam_(parameters_, torch::optim::AdamOptions(config.lr).betas({0.9, 0.999}).eps(1e-8)) {}
+      adam_(parameters_, torch::optim::AdamOptions(config.lr).betas({0.9, 0.999}).eps(1e-8)),
+      fused_adam_(takes_fused_adam(parameters_)) {}
 
-void NetworkOptimizer::zero_grad() { adam_.zero_grad(); }
+void NetworkOptimizer::zero_grad() {
+  if (!fused_adam_) return adam_.zero_grad();
+  // LibTorch's zero_grad fills every gradient with zeros, and backward then adds into them (two
+  // ops per parameter); without a gradient, backward hands its result over. A parameter left
+  // without one by a backward still steps as with a zero gradient once Adam has its moments
+  // (adam_in_one_pass), as it did after LibTorch's zero_grad.
+  for (auto& p : parameters_) p.mutable_grad().reset();
+}
 
 void NetworkOptimizer::set_lr_scale(double scale) {
   SMARL_CHECK(scale > 0.0, "a learning-rate scale must be positive, got " << scale);
@@ -131,15 +140,62 @@ OptimizerStepInfo NetworkOptimizer::clip_and_step() {
     return info;
   }
   skipped_in_a_row_ = 0;
-  if (info.grad_norm > config_.max_grad_norm) {
-    const double scale = config_.max_grad_norm / info.grad_norm;
-    for (auto& p : parameters_) {
-      if (p.grad().defined()) p.grad().mul_(scale);
+  const double scale =
+      info.grad_norm > config_.max_grad_norm ? config_.max_grad_norm / info.grad_norm : 1.0;
+  if (fused_adam_) {
+    adam_in_one_pass(scale);
+  } else {
+    if (scale != 1.0) {
+      for (auto& p : parameters_) {
+        if (p.grad().defined()) p.grad().mul_(scale);
+      }
     }
+    adam_.step();
   }
-  adam_.step();
   ++steps_taken_;
   return info;
+}
+
+bool NetworkOptimizer::takes_fused_adam(const std::vector<torch::Tensor>& parameters) {
+  for (const auto& p : parameters) {
+    if (!p.device().is_cpu() || !p.is_contiguous() ||
+        (p.scalar_type() != torch::kFloat32 && p.scalar_type() != torch::kFloat64)) {
+      return false;
+    }
+  }
+  return true;
+}
+
+void NetworkOptimizer::adam_in_one_pass(double grad_scale) {
+  const auto& options =
+      static_cast<const torch::optim::AdamOptions&>(adam_.param_groups().front().options());
+  SMARL_CHECK(options.weight_decay() == 0.0 && !options.amsgrad(),
+              "the one-pass Adam has no weight decay and no amsgrad");
+  AdamStepConfig step;
+  step.lr = options.lr();
+  step.beta1 = std::get<0>(options.betas());
+  step.beta2 = std::get<1>(options.betas());
+  step.eps = options.eps();
+  step.grad_scale = grad_scale;
+  auto& states = adam_.state();
+  for (auto& p : parameters_) {
+    auto& grad = p.mutable_grad();
+    // LibTorch's Adam keys its state by the parameter's TensorImpl, so that save and load (and a
+    // checkpoint of an earlier binary) find the same moments.
+    const auto key = c10::guts::to_string(p.unsafeGetTensorImpl());
+    auto found = states.find(key);
+    if (!grad.defined()) {
+      // Never had a gradient: no step, as in LibTorch's Adam. Had one: a zero one (zero_grad).
+      if (found == states.end()) continue;
+      grad = torch::zeros_like(p);
+    } else if (!grad.is_contiguous()) {
+      grad = grad.contiguous();
+    }
+    if (found == states.end()) {
+      found = states.emplace(key, std::make_unique<torch::optim::AdamParamState>()).first;
+    }
+    adam_step(p, grad, static_cast<torch::optim::AdamParamState&>(*found->second), step);
+  }
 }
 
 void NetworkOptimizer::check_non_finite_streak(const std::string& network) const {

@@ -70,10 +70,16 @@ class NetworkOptimizer {
   void drop_unused_gradients(const torch::Tensor& defined);
   // The norm, then skip, or clip and Adam.
   OptimizerStepInfo clip_and_step();
+  // Whether every parameter suits adam_step (CPU, contiguous, float32 or float64); otherwise the
+  // step is LibTorch's Adam, the same function.
+  static bool takes_fused_adam(const std::vector<torch::Tensor>& parameters);
+  // Clip by grad_scale and step every parameter with a gradient, one pass each (adam_step.h).
+  void adam_in_one_pass(double grad_scale);
 
   std::vector<torch::Tensor> parameters_;
   NetworkOptimizerConfig config_;
   torch::optim::Adam adam_;
+  bool fused_adam_ = false;
   int64_t steps_taken_ = 0, skipped_total_ = 0, skipped_in_a_row_ = 0;
 };
 

@@ -1,6 +1,7 @@
 #include "algos/rollout.h"
 
 #include <ATen/record_function.h>
+#include <c10/core/InferenceMode.h>
 
 #include "core/errors.h"
 
@@ -100,6 +101,10 @@ Rollout collect_rollout(envs::VecEnv& env, const std::vector<uint64_t>& seeds,
     slot.mask.copy_(graph.mask);
     PolicyStep step = [&] {
       RECORD_USER_SCOPE("smarl/rollout_policy");
+      // No op of a step's ~250 needs autograd's bookkeeping (version counters, view tracking):
+      // inference mode skips it. Its outputs are only read (copied into the rollout, stepped
+      // with), which inference tensors allow outside the mode.
+      c10::InferenceMode inference;
       return policy(graph, state);
     }();
     const auto action = step.action.to(torch::kCPU);

@@ -1,5 +1,6 @@
 smarl_test_binary(smarl_algos_tests
   action_stream_test.cc
+  adam_step_test.cc
   advantage_test.cc
   baselines_test.cc
   dec_ocp_gae_test.cc
