@@ -8,9 +8,15 @@ namespace smarl::algos {
 
 namespace {
 
+// The roundings of LibTorch's CPU kernels (their AVX2 / AVX-512 builds, the ones it runs where the
+// CPU has them): add_(g, 1 − β1) and addcmul_(g, g, 1 − β2) fuse their last multiply and add
+// (m β1 + (1 − β1) g, v β2 + ((1 − β2) g) g), addcdiv_ computes p + ((−step) m) / denom. Bitwise
+// equal to LibTorch's Adam there (test AdamStep.NetworkOptimizerStepsAsLibTorchsAdam checks it to
+// float rounding, which covers its non-vectorised build too).
 template <typename T>
-void update(T* __restrict p, T* __restrict g, T* __restrict m, T* __restrict v, int64_t n,
-            const AdamStepConfig& c, int64_t step) {
+inline __attribute__((always_inline)) void update(T* __restrict p, T* __restrict g, T* __restrict m,
+                                                  T* __restrict v, int64_t n,
+                                                  const AdamStepConfig& c, int64_t step) {
   // The scalars as LibTorch's ops take them: each converted to the tensor's type once.
   const double bias_correction1 = 1.0 - std::pow(c.beta1, static_cast<double>(step));
   const double bias_correction2 = 1.0 - std::pow(c.beta2, static_cast<double>(step));
@@ -19,19 +25,46 @@ void update(T* __restrict p, T* __restrict g, T* __restrict m, T* __restrict v, 
   const T one_minus_beta2 = static_cast<T>(1.0 - c.beta2);
   const T sqrt_bias_correction2 = static_cast<T>(std::sqrt(bias_correction2));
   const T eps = static_cast<T>(c.eps);
-  const T step_size = static_cast<T>(c.lr / bias_correction1);
+  const T minus_step_size = static_cast<T>(-(c.lr / bias_correction1));
   const T scale = static_cast<T>(c.grad_scale);
   const bool scaled = c.grad_scale != 1.0;
   for (int64_t i = 0; i < n; ++i) {
     const T gi = scaled ? g[i] * scale : g[i];
     g[i] = gi;
-    const T mi = m[i] * beta1 + one_minus_beta1 * gi;
-    const T vi = v[i] * beta2 + one_minus_beta2 * gi * gi;
+    const T mi = std::fma(one_minus_beta1, gi, m[i] * beta1);
+    const T vi = std::fma(one_minus_beta2 * gi, gi, v[i] * beta2);
     m[i] = mi;
     v[i] = vi;
-    p[i] = p[i] - step_size * (mi / (std::sqrt(vi) / sqrt_bias_correction2 + eps));
+    p[i] = p[i] + (minus_step_size * mi) / (std::sqrt(vi) / sqrt_bias_correction2 + eps);
   }
 }
+
+template <typename T>
+void update_portable(T* p, T* g, T* m, T* v, int64_t n, const AdamStepConfig& c, int64_t step) {
+  update(p, g, m, v, n, c, step);
+}
+
+#if defined(__x86_64__) && defined(__GNUC__)
+// The same loop where std::fma is one instruction rather than a call into libm (a build without
+// -mfma); the results are equal, fma being exactly rounded either way.
+template <typename T>
+__attribute__((target("fma"))) void update_fma(T* p, T* g, T* m, T* v, int64_t n,
+                                               const AdamStepConfig& c, int64_t step) {
+  update(p, g, m, v, n, c, step);
+}
+
+template <typename T>
+void update_dispatch(T* p, T* g, T* m, T* v, int64_t n, const AdamStepConfig& c, int64_t step) {
+  static const bool has_fma = __builtin_cpu_supports("fma");
+  if (has_fma) return update_fma(p, g, m, v, n, c, step);
+  update_portable(p, g, m, v, n, c, step);
+}
+#else
+template <typename T>
+void update_dispatch(T* p, T* g, T* m, T* v, int64_t n, const AdamStepConfig& c, int64_t step) {
+  update_portable(p, g, m, v, n, c, step);
+}
+#endif
 
 }  // namespace
 
@@ -57,8 +90,9 @@ void adam_step(torch::Tensor& param, torch::Tensor& grad, torch::optim::AdamPara
               "adam_step: Adam's moments do not match the parameter " << param.sizes());
   state.step(state.step() + 1);
   AT_DISPATCH_FLOATING_TYPES(param.scalar_type(), "adam_step", [&] {
-    update<scalar_t>(param.data_ptr<scalar_t>(), grad.data_ptr<scalar_t>(), m.data_ptr<scalar_t>(),
-                     v.data_ptr<scalar_t>(), param.numel(), config, state.step());
+    update_dispatch<scalar_t>(param.data_ptr<scalar_t>(), grad.data_ptr<scalar_t>(),
+                              m.data_ptr<scalar_t>(), v.data_ptr<scalar_t>(), param.numel(), config,
+                              state.step());
   });
   // A raw write is not an op: move the version counters as an in-place op would, so that what
   // watches them (the GraphTransformer's kept weight products) sees the new weights.

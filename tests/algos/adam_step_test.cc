@@ -1,6 +1,7 @@
 #include "algos/adam_step.h"
 
 #include <cmath>
+#include <cstdlib>
 
 #include <gtest/gtest.h>
 
@@ -35,12 +36,24 @@ TEST(AdamStep, TwoStepsEqualTheHandComputedUpdateAndWriteTheClippedGradient) {
   EXPECT_EQ(state.step(), 2);
 }
 
+// Whether LibTorch runs its vectorised CPU kernels here (x86 with AVX2 and FMA, no
+// ATEN_CPU_CAPABILITY override), whose roundings adam_step reproduces bit for bit.
+bool libtorch_kernels_fuse() {
+#if defined(__x86_64__) && defined(__GNUC__)
+  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") &&
+         std::getenv("ATEN_CPU_CAPABILITY") == nullptr;
+#else
+  return false;
+#endif
+}
+
 // The same parameters stepped by LibTorch's Adam and by NetworkOptimizer (which uses adam_step
-// on CPU) through 20 steps of random gradients, some clipped: equal to float rounding, the same
-// state (step counts, moments) under the same keys.
+// on CPU) through 20 steps of random gradients, some clipped: bitwise equal where LibTorch's
+// kernels are vectorised, else equal to float rounding; the same state under the same keys.
 TEST(AdamStep, NetworkOptimizerStepsAsLibTorchsAdam) {
+  const bool bitwise = libtorch_kernels_fuse();
   torch::manual_seed(3);
-  const auto w0 = torch::randn({17, 5}), b0 = torch::randn({5});
+  const auto w0 = torch::randn({37, 29}), b0 = torch::randn({29});
   auto w = w0.clone().requires_grad_(), b = b0.clone().requires_grad_();
   auto w_ref = w0.clone().requires_grad_(), b_ref = b0.clone().requires_grad_();
   NetworkOptimizerConfig config;
@@ -51,11 +64,13 @@ TEST(AdamStep, NetworkOptimizerStepsAsLibTorchsAdam) {
                                torch::optim::AdamOptions(1e-2).betas({0.9, 0.999}).eps(1e-8));
   int clipped = 0;
   for (int step = 0; step < 20; ++step) {
-    const auto x = torch::randn({8, 17}) * (step % 3 == 0 ? 5.0 : 0.1);
-    optimizer.backward((torch::tanh(x.matmul(w) + b)).pow(2).sum());
+    // Every third loss large (its gradient clipped), the others small.
+    const auto x = torch::randn({8, 37});
+    const double weight = step % 3 == 0 ? 1.0 : 1e-3;
+    optimizer.backward(weight * torch::tanh(x.matmul(w) + b).pow(2).sum());
     const auto info = optimizer.step();
     reference.zero_grad();
-    (torch::tanh(x.matmul(w_ref) + b_ref)).pow(2).sum().backward();
+    (weight * torch::tanh(x.matmul(w_ref) + b_ref).pow(2).sum()).backward();
     {
       torch::NoGradGuard no_grad;
       if (info.grad_norm > config.max_grad_norm) {
@@ -65,11 +80,15 @@ TEST(AdamStep, NetworkOptimizerStepsAsLibTorchsAdam) {
       }
     }
     reference.step();
-    ASSERT_TRUE(torch::allclose(w, w_ref, 1e-5, 1e-6)) << "step " << step;
-    ASSERT_TRUE(torch::allclose(b, b_ref, 1e-5, 1e-6)) << "step " << step;
+    if (bitwise) {
+      ASSERT_TRUE(torch::equal(w, w_ref)) << "step " << step;
+      ASSERT_TRUE(torch::equal(b, b_ref)) << "step " << step;
+    } else {
+      ASSERT_TRUE(torch::allclose(w, w_ref, 1e-5, 1e-6)) << "step " << step;
+      ASSERT_TRUE(torch::allclose(b, b_ref, 1e-5, 1e-6)) << "step " << step;
+    }
   }
-  EXPECT_GT(clipped, 3);
-  EXPECT_LT(clipped, 20);
+  EXPECT_EQ(clipped, 7);
   for (const auto& [p, p_ref] : {std::pair{w, w_ref}, std::pair{b, b_ref}}) {
     const auto& state = static_cast<torch::optim::AdamParamState&>(
         *optimizer.adam().state().at(c10::guts::to_string(p.unsafeGetTensorImpl())));
@@ -77,8 +96,13 @@ TEST(AdamStep, NetworkOptimizerStepsAsLibTorchsAdam) {
         *reference.state().at(c10::guts::to_string(p_ref.unsafeGetTensorImpl())));
     EXPECT_EQ(state.step(), 20);
     EXPECT_EQ(ref.step(), 20);
-    EXPECT_TRUE(torch::allclose(state.exp_avg(), ref.exp_avg(), 1e-5, 1e-7));
-    EXPECT_TRUE(torch::allclose(state.exp_avg_sq(), ref.exp_avg_sq(), 1e-5, 1e-9));
+    if (bitwise) {
+      EXPECT_TRUE(torch::equal(state.exp_avg(), ref.exp_avg()));
+      EXPECT_TRUE(torch::equal(state.exp_avg_sq(), ref.exp_avg_sq()));
+    } else {
+      EXPECT_TRUE(torch::allclose(state.exp_avg(), ref.exp_avg(), 1e-5, 1e-7));
+      EXPECT_TRUE(torch::allclose(state.exp_avg_sq(), ref.exp_avg_sq(), 1e-5, 1e-9));
+    }
   }
 }
 
