@@ -19,7 +19,7 @@ constexpr int64_t kBlockRows = 256;
 
 template <typename T>
 void normalize_rows(const T* x, const T* gamma, const T* beta, T* y, T* mean, T* rstd, int64_t W,
-                    double eps, int64_t begin, int64_t end) {
+                    double eps, bool relu, int64_t begin, int64_t end) {
   for (int64_t r = begin; r < end; ++r) {
     const T* xr = x + r * W;
     T* yr = y + r * W;
@@ -30,20 +30,31 @@ void normalize_rows(const T* x, const T* gamma, const T* beta, T* y, T* mean, T*
     for (int64_t i = 0; i < W; ++i) squares += (xr[i] - mu) * (xr[i] - mu);
     const T inv = T(1) / std::sqrt(squares / static_cast<T>(W) + static_cast<T>(eps));
     for (int64_t i = 0; i < W; ++i) yr[i] = (xr[i] - mu) * inv * gamma[i] + beta[i];
+    // LibTorch's relu (clamp_min(y, 0)): y unless 0 > y, so −0 and NaN pass as they are.
+    if (relu) {
+      for (int64_t i = 0; i < W; ++i) yr[i] = T(0) > yr[i] ? T(0) : yr[i];
+    }
     mean[r] = mu;
     rstd[r] = inv;
   }
 }
 
-// One block of rows: ∂x of its rows, and its partial sums of ∂γ and ∂β.
+// One block of rows: ∂x of its rows, and its partial sums of ∂γ and ∂β. With `relu_out` (the
+// forward's output after the ReLU) the incoming gradient is first taken through the ReLU as
+// LibTorch's threshold_backward does: 0 where the output is <= 0. `scratch` holds one row.
 template <typename T>
 void normalize_rows_backward(const T* g, const T* x, const T* gamma, const T* mean, const T* rstd,
-                             T* gx, T* partial_gamma, T* partial_beta, int64_t W, int64_t begin,
-                             int64_t end) {
+                             const T* relu_out, T* gx, T* partial_gamma, T* partial_beta,
+                             T* scratch, int64_t W, int64_t begin, int64_t end) {
   std::fill(partial_gamma, partial_gamma + W, T(0));
   std::fill(partial_beta, partial_beta + W, T(0));
   for (int64_t r = begin; r < end; ++r) {
     const T* gr = g + r * W;
+    if (relu_out) {
+      const T* yr = relu_out + r * W;
+      for (int64_t i = 0; i < W; ++i) scratch[i] = yr[i] <= T(0) ? T(0) : gr[i];
+      gr = scratch;
+    }
     const T* xr = x + r * W;
     T* gxr = gx + r * W;
     const T mu = mean[r], inv = rstd[r];
@@ -67,7 +78,8 @@ void normalize_rows_backward(const T* g, const T* x, const T* gamma, const T* me
 class LayerNormFunction : public torch::autograd::Function<LayerNormFunction> {
  public:
   static variable_list forward(AutogradContext* ctx, const torch::Tensor& input,
-                               const torch::Tensor& weight, const torch::Tensor& bias, double eps) {
+                               const torch::Tensor& weight, const torch::Tensor& bias, double eps,
+                               bool relu) {
     const int64_t W = input.size(-1);
     const auto x = input.contiguous().view({-1, W});
     const auto gamma = weight.contiguous(), beta = bias.contiguous();
@@ -80,17 +92,19 @@ class LayerNormFunction : public torch::autograd::Function<LayerNormFunction> {
       scalar_t *yp = y.data_ptr<scalar_t>(), *mp = mean.data_ptr<scalar_t>(),
                *rp = rstd.data_ptr<scalar_t>();
       at::parallel_for(0, R, kBlockRows, [&](int64_t begin, int64_t end) {
-        normalize_rows(xp, gp, bp, yp, mp, rp, W, eps, begin, end);
+        normalize_rows(xp, gp, bp, yp, mp, rp, W, eps, relu, begin, end);
       });
     });
-    ctx->save_for_backward({x, gamma, mean, rstd});
+    // With the ReLU the output is saved too (as LibTorch's relu saves its result).
+    ctx->save_for_backward({x, gamma, mean, rstd, relu ? y : torch::Tensor()});
     return {y.view(input.sizes())};
   }
 
   static variable_list backward(AutogradContext* ctx, variable_list grads) {
     const auto saved = ctx->get_saved_variables();
     const auto &x = saved[0], &gamma = saved[1], &mean = saved[2], &rstd = saved[3];
-    if (!grads[0].defined()) return {torch::Tensor(), torch::Tensor(), torch::Tensor(), {}};
+    const auto& relu_out = saved[4];
+    if (!grads[0].defined()) return {torch::Tensor(), torch::Tensor(), torch::Tensor(), {}, {}};
     const int64_t R = x.size(0), W = x.size(1);
     const auto g = grads[0].contiguous().view({R, W});
     const int64_t blocks = (R + kBlockRows - 1) / kBlockRows;
@@ -100,13 +114,16 @@ class LayerNormFunction : public torch::autograd::Function<LayerNormFunction> {
       const scalar_t *gp = g.data_ptr<scalar_t>(), *xp = x.data_ptr<scalar_t>(),
                      *wp = gamma.data_ptr<scalar_t>(), *mp = mean.data_ptr<scalar_t>(),
                      *rp = rstd.data_ptr<scalar_t>();
+      const scalar_t* yp = relu_out.defined() ? relu_out.data_ptr<scalar_t>() : nullptr;
       scalar_t* gxp = gx.data_ptr<scalar_t>();
       scalar_t* pp = partial.data_ptr<scalar_t>();
       const int64_t stride = partial.size(1) * W;
       at::parallel_for(0, blocks, 1, [&](int64_t first, int64_t last) {
+        std::vector<scalar_t> scratch(yp ? W : 0);
         for (int64_t b = first; b < last; ++b) {
-          normalize_rows_backward(gp, xp, wp, mp, rp, gxp, pp + b * W, pp + stride + b * W, W,
-                                  b * kBlockRows, std::min(R, (b + 1) * kBlockRows));
+          normalize_rows_backward(gp, xp, wp, mp, rp, yp, gxp, pp + b * W, pp + stride + b * W,
+                                  scratch.data(), W, b * kBlockRows,
+                                  std::min(R, (b + 1) * kBlockRows));
         }
       });
     });
@@ -117,23 +134,40 @@ class LayerNormFunction : public torch::autograd::Function<LayerNormFunction> {
       grad_gamma.add_(partial[0][b]);
       grad_beta.add_(partial[1][b]);
     }
-    return {gx.view(grads[0].sizes()), grad_gamma, grad_beta, torch::Tensor()};
+    return {gx.view(grads[0].sizes()), grad_gamma, grad_beta, torch::Tensor(), torch::Tensor()};
   }
 };
 
 }  // namespace
 
-torch::Tensor layer_norm(const torch::Tensor& x, const torch::Tensor& weight,
-                         const torch::Tensor& bias, double eps) {
+namespace {
+
+torch::Tensor fused_layer_norm(const torch::Tensor& x, const torch::Tensor& weight,
+                               const torch::Tensor& bias, double eps, bool relu) {
   const int64_t W = x.size(-1);
   SMARL_CHECK(x.dim() >= 1 && weight.dim() == 1 && weight.size(0) == W && bias.dim() == 1 &&
                   bias.size(0) == W,
               "layer_norm expects x [...,W], weight [W], bias [W]; got "
                   << x.sizes() << ", " << weight.sizes() << ", " << bias.sizes());
-  if (!x.device().is_cpu()) return torch::layer_norm(x, {W}, weight, bias, eps);
+  if (!x.device().is_cpu()) {
+    const auto y = torch::layer_norm(x, {W}, weight, bias, eps);
+    return relu ? torch::relu(y) : y;
+  }
   SMARL_CHECK(weight.scalar_type() == x.scalar_type() && bias.scalar_type() == x.scalar_type(),
               "layer_norm: x, weight and bias of one floating type");
-  return LayerNormFunction::apply(x, weight, bias, eps)[0];
+  return LayerNormFunction::apply(x, weight, bias, eps, relu)[0];
+}
+
+}  // namespace
+
+torch::Tensor layer_norm(const torch::Tensor& x, const torch::Tensor& weight,
+                         const torch::Tensor& bias, double eps) {
+  return fused_layer_norm(x, weight, bias, eps, /*relu=*/false);
+}
+
+torch::Tensor layer_norm_relu(const torch::Tensor& x, const torch::Tensor& weight,
+                              const torch::Tensor& bias, double eps) {
+  return fused_layer_norm(x, weight, bias, eps, /*relu=*/true);
 }
 
 LayerNormImpl::LayerNormImpl(int64_t width, double eps) : eps_(eps) {
@@ -143,6 +177,10 @@ LayerNormImpl::LayerNormImpl(int64_t width, double eps) : eps_(eps) {
 
 torch::Tensor LayerNormImpl::forward(const torch::Tensor& x) {
   return layer_norm(x, weight, bias, eps_);
+}
+
+torch::Tensor LayerNormImpl::forward_relu(const torch::Tensor& x) {
+  return layer_norm_relu(x, weight, bias, eps_);
 }
 
 }  // namespace smarl::models

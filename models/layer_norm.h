@@ -17,10 +17,17 @@ namespace smarl::models {
 torch::Tensor layer_norm(const torch::Tensor& x, const torch::Tensor& weight,
                          const torch::Tensor& bias, double eps);
 
+// relu(layer_norm(x, ...)) as one op (the MLP's hidden layers): the ReLU applied in the forward
+// loop and taken back in the backward one, which saves LibTorch's two passes (clamp_min and
+// threshold_backward) over the output; the same numbers as the two ops.
+torch::Tensor layer_norm_relu(const torch::Tensor& x, const torch::Tensor& weight,
+                              const torch::Tensor& bias, double eps);
+
 class LayerNormImpl : public torch::nn::Module {
  public:
   LayerNormImpl(int64_t width, double eps);
   torch::Tensor forward(const torch::Tensor& x);
+  torch::Tensor forward_relu(const torch::Tensor& x);  // layer_norm_relu
 
   torch::Tensor weight;  // [W], initialised to 1
   torch::Tensor bias;    // [W], initialised to 0

@@ -29,7 +29,7 @@ MlpImpl::MlpImpl(int64_t input_dim, const MlpConfig& config)
 torch::Tensor MlpImpl::forward(torch::Tensor x) {
   for (size_t i = 0; i < dense_.size(); ++i) {
     x = dense_[i](x);
-    if (i < norm_.size()) x = torch::relu(norm_[i](x));
+    if (i < norm_.size()) x = norm_[i]->forward_relu(x);
   }
   return x;
 }

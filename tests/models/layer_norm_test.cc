@@ -55,6 +55,33 @@ TEST(LayerNorm, EqualsLibTorchsWithGradients) {
   }
 }
 
+// The fused ReLU is the same function as torch::relu after the fused LayerNorm, bit for bit, in
+// the output and all three gradients, also where the LayerNorm's output is exactly 0 (a constant
+// row has x̂ = 0, so its outputs are β: 0 in the first 8 columns), where the ReLU's gradient is 0.
+TEST(LayerNorm, WithReluEqualsReluAfterItBitwise) {
+  torch::manual_seed(24);
+  auto x0 = torch::randn({700, 64}) * 3 + 1;
+  x0[5].fill_(2.0f);
+  const auto w0 = torch::randn({64}).abs() + 0.1;
+  auto b0 = torch::randn({64});
+  b0.narrow(0, 0, 8).zero_();
+  const auto g = torch::randn({700, 64});
+  torch::Tensor outputs[2];
+  std::vector<torch::Tensor> grads[2];
+  for (int fused = 0; fused < 2; ++fused) {
+    auto x = x0.clone().requires_grad_(true), w = w0.clone().requires_grad_(true),
+         b = b0.clone().requires_grad_(true);
+    const auto y = fused ? layer_norm_relu(x, w, b, 1e-6) : torch::relu(layer_norm(x, w, b, 1e-6));
+    (y * g).sum().backward();
+    outputs[fused] = y.detach();
+    grads[fused] = {x.grad(), w.grad(), b.grad()};
+  }
+  EXPECT_TRUE(torch::equal(outputs[1], outputs[0]));
+  EXPECT_GT((outputs[1] == 0).sum().item<int64_t>(), 700 * 64 / 4);  // the ReLU cuts
+  EXPECT_TRUE(torch::equal(outputs[1][5].narrow(0, 0, 8), torch::zeros({8})));
+  for (int i = 0; i < 3; ++i) EXPECT_TRUE(torch::equal(grads[1][i], grads[0][i])) << i;
+}
+
 TEST(LayerNorm, GradientsMatchFiniteDifferences) {
   torch::manual_seed(22);
   const auto x = torch::randn({5, 6}, torch::kFloat64);
