@@ -1,6 +1,9 @@
 #include "models/layer_norm.h"
 
 #include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <type_traits>
 #include <vector>
 
 #include <ATen/Parallel.h>
@@ -39,38 +42,50 @@ void normalize_rows(const T* x, const T* gamma, const T* beta, T* y, T* mean, T*
   }
 }
 
-// One block of rows: ∂x of its rows, and its partial sums of ∂γ and ∂β. With `relu_out` (the
-// forward's output after the ReLU) the incoming gradient is first taken through the ReLU as
-// LibTorch's threshold_backward does: 0 where the output is <= 0. `scratch` holds one row.
+// g where LibTorch's threshold_backward keeps it (not y <= 0: also where y is NaN), else +0, as a
+// bit mask: a float select in these scalar loops compiled to a branch, which a ReLU's random
+// half-zero pattern mispredicts (3× the backward's time).
 template <typename T>
+inline T through_relu(T g, T y) {
+  using Bits = std::conditional_t<sizeof(T) == 4, uint32_t, uint64_t>;
+  static_assert(sizeof(Bits) == sizeof(T), "float or double");
+  Bits bits;
+  std::memcpy(&bits, &g, sizeof bits);
+  bits &= Bits(0) - static_cast<Bits>(!(y <= T(0)));
+  std::memcpy(&g, &bits, sizeof g);
+  return g;
+}
+
+// One block of rows: ∂x of its rows, and its partial sums of ∂γ and ∂β. With kRelu the incoming
+// gradient is first taken through the ReLU as LibTorch's threshold_backward does: 0 where the
+// forward's output (after the ReLU, `relu_out`) is <= 0.
+template <typename T, bool kRelu>
 void normalize_rows_backward(const T* g, const T* x, const T* gamma, const T* mean, const T* rstd,
-                             const T* relu_out, T* gx, T* partial_gamma, T* partial_beta,
-                             T* scratch, int64_t W, int64_t begin, int64_t end) {
+                             const T* relu_out, T* gx, T* partial_gamma, T* partial_beta, int64_t W,
+                             int64_t begin, int64_t end) {
   std::fill(partial_gamma, partial_gamma + W, T(0));
   std::fill(partial_beta, partial_beta + W, T(0));
   for (int64_t r = begin; r < end; ++r) {
     const T* gr = g + r * W;
-    if (relu_out) {
-      const T* yr = relu_out + r * W;
-      for (int64_t i = 0; i < W; ++i) scratch[i] = yr[i] <= T(0) ? T(0) : gr[i];
-      gr = scratch;
-    }
+    const T* yr = kRelu ? relu_out + r * W : nullptr;
+    const auto grad = [&](int64_t i) { return kRelu ? through_relu(gr[i], yr[i]) : gr[i]; };
     const T* xr = x + r * W;
     T* gxr = gx + r * W;
     const T mu = mean[r], inv = rstd[r];
     T sum_a = T(0), sum_ax = T(0);
     for (int64_t i = 0; i < W; ++i) {
       const T xhat = (xr[i] - mu) * inv;
-      const T a = gr[i] * gamma[i];
+      const T gi = grad(i);
+      const T a = gi * gamma[i];
       sum_a += a;
       sum_ax += a * xhat;
-      partial_gamma[i] += gr[i] * xhat;
-      partial_beta[i] += gr[i];
+      partial_gamma[i] += gi * xhat;
+      partial_beta[i] += gi;
     }
     const T mean_a = sum_a / static_cast<T>(W), mean_ax = sum_ax / static_cast<T>(W);
     for (int64_t i = 0; i < W; ++i) {
       const T xhat = (xr[i] - mu) * inv;
-      gxr[i] = inv * (gr[i] * gamma[i] - mean_a - xhat * mean_ax);
+      gxr[i] = inv * (grad(i) * gamma[i] - mean_a - xhat * mean_ax);
     }
   }
 }
@@ -119,11 +134,16 @@ class LayerNormFunction : public torch::autograd::Function<LayerNormFunction> {
       scalar_t* pp = partial.data_ptr<scalar_t>();
       const int64_t stride = partial.size(1) * W;
       at::parallel_for(0, blocks, 1, [&](int64_t first, int64_t last) {
-        std::vector<scalar_t> scratch(yp ? W : 0);
         for (int64_t b = first; b < last; ++b) {
-          normalize_rows_backward(gp, xp, wp, mp, rp, yp, gxp, pp + b * W, pp + stride + b * W,
-                                  scratch.data(), W, b * kBlockRows,
-                                  std::min(R, (b + 1) * kBlockRows));
+          const int64_t begin = b * kBlockRows, end = std::min(R, (b + 1) * kBlockRows);
+          scalar_t *partial_gamma = pp + b * W, *partial_beta = pp + stride + b * W;
+          if (yp) {
+            normalize_rows_backward<scalar_t, true>(gp, xp, wp, mp, rp, yp, gxp, partial_gamma,
+                                                    partial_beta, W, begin, end);
+          } else {
+            normalize_rows_backward<scalar_t, false>(gp, xp, wp, mp, rp, yp, gxp, partial_gamma,
+                                                     partial_beta, W, begin, end);
+          }
         }
       });
     });
