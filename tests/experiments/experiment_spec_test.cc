@@ -282,17 +282,21 @@ void expect_only_train_key_differs(const ExperimentSpec& base, const ExperimentS
   EXPECT_EQ(train, core::config_to_json(base.train)) << label;
 }
 
+// The sweep of generalise/LidarTarget_relative_goal_clip<suffix>.json (the clipped LidarTarget
+// study and its variants); the plan keeps a pointer to `registries`.
+SweepPlan plan_clip_study(const std::string& suffix, const Registries& registries) {
+  return plan_sweep(find_experiment_file("generalise/LidarTarget_relative_goal_clip" + suffix),
+                    SweepOptions{}, registries);
+}
+
 // generalise/LidarTarget_relative_goal_clip_2x, _4x and _8x are the clipped LidarTarget study with
 // two, four and eight times the recipe's iterations for both algorithms and nothing else changed.
 TEST(ExperimentFiles, TheLargerBudgetStudiesMultiplyOnlyTheIterations) {
   const Registries registries = make_builtin_registries();
-  const auto base = plan_sweep(find_experiment_file("generalise/LidarTarget_relative_goal_clip"),
-                               SweepOptions{}, registries);
+  const auto base = plan_clip_study("", registries);
   for (const auto& [suffix, factor] :
        {std::pair<std::string, int>{"_2x", 2}, {"_4x", 4}, {"_8x", 8}}) {
-    const auto more =
-        plan_sweep(find_experiment_file("generalise/LidarTarget_relative_goal_clip" + suffix),
-                   SweepOptions{}, registries);
+    const auto more = plan_clip_study(suffix, registries);
     ASSERT_EQ(more.runs.size(), 6u) << suffix;
     ASSERT_EQ(base.runs.size(), more.runs.size());
     for (size_t i = 0; i < more.runs.size(); ++i) {
@@ -309,14 +313,10 @@ TEST(ExperimentFiles, TheLargerBudgetStudiesMultiplyOnlyTheIterations) {
 // (so their runs train as the sparser studies' do).
 TEST(ExperimentFiles, TheDenseStudiesChangeOnlyTheCheckpointInterval) {
   const Registries registries = make_builtin_registries();
-  const auto plan = [&](const std::string& suffix) {
-    return plan_sweep(find_experiment_file("generalise/LidarTarget_relative_goal_clip" + suffix),
-                      SweepOptions{}, registries);
-  };
   for (const auto& [sparse_suffix, dense_suffix] :
        {std::pair<std::string, std::string>{"", "_dense"}, {"_2x", "_2x_dense"}}) {
-    const auto base = plan(sparse_suffix);
-    const auto dense = plan(dense_suffix);
+    const auto base = plan_clip_study(sparse_suffix, registries);
+    const auto dense = plan_clip_study(dense_suffix, registries);
     ASSERT_EQ(dense.runs.size(), 6u) << dense_suffix;
     ASSERT_EQ(base.runs.size(), dense.runs.size());
     for (size_t i = 0; i < dense.runs.size(); ++i) {
@@ -348,12 +348,8 @@ void expect_only_algo_key_differs(const ExperimentSpec& base, const ExperimentSp
 // seeds, envs and training.
 TEST(ExperimentFiles, TheStrictStudyChangesOneSafetyKeyPerAlgorithm) {
   const Registries registries = make_builtin_registries();
-  const auto plan = [&](const std::string& suffix) {
-    return plan_sweep(find_experiment_file("generalise/LidarTarget_relative_goal_clip" + suffix),
-                      SweepOptions{}, registries);
-  };
-  const auto base = plan("");
-  const auto strict = plan("_strict");
+  const auto base = plan_clip_study("", registries);
+  const auto strict = plan_clip_study("_strict", registries);
   ASSERT_EQ(strict.runs.size(), 6u);
   ASSERT_EQ(base.runs.size(), strict.runs.size());
   for (size_t i = 0; i < strict.runs.size(); ++i) {
@@ -366,7 +362,7 @@ TEST(ExperimentFiles, TheStrictStudyChangesOneSafetyKeyPerAlgorithm) {
                                  strict.runs[i].label);
   }
   // _strict_crpo: the clipped study's CRPO runs (its sweep entries 3-5) with the tolerance halved.
-  const auto halved = plan("_strict_crpo");
+  const auto halved = plan_clip_study("_strict_crpo", registries);
   ASSERT_EQ(halved.runs.size(), 3u);
   for (size_t i = 0; i < halved.runs.size(); ++i) {
     ASSERT_EQ(base.runs[3 + i].spec.algo_id, "crpo");
@@ -380,13 +376,9 @@ TEST(ExperimentFiles, TheStrictStudyChangesOneSafetyKeyPerAlgorithm) {
 // the agent-goal edge clipped at 0.5 instead of 1: one key each, nothing else changed.
 TEST(ExperimentFiles, TheMarginAndHalfClipStudiesChangeOneKeyOfTheDenseStudy) {
   const Registries registries = make_builtin_registries();
-  const auto plan = [&](const std::string& suffix) {
-    return plan_sweep(find_experiment_file("generalise/LidarTarget_relative_goal_clip" + suffix),
-                      SweepOptions{}, registries);
-  };
-  const auto base = plan("_2x_dense");
+  const auto base = plan_clip_study("_2x_dense", registries);
   ASSERT_EQ(base.runs.size(), 6u);
-  const auto margin = plan("_2x_dense_margin");
+  const auto margin = plan_clip_study("_2x_dense_margin", registries);
   ASSERT_EQ(margin.runs.size(), 3u);
   for (size_t i = 0; i < margin.runs.size(); ++i) {
     ASSERT_EQ(base.runs[i].spec.algo_id, "dgppo");
@@ -394,7 +386,7 @@ TEST(ExperimentFiles, TheMarginAndHalfClipStudiesChangeOneKeyOfTheDenseStudy) {
     expect_only_algo_key_differs(base.runs[i].spec, margin.runs[i].spec, "cbf_eps", 0.1,
                                  margin.runs[i].label);
   }
-  const auto half = plan("_half_2x_dense");
+  const auto half = plan_clip_study("_half_2x_dense", registries);
   ASSERT_EQ(half.runs.size(), base.runs.size());
   for (size_t i = 0; i < half.runs.size(); ++i) {
     const auto& a = base.runs[i].spec;
