@@ -1,6 +1,10 @@
 // Runs the built `smarl` binary as a user would and checks its output and exit codes.
+#include <sched.h>
+
+#include <algorithm>
 #include <array>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <vector>
@@ -9,6 +13,7 @@
 #include <gtest/gtest.h>
 
 #include "core/blas_kernels.h"
+#include "core/blas_threads.h"
 #include "core/config.h"
 #include "tests/experiments/smarl_process.h"
 #include "tests/testing/test_dir.h"
@@ -250,6 +255,26 @@ TEST_F(Cli, BenchBulletStepsSeveralWorldsInTurn) {
                      rows[i].at("real_time_s").get<double>() * 1e6 / (worlds * 4.0));
   }
   EXPECT_EQ(run_smarl("bench bullet --world nothing").exit_code, 2);
+}
+
+// `--threads 1` must reach OpenBLAS's own pool, which torch::set_num_threads does not limit: a
+// "1-thread" roofline measured on every core made the loop's share of it look half as large.
+TEST_F(Cli, BenchMatmulRunsTheBlasOnTheThreadsAsked) {
+  if (std::getenv("OPENBLAS_NUM_THREADS") != nullptr || core::blas_threads() == 0) {
+    GTEST_SKIP() << "the BLAS's threads are set by the environment or it is not OpenBLAS";
+  }
+  const auto out = run_smarl("bench matmul --sizes 64 --threads 1 2 --min-time 0");
+  ASSERT_EQ(out.exit_code, 0) << out.output;
+  const auto rows = printed_json(out.output).at("results");
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[0].at("threads").get<int>(), 1);
+  EXPECT_EQ(rows[0].at("blas_threads").get<int>(), 1);
+  // OpenBLAS caps a request at the CPUs it started with (those of its affinity mask).
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  ASSERT_EQ(sched_getaffinity(0, sizeof(set), &set), 0);
+  EXPECT_EQ(rows[1].at("blas_threads").get<int>(), std::min(2, CPU_COUNT(&set)));
+  EXPECT_GT(rows[0].at("gflops").get<double>(), 0.0);
 }
 
 }  // namespace

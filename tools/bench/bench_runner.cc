@@ -36,8 +36,12 @@ nlohmann::json run_bench_cases(const std::vector<BenchCase>& cases, const BenchO
     registered->UseRealTime()->Unit(benchmark::kMillisecond);
     if (options.iterations > 0) {
       registered->Iterations(options.iterations);
-    } else {
+    } else if (options.min_time_s > 0.0) {
       registered->MinTime(options.min_time_s);
+    } else {
+      // --min-time 0 (the CLIs accept it): one iteration. Google Benchmark aborts the process on
+      // a MinTime of 0.
+      registered->Iterations(1);
     }
     CollectingReporter reporter;
     benchmark::RunSpecifiedBenchmarks(&reporter);

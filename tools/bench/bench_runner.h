@@ -19,7 +19,7 @@ struct BenchCase {
 };
 
 struct BenchOptions {
-  double min_time_s = 0.5;  // per case
+  double min_time_s = 0.5;  // per case; 0: one iteration
   int64_t iterations = 0;   // > 0: exactly this many iterations per case, min_time_s ignored
 };
 

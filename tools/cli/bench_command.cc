@@ -6,6 +6,7 @@
 #include <torch/torch.h>
 
 #include "core/blas_kernels.h"
+#include "core/blas_threads.h"
 #include "tools/bench/bench_runner.h"
 #include "tools/cli/command.h"
 
@@ -31,10 +32,15 @@ Command add_bench_matmul(CLI::App& bench) {
   return {app, [options](Registries&) {
             nlohmann::json rows = nlohmann::json::array();
             for (int threads : options->threads) {
+              // LibTorch's CPU products run on the BLAS's own threads, which torch's intra-op
+              // count does not limit: without this a "1-thread" row ran OpenBLAS on every core.
+              // An OPENBLAS_NUM_THREADS in the environment wins (blas_threads says what ran).
               torch::set_num_threads(threads);
+              core::limit_blas_threads(threads);
               for (int n : options->sizes) {
                 rows.push_back({{"n", n},
                                 {"threads", threads},
+                                {"blas_threads", core::blas_threads()},
                                 {"gflops", bench::measure_matmul_gflops(n, options->min_time_s)}});
               }
             }
