@@ -96,17 +96,20 @@ GraphTransformerLayerImpl::WeightProducts GraphTransformerLayerImpl::weight_prod
 
 GraphTransformerLayerImpl::Attention GraphTransformerLayerImpl::attend(
     const torch::Tensor& x, const core::GraphBatch& graph, const WeightProducts& products) {
-  const int64_t B = x.size(0), N = graph.num_agents(), K = graph.num_slots();
-  const int64_t H = heads_, F = input_dim_, E = edge_dim_;
+  const int64_t B = x.size(0), N = graph.num_agents();
+  const int64_t H = heads_, F = input_dim_;
   SMARL_CHECK(x.dim() == 3 && x.size(2) == input_dim_,
               "GraphTransformer expects x [B,V," << input_dim_ << "], got " << x.sizes());
-  const auto senders = gather_senders(x, graph.senders).view({B * N, K, F});
+  // The senders' rows are read from x in place, through this view made before the query path:
+  // autograd then adds the query path's gradient into x's before the slots' (the order of a float
+  // sum as when the rows were gathered first, so the same bits).
+  const auto slot_rows = x.reshape({B, x.size(1), F});
   const auto queries = torch::addmm(products.query_bias, x.narrow(1, 0, N).reshape({B * N, F}),
                                     products.query_kernel)
                            .view({B * N, H, F});
   // pooled [B·N,H,F+E+1] = [Σ_k α x_s | Σ_k α e | Σ_k α], α the masked softmax of q'·x_s.
-  const auto attended = slot_attention(queries, senders, graph.edges.reshape({B * N, K, E}),
-                                       graph.mask.reshape({B * N, K}));
+  const auto attended =
+      graph_slot_attention(queries, slot_rows, graph.senders, graph.edges, graph.mask);
   return {attended.alpha, attended.pooled};
 }
 

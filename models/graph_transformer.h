@@ -9,15 +9,15 @@
 // same way (its only other receiver is the pad node, on masked edges), so stacking two layers
 // carries two-hop information (agent <- hit <- ...) exactly as it does.
 //
-// Computed without per-slot keys or values: the senders' input rows x_s [B,N,K,F] are gathered
-// once (index_select on the flattened [B·V] rows, DESIGN §11), the query is taken back through the
-// key kernel, q'_h = K_hᵀ q_h (as one product of x_i with the heads' W_q,hᵀ K_h), so that
-// logit_{k,h} = <q'_h, x_{s_k}> / sqrt(d) (the key bias adds
-// <q_h, b_k,h> to every slot of a head, which the softmax removes), and the message is projected
-// after the sum over slots: m_i = mean_h (V_h Σ_k α x_{s_k} + b_v,h Σ_k α + W_e,h Σ_k α e_k).
-// The same function as the per-slot form up to float rounding, with F (7 or 32) instead of
-// 2·heads·d (192 or 384) values per slot; q is computed for the N agents only. The logits, the
-// masked softmax and the three sums over slots are one fused op (models/slot_attention.h).
+// Computed without per-slot keys or values: the fused op reads the senders' input rows x_s in
+// place (by index into x [B,V,F], DESIGN §11), the query is taken back through the key kernel, q'_h
+// = K_hᵀ q_h (as one product of x_i with the heads' W_q,hᵀ K_h), so that logit_{k,h} = <q'_h,
+// x_{s_k}> / sqrt(d) (the key bias adds <q_h, b_k,h> to every slot of a head, which the softmax
+// removes), and the message is projected after the sum over slots: m_i = mean_h (V_h Σ_k α x_{s_k}
+// + b_v,h Σ_k α + W_e,h Σ_k α e_k). The same function as the per-slot form up to float rounding,
+// with F (7 or 32) instead of 2·heads·d (192 or 384) values per slot; q is computed for the N
+// agents only. The logits, the masked softmax and the three sums over slots are one fused op
+// (models/slot_attention.h).
 #pragma once
 
 #include <array>

@@ -96,16 +96,40 @@ inline int64_t real_slots(const bool* mask, int64_t K, int64_t* slots) {
   return n;
 }
 
+// Where receiver r's slot rows lie: x_{r,k} = table[(r / N)·V + senders[r·K + k]], each row F
+// wide. The receivers of one group (N of them, e.g. one graph's agents) read only their group's V
+// rows, so groups never share a row.
+template <typename T>
+struct SlotRows {
+  const T* table;
+  const int64_t* senders;  // [R,K], local to the group: in [0, V)
+  int64_t N, V;
+  const T* group(int64_t r, int64_t F) const { return table + (r / N) * V * F; }
+  // At a group's first receiver: asks for the next group's rows (one contiguous block of V·F
+  // values), whose first reads were otherwise a cache miss each while this group is worked on.
+  void prefetch_next(int64_t r, int64_t F, int64_t end) const {
+    if (r % N != 0 || r + N >= end) return;
+    const char* next = reinterpret_cast<const char*>(group(r + N, F));
+    for (int64_t b = 0, n = V * F * static_cast<int64_t>(sizeof(T)); b < n; b += 64) {
+      __builtin_prefetch(next + b);
+    }
+  }
+};
+
 template <typename T, int64_t kF, int64_t kE>
-void attend_rows(const T* q, const T* x, const T* e, const bool* mask, T* alpha, T* pooled,
-                 const Sizes& s, int64_t begin, int64_t end) {
+void attend_rows(const T* q, const SlotRows<T>& rows, const T* e, const bool* mask, T* alpha,
+                 T* pooled, const Sizes& s, int64_t begin, int64_t end) {
   const int64_t H = s.H, K = s.K, F = kF > 0 ? kF : s.F, E = kE > 0 ? kE : s.E, C = F + E + 1;
   std::vector<int64_t> slots(K);
+  std::vector<const T*> x(K);
   std::vector<T> weight(K);
   for (int64_t r = begin; r < end; ++r) {
-    const T* xr = x + r * K * F;
+    const T* group = rows.group(r, F);
+    rows.prefetch_next(r, F, end);
+    const int64_t* sender = rows.senders + r * K;
     const T* er = e + r * K * E;
     const int64_t n = real_slots(mask + r * K, K, slots.data());
+    for (int64_t j = 0; j < n; ++j) x[j] = group + sender[slots[j]] * F;
     std::fill(alpha + r * H * K, alpha + (r + 1) * H * K, T(0));
     std::fill(pooled + r * H * C, pooled + (r + 1) * H * C, T(0));
     if (n == 0) continue;
@@ -115,7 +139,7 @@ void attend_rows(const T* q, const T* x, const T* e, const bool* mask, T* alpha,
       T* ph = pooled + (r * H + h) * C;
       T top = -std::numeric_limits<T>::infinity();
       for (int64_t j = 0; j < n; ++j) {
-        weight[j] = dot<kF>(qh, xr + slots[j] * F, F);
+        weight[j] = dot<kF>(qh, x[j], F);
         top = std::max(top, weight[j]);
       }
       T sum = T(0);
@@ -127,9 +151,8 @@ void attend_rows(const T* q, const T* x, const T* e, const bool* mask, T* alpha,
         const int64_t k = slots[j];
         const T a = weight[j] / sum;
         ah[k] = a;
-        const T* xk = xr + k * F;
         const T* ek = er + k * E;
-        add_scaled<kF>(a, xk, ph, F);
+        add_scaled<kF>(a, x[j], ph, F);
         add_scaled<kE>(a, ek, ph + F, E);
         ph[F + E] += a;
       }
@@ -140,19 +163,29 @@ void attend_rows(const T* q, const T* x, const T* e, const bool* mask, T* alpha,
 // With g = ∂L/∂pooled: ∂L/∂α_k = <g, [x_k | e_k | 1]>; the softmax takes it to
 // ∂L/∂logit_k = α_k (∂L/∂α_k − Σ_j α_j ∂L/∂α_j); then ∂L/∂q_h = Σ_k ∂L/∂logit_k x_k,
 // ∂L/∂x_k = Σ_h (α_{h,k} g_h[0:F] + ∂L/∂logit_{h,k} q_h), ∂L/∂e_k = Σ_h α_{h,k} g_h[F:F+E].
+// Each slot's ∂L/∂x_k is summed over the heads in a scratch row and then added to its table row's
+// gradient, receivers and slots in increasing order: the sums of gathering the rows first and
+// adding the copy's gradient back row by row, in the same order, so the same bits. The receivers
+// [begin, end) are whole groups; the kernel zeroes their groups' rows of grad_table.
 template <typename T, int64_t kF, int64_t kE>
-void attend_rows_backward(const T* grad, const T* q, const T* x, const T* e, const bool* mask,
-                          const T* alpha, T* grad_q, T* grad_x, T* grad_e, const Sizes& s,
-                          int64_t begin, int64_t end) {
+void attend_rows_backward(const T* grad, const T* q, const SlotRows<T>& rows, const T* e,
+                          const bool* mask, const T* alpha, T* grad_q, T* grad_table, T* grad_e,
+                          const Sizes& s, int64_t begin, int64_t end) {
   const int64_t H = s.H, K = s.K, F = kF > 0 ? kF : s.F, E = kE > 0 ? kE : s.E, C = F + E + 1;
   std::vector<int64_t> slots(K);
-  std::vector<T> grad_logit(K);
+  std::vector<const T*> x(K);
+  std::vector<T> grad_logit(K), gx(K * F);
   for (int64_t r = begin; r < end; ++r) {
-    const T* xr = x + r * K * F;
+    const T* group = rows.group(r, F);
+    rows.prefetch_next(r, F, end);
+    T* grad_group = grad_table + (r / rows.N) * rows.V * F;
+    // Zeroed at the group's first receiver, so that its rows are in cache for the sums below.
+    if (r % rows.N == 0) std::fill(grad_group, grad_group + rows.V * F, T(0));
+    const int64_t* sender = rows.senders + r * K;
     const T* er = e + r * K * E;
     const int64_t n = real_slots(mask + r * K, K, slots.data());
-    T* gxr = grad_x + r * K * F;
-    std::fill(gxr, gxr + K * F, T(0));
+    for (int64_t j = 0; j < n; ++j) x[j] = group + sender[slots[j]] * F;
+    std::fill(gx.begin(), gx.begin() + n * F, T(0));
     T* ger = grad_e ? grad_e + r * K * E : nullptr;
     if (ger) std::fill(ger, ger + K * E, T(0));
     for (int64_t h = 0; h < H; ++h) {
@@ -164,7 +197,7 @@ void attend_rows_backward(const T* grad, const T* q, const T* x, const T* e, con
       T weighted = T(0);
       for (int64_t j = 0; j < n; ++j) {
         const int64_t k = slots[j];
-        const T g_alpha = dot<kF>(gh, xr + k * F, F) + dot<kE>(gh + F, er + k * E, E) + gh[F + E];
+        const T g_alpha = dot<kF>(gh, x[j], F) + dot<kE>(gh + F, er + k * E, E) + gh[F + E];
         grad_logit[j] = g_alpha;
         weighted += ah[k] * g_alpha;
       }
@@ -172,11 +205,16 @@ void attend_rows_backward(const T* grad, const T* q, const T* x, const T* e, con
         const int64_t k = slots[j];
         const T a = ah[k];
         const T gl = a * (grad_logit[j] - weighted);
-        const T* xk = xr + k * F;
-        add_scaled<kF>(gl, xk, gqh, F);
-        add_scaled_pair<kF>(a, gh, gl, qh, gxr + k * F, F);
+        add_scaled<kF>(gl, x[j], gqh, F);
+        add_scaled_pair<kF>(a, gh, gl, qh, gx.data() + j * F, F);
         if (ger) add_scaled<kE>(a, gh + F, ger + k * E, E);
       }
+    }
+    // A masked slot's gradient is 0, and adding +0 to a sum that started at +0 leaves its bits.
+    for (int64_t j = 0; j < n; ++j) {
+      T* dst = grad_group + sender[slots[j]] * F;
+      const T* src = gx.data() + j * F;
+      for (int64_t f = 0; f < F; ++f) dst[f] += src[f];
     }
   }
 }
@@ -195,65 +233,82 @@ void with_row_widths(const Sizes& s, Fn&& fn) {
   fn(integral_constant<int64_t, 0>{}, integral_constant<int64_t, 0>{});
 }
 
-Sizes sizes_of(const torch::Tensor& q, const torch::Tensor& x, const torch::Tensor& e) {
-  return {q.size(1), x.size(1), x.size(2), e.size(2)};
-}
+// Groups per task when LibTorch runs the loop on several threads (about kGrain receivers).
+int64_t group_grain(int64_t N) { return std::max<int64_t>(1, kGrain / std::max<int64_t>(N, 1)); }
 
+// Inputs: queries [R,H,F], table [G,V,F], senders [R,K] int64 in [0,V), edges [R,K,E], mask
+// [R,K] bool, with R = G·N; N travels in ctx->saved_data.
 class SlotAttentionFunction : public torch::autograd::Function<SlotAttentionFunction> {
  public:
   static variable_list forward(AutogradContext* ctx, const torch::Tensor& queries,
-                               const torch::Tensor& slots, const torch::Tensor& edges,
-                               const torch::Tensor& mask) {
-    const auto q = queries.contiguous(), x = slots.contiguous(), e = edges.contiguous();
-    const auto m = mask.contiguous();
-    const Sizes s = sizes_of(q, x, e);
-    const int64_t R = q.size(0);
+                               const torch::Tensor& table, const torch::Tensor& senders,
+                               const torch::Tensor& edges, const torch::Tensor& mask, int64_t N) {
+    const auto q = queries.contiguous(), x = table.contiguous(), e = edges.contiguous();
+    const auto idx = senders.contiguous(), m = mask.contiguous();
+    const int64_t V = x.size(1);
+    const Sizes s{q.size(1), idx.size(1), x.size(2), e.size(2)};
+    const int64_t R = q.size(0), G = R / N;
     auto pooled = torch::empty({R, s.H, s.C()}, q.options());
     auto alpha = torch::empty({R, s.H, s.K}, q.options());
     AT_DISPATCH_FLOATING_TYPES(q.scalar_type(), "slot_attention", [&] {
-      const scalar_t *qp = q.data_ptr<scalar_t>(), *xp = x.data_ptr<scalar_t>(),
-                     *ep = e.data_ptr<scalar_t>();
+      const SlotRows<scalar_t> rows{x.data_ptr<scalar_t>(), idx.data_ptr<int64_t>(), N, V};
+      const scalar_t *qp = q.data_ptr<scalar_t>(), *ep = e.data_ptr<scalar_t>();
       const bool* mp = m.data_ptr<bool>();
       scalar_t *ap = alpha.data_ptr<scalar_t>(), *pp = pooled.data_ptr<scalar_t>();
-      at::parallel_for(0, R, kGrain, [&](int64_t begin, int64_t end) {
+      at::parallel_for(0, G, group_grain(N), [&](int64_t begin, int64_t end) {
         with_row_widths(s, [&](auto kF, auto kE) {
-          attend_rows<scalar_t, decltype(kF)::value, decltype(kE)::value>(qp, xp, ep, mp, ap, pp, s,
-                                                                          begin, end);
+          attend_rows<scalar_t, decltype(kF)::value, decltype(kE)::value>(qp, rows, ep, mp, ap, pp,
+                                                                          s, begin * N, end * N);
         });
       });
     });
-    ctx->save_for_backward({q, x, e, m, alpha});
+    ctx->save_for_backward({q, x, idx, e, m, alpha});
+    ctx->saved_data["N"] = N;
     ctx->mark_non_differentiable({alpha});
     return {pooled, alpha};
   }
 
   static variable_list backward(AutogradContext* ctx, variable_list grads) {
     const auto saved = ctx->get_saved_variables();
-    const auto &q = saved[0], &x = saved[1], &e = saved[2], &m = saved[3], &alpha = saved[4];
-    if (!grads[0].defined()) return {torch::Tensor(), torch::Tensor(), torch::Tensor(), {}};
+    const auto &q = saved[0], &x = saved[1], &idx = saved[2], &e = saved[3], &m = saved[4],
+               &alpha = saved[5];
+    const int64_t N = ctx->saved_data["N"].toInt(), V = x.size(1);
+    if (!grads[0].defined()) return variable_list(6);
     const auto grad = grads[0].contiguous();
-    const Sizes s = sizes_of(q, x, e);
-    const int64_t R = q.size(0);
-    auto grad_q = torch::empty_like(q), grad_x = torch::empty_like(x);
-    const bool want_e = ctx->needs_input_grad(2);
+    const Sizes s{q.size(1), idx.size(1), x.size(2), e.size(2)};
+    const int64_t R = q.size(0), G = R / N;
+    auto grad_q = torch::empty_like(q), grad_table = torch::empty_like(x);
+    const bool want_e = ctx->needs_input_grad(3);
     auto grad_e = want_e ? torch::empty_like(e) : torch::Tensor();
     AT_DISPATCH_FLOATING_TYPES(q.scalar_type(), "slot_attention_backward", [&] {
+      const SlotRows<scalar_t> rows{x.data_ptr<scalar_t>(), idx.data_ptr<int64_t>(), N, V};
       const scalar_t *gp = grad.data_ptr<scalar_t>(), *qp = q.data_ptr<scalar_t>(),
-                     *xp = x.data_ptr<scalar_t>(), *ep = e.data_ptr<scalar_t>(),
-                     *ap = alpha.data_ptr<scalar_t>();
+                     *ep = e.data_ptr<scalar_t>(), *ap = alpha.data_ptr<scalar_t>();
       const bool* mp = m.data_ptr<bool>();
-      scalar_t *gqp = grad_q.data_ptr<scalar_t>(), *gxp = grad_x.data_ptr<scalar_t>();
+      scalar_t *gqp = grad_q.data_ptr<scalar_t>(), *gtp = grad_table.data_ptr<scalar_t>();
       scalar_t* gep = want_e ? grad_e.data_ptr<scalar_t>() : nullptr;
-      at::parallel_for(0, R, kGrain, [&](int64_t begin, int64_t end) {
+      // Whole groups per task: a group's table rows are written by its own receivers only.
+      at::parallel_for(0, G, group_grain(N), [&](int64_t begin, int64_t end) {
         with_row_widths(s, [&](auto kF, auto kE) {
           attend_rows_backward<scalar_t, decltype(kF)::value, decltype(kE)::value>(
-              gp, qp, xp, ep, mp, ap, gqp, gxp, gep, s, begin, end);
+              gp, qp, rows, ep, mp, ap, gqp, gtp, gep, s, begin * N, end * N);
         });
       });
     });
-    return {grad_q, grad_x, grad_e, torch::Tensor()};
+    return {grad_q, grad_table, torch::Tensor(), grad_e, torch::Tensor(), torch::Tensor()};
   }
 };
+
+// Every sender in [0, V): the kernels read rows by these indices without checking.
+void check_senders(const torch::Tensor& senders, int64_t V) {
+  const auto idx = senders.contiguous();
+  const int64_t* p = idx.data_ptr<int64_t>();
+  bool bad = false;
+  for (int64_t i = 0, n = idx.numel(); i < n; ++i) {
+    bad |= static_cast<uint64_t>(p[i]) >= static_cast<uint64_t>(V);
+  }
+  SMARL_CHECK(!bad, "slot attention: a sender index outside [0, " << V << ")");
+}
 
 }  // namespace
 
@@ -263,6 +318,44 @@ SlotAttention slot_attention_unfused(const torch::Tensor& queries, const torch::
   const auto alpha = masked_softmax(logits, mask.unsqueeze(1), 2);
   const auto values = torch::cat({slots, edges, torch::ones_like(slots.narrow(2, 0, 1))}, 2);
   return {torch::bmm(alpha, values), alpha.detach()};
+}
+
+SlotAttention graph_slot_attention(const torch::Tensor& queries, const torch::Tensor& nodes,
+                                   const torch::Tensor& senders, const torch::Tensor& edges,
+                                   const torch::Tensor& mask) {
+  SMARL_CHECK(queries.dim() == 3 && nodes.dim() == 3 && senders.dim() == 3 && edges.dim() == 4 &&
+                  mask.dim() == 3,
+              "graph_slot_attention expects queries [B·N,H,F], nodes [B,V,F], senders [B,N,K], "
+              "edges [B,N,K,E], mask [B,N,K]; got "
+                  << queries.sizes() << ", " << nodes.sizes() << ", " << senders.sizes() << ", "
+                  << edges.sizes() << ", " << mask.sizes());
+  const int64_t B = nodes.size(0), V = nodes.size(1), F = nodes.size(2);
+  const int64_t N = senders.size(1), K = senders.size(2), E = edges.size(3);
+  SMARL_CHECK(senders.size(0) == B && queries.size(0) == B * N && queries.size(2) == F &&
+                  edges.size(0) == B && edges.size(1) == N && edges.size(2) == K &&
+                  mask.sizes() == senders.sizes(),
+              "graph_slot_attention: mismatched shapes " << queries.sizes() << ", " << nodes.sizes()
+                                                         << ", " << senders.sizes() << ", "
+                                                         << edges.sizes() << ", " << mask.sizes());
+  SMARL_CHECK(nodes.scalar_type() == queries.scalar_type() &&
+                  edges.scalar_type() == queries.scalar_type() &&
+                  senders.scalar_type() == torch::kInt64 && mask.scalar_type() == torch::kBool,
+              "graph_slot_attention: queries, nodes and edges of one floating type, int64 "
+              "senders and a bool mask");
+  const auto flat_senders = senders.reshape({B * N, K});
+  const auto flat_edges = edges.reshape({B * N, K, E});
+  const auto flat_mask = mask.reshape({B * N, K});
+  if (!queries.device().is_cpu() || N == 0) {
+    // Off the CPU, batched products are one kernel launch: the fused loop is a CPU kernel.
+    const auto offsets = torch::arange(B, senders.options()).mul_(V).view({B, 1, 1});
+    const auto rows = (senders + offsets).view({-1});
+    const auto slots = nodes.reshape({B * V, F}).index_select(0, rows).view({B * N, K, F});
+    return slot_attention_unfused(queries, slots, flat_edges, flat_mask);
+  }
+  check_senders(flat_senders, V);
+  const auto outputs =
+      SlotAttentionFunction::apply(queries, nodes, flat_senders, flat_edges, flat_mask, N);
+  return {outputs[0], outputs[1]};
 }
 
 SlotAttention slot_attention(const torch::Tensor& queries, const torch::Tensor& slots,
@@ -282,9 +375,12 @@ SlotAttention slot_attention(const torch::Tensor& queries, const torch::Tensor& 
                   edges.scalar_type() == queries.scalar_type() &&
                   mask.scalar_type() == torch::kBool,
               "slot_attention: queries, slots and edges of one floating type and a bool mask");
-  // Off the CPU, batched products are one kernel launch: the fused loop is a CPU kernel.
-  if (!queries.device().is_cpu()) return slot_attention_unfused(queries, slots, edges, mask);
-  const auto outputs = SlotAttentionFunction::apply(queries, slots, edges, mask);
+  if (!queries.device().is_cpu() || R == 0) {
+    return slot_attention_unfused(queries, slots, edges, mask);
+  }
+  // Each receiver its own group whose V = K rows are its slots, in order.
+  const auto senders = torch::arange(K, torch::kInt64).expand({R, K});
+  const auto outputs = SlotAttentionFunction::apply(queries, slots, senders, edges, mask, 1);
   return {outputs[0], outputs[1]};
 }
 

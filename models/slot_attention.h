@@ -24,6 +24,17 @@ struct SlotAttention {
 SlotAttention slot_attention(const torch::Tensor& queries, const torch::Tensor& slots,
                              const torch::Tensor& edges, const torch::Tensor& mask);
 
+// The same function on a graph's slots read in place: x_{r,k} = nodes[b, senders[b,i,k]] for
+// receiver r = b·N + i, without the gathered copy [B·N,K,F] (written once and read back, it was
+// the first touch of most cache lines in the forward), and the backward adds each slot's
+// gradient into the nodes' gradient directly (the same sums in the same order as gathering with
+// models/gather_rows.h first, so the same bits). queries [B·N,H,F], nodes [B,V,F], senders
+// [B,N,K] int64 in [0,V), edges [B,N,K,E], mask [B,N,K] bool; alpha [B·N,H,K], pooled
+// [B·N,H,F+E+1]. Off the CPU: gathered rows and slot_attention_unfused.
+SlotAttention graph_slot_attention(const torch::Tensor& queries, const torch::Tensor& nodes,
+                                   const torch::Tensor& senders, const torch::Tensor& edges,
+                                   const torch::Tensor& mask);
+
 // The same function from LibTorch ops (bmm, masked softmax, bmm), differentiated by autograd.
 SlotAttention slot_attention_unfused(const torch::Tensor& queries, const torch::Tensor& slots,
                                      const torch::Tensor& edges, const torch::Tensor& mask);

@@ -4,6 +4,8 @@
 
 #include <cmath>
 
+#include "models/gather_rows.h"
+#include "models/graph_transformer.h"
 #include "models/slot_attention.h"
 #include "tests/models/test_graphs.h"
 
@@ -116,6 +118,96 @@ TEST(SlotAttention, GradientsMatchFiniteDifferences) {
             1e-7);
   EXPECT_LT(gradcheck_error([&](const torch::Tensor& e) { return loss(in.q, in.x, e); }, in.e),
             1e-7);
+}
+
+// B graphs of V nodes, N receivers with K slots each; senders drawn with repeats (several agents
+// read one node, one agent reads a node twice) and graph 1's receiver 0 with no real slot.
+struct GraphInputs {
+  torch::Tensor q, nodes, senders, e, mask;
+};
+GraphInputs random_graph_inputs(int64_t B, int64_t V, int64_t N, int64_t K, int64_t F, int64_t H,
+                                torch::Dtype dtype) {
+  const auto options = torch::TensorOptions().dtype(dtype);
+  GraphInputs in{torch::randn({B * N, H, F}, options), torch::randn({B, V, F}, options),
+                 torch::randint(0, V, {B, N, K}, torch::kInt64),
+                 torch::randn({B, N, K, 4}, options), torch::rand({B, N, K}) < 0.7};
+  in.senders[0][0][1] = in.senders[0][0][0];
+  in.mask[0][0].fill_(true);
+  in.mask[1][0].fill_(false);
+  return in;
+}
+
+// Reading the senders' rows in place equals gathering them first (gather_senders +
+// slot_attention, the layer's former path) to the bit, outputs and every gradient, on one and two
+// threads (B = 150 graphs of N = 3: chunks of whole graphs), for both compiled widths and a
+// run-time one.
+TEST(SlotAttention, InPlaceSlotRowsEqualGatheredRowsBitwise) {
+  const int threads_before = torch::get_num_threads();
+  for (const int64_t F : {7, 32, 13}) {
+    SCOPED_TRACE("F " + std::to_string(F));
+    torch::manual_seed(21);
+    const int64_t B = 150, V = 9, N = 3, K = 6, H = 3;
+    const GraphInputs in = random_graph_inputs(B, V, N, K, F, H, torch::kFloat32);
+    const auto weights = torch::randn({B * N, H, F + 4 + 1});
+    std::vector<torch::Tensor> results[3];
+    for (int variant = 0; variant < 3; ++variant) {
+      torch::set_num_threads(variant == 2 ? 2 : 1);
+      auto q = in.q.clone().requires_grad_(true), nodes = in.nodes.clone().requires_grad_(true),
+           e = in.e.clone().requires_grad_(true);
+      const auto out =
+          variant == 0 ? slot_attention(q, gather_senders(nodes, in.senders).view({B * N, K, F}),
+                                        e.view({B * N, K, 4}), in.mask.view({B * N, K}))
+                       : graph_slot_attention(q, nodes, in.senders, e, in.mask);
+      (out.pooled * weights).sum().backward();
+      results[variant] = {out.pooled.detach(), out.alpha, q.grad(), nodes.grad(), e.grad()};
+    }
+    for (int variant = 1; variant < 3; ++variant) {
+      for (size_t i = 0; i < results[0].size(); ++i) {
+        EXPECT_TRUE(torch::equal(results[0][i], results[variant][i])) << variant << " " << i;
+      }
+    }
+    // A node no slot reads gets no gradient; graph 1's receiver 0 pools nothing.
+    const auto read = torch::zeros({B, V}, torch::kBool);
+    for (int64_t b = 0; b < B; ++b) {
+      for (int64_t i = 0; i < N; ++i) {
+        for (int64_t k = 0; k < K; ++k) {
+          if (in.mask[b][i][k].item<bool>()) read[b][in.senders[b][i][k].item<int64_t>()] = true;
+        }
+      }
+    }
+    const auto unread_grad = results[1][3].index({read.logical_not()});
+    EXPECT_EQ(unread_grad.abs().sum().item<double>(), 0.0);
+    EXPECT_GT(results[1][3].index({read}).abs().sum().item<double>(), 0.0);
+    EXPECT_EQ(results[1][0][N].abs().sum().item<double>(), 0.0);
+  }
+  torch::set_num_threads(threads_before);
+}
+
+TEST(SlotAttention, InPlaceSlotRowsGradientsMatchFiniteDifferences) {
+  torch::manual_seed(13);
+  const GraphInputs in = random_graph_inputs(3, 5, 2, 4, 3, 2, torch::kFloat64);
+  const auto weights = torch::randn({6, 2, 3 + 4 + 1}, torch::kFloat64);
+  const auto loss = [&](const torch::Tensor& q, const torch::Tensor& nodes) {
+    return (graph_slot_attention(q, nodes, in.senders, in.e, in.mask).pooled * weights).sum();
+  };
+  using testing::gradcheck_error;
+  EXPECT_LT(gradcheck_error([&](const torch::Tensor& n) { return loss(in.q, n); }, in.nodes), 1e-7);
+  EXPECT_LT(gradcheck_error([&](const torch::Tensor& q) { return loss(q, in.nodes); }, in.q), 1e-7);
+}
+
+TEST(SlotAttention, InPlaceSlotRowsRejectBadInputs) {
+  const GraphInputs in = random_graph_inputs(2, 5, 2, 3, 7, 2, torch::kFloat32);
+  auto outside = in.senders.clone();
+  outside[1][1][2] = 5;  // V = 5 rows: 5 is one past the last
+  EXPECT_THROW(graph_slot_attention(in.q, in.nodes, outside, in.e, in.mask), std::exception);
+  outside[1][1][2] = -1;
+  EXPECT_THROW(graph_slot_attention(in.q, in.nodes, outside, in.e, in.mask), std::exception);
+  EXPECT_THROW(graph_slot_attention(in.q, in.nodes, in.senders.to(torch::kInt32), in.e, in.mask),
+               std::exception);
+  EXPECT_THROW(graph_slot_attention(in.q.narrow(0, 0, 3), in.nodes, in.senders, in.e, in.mask),
+               std::exception);
+  EXPECT_THROW(graph_slot_attention(in.q, in.nodes.narrow(2, 0, 6), in.senders, in.e, in.mask),
+               std::exception);
 }
 
 TEST(SlotAttention, RejectsMismatchedInputs) {
