@@ -437,6 +437,12 @@ TEST_F(DataParallel, BenchTrainReportsEachCasesLoopThroughputAndLeavesNoRunBehin
         row.at("mean_collect_s").get<double>() + row.at("mean_update_s").get<double>();
     EXPECT_DOUBLE_EQ(row.at("iteration_s").get<double>(), iteration_s);
     EXPECT_DOUBLE_EQ(row.at("env_steps_per_s").get<double>(), steps[i] / iteration_s);
+    // One timed iteration (the first left out): its seconds are the mean, median and minimum.
+    const auto each = row.at("iteration_s_each").get<std::vector<double>>();
+    ASSERT_EQ(each.size(), 1u);
+    EXPECT_NEAR(each[0], iteration_s, 1e-12);
+    EXPECT_EQ(row.at("iteration_s_median").get<double>(), each[0]);
+    EXPECT_EQ(row.at("iteration_s_min").get<double>(), each[0]);
     EXPECT_GT(row.at("mean_det_rollout_s").get<double>(), 0.0);  // DGPPO's, inside the update
     // DGPPO's parts of the update, each timed on its own, add up to at most the whole.
     const auto& phase = row.at("mean_phase_s");
@@ -490,8 +496,14 @@ TEST_F(DataParallel, BenchTrainProfileListsTheCostliestOpsBySelfTime) {
   ASSERT_EQ(out.exit_code, 0) << out.output;
   const auto json_at = out.output.find("\n{");
   ASSERT_NE(json_at, std::string::npos) << out.output;
-  const auto profile =
-      core::Json::parse(out.output.substr(json_at + 1)).at("results").at(0).at("op_profile");
+  const auto row = core::Json::parse(out.output.substr(json_at + 1)).at("results").at(0);
+  // Two timed iterations: their seconds average to iteration_s; the median of two is their mean.
+  const auto each = row.at("iteration_s_each").get<std::vector<double>>();
+  ASSERT_EQ(each.size(), 2u);
+  EXPECT_NEAR(0.5 * (each[0] + each[1]), row.at("iteration_s").get<double>(), 1e-12);
+  EXPECT_NEAR(row.at("iteration_s_median").get<double>(), 0.5 * (each[0] + each[1]), 1e-12);
+  EXPECT_EQ(row.at("iteration_s_min").get<double>(), std::min(each[0], each[1]));
+  const auto& profile = row.at("op_profile");
   const auto& ops = profile.at("ops");
   ASSERT_EQ(ops.size(), 4u);
   double shares = 0.0;

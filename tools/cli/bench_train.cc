@@ -20,6 +20,7 @@
 #include <iostream>
 #include <map>
 #include <memory>
+#include <vector>
 
 #include "core/atomic_file.h"
 #include "core/blas_kernels.h"
@@ -87,6 +88,26 @@ std::map<std::string, double> mean_phases(const fs::path& run) {
     means[key] = sum / static_cast<double>(rows.size() - first);
   }
   return means;
+}
+
+// Each timed iteration's collect + update seconds, the warm-up iteration left out as in
+// mean_phases: a machine that changes speed within a run (a VM's host) shows as a spread here that
+// the mean hides.
+std::vector<double> iteration_seconds(const fs::path& run) {
+  std::vector<double> seconds;
+  for (const auto& row : core::read_jsonl_metrics((run / "metrics.jsonl").string())) {
+    if (!row.has("time/update")) continue;
+    SMARL_CHECK(row.has("time/collect"), run.string() << ": a training row without time/collect");
+    seconds.push_back(row.get("time/collect") + row.get("time/update"));
+  }
+  if (seconds.size() > 1) seconds.erase(seconds.begin());
+  return seconds;
+}
+
+double median_of(std::vector<double> values) {
+  std::sort(values.begin(), values.end());
+  const size_t n = values.size();
+  return n % 2 == 1 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
 }
 
 }  // namespace
@@ -185,6 +206,10 @@ Command add_bench_train(CLI::App& bench, const std::vector<std::string>* plugins
                     {"mean_update_s", phases.at("time/update")},
                     {"iteration_s", iteration_s},
                     {"iterations_per_s", 1.0 / iteration_s}};
+                const std::vector<double> each = iteration_seconds(run);
+                row["iteration_s_each"] = each;
+                row["iteration_s_median"] = median_of(each);
+                row["iteration_s_min"] = *std::min_element(each.begin(), each.end());
                 if (phases.count("time/det_rollout")) {
                   row["mean_det_rollout_s"] = phases.at("time/det_rollout");
                 }
