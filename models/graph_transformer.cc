@@ -104,13 +104,14 @@ GraphTransformerLayerImpl::Attention GraphTransformerLayerImpl::attend(
   // autograd then adds the query path's gradient into x's before the slots' (the order of a float
   // sum as when the rows were gathered first, so the same bits).
   const auto slot_rows = x.reshape({B, x.size(1), F});
-  const auto queries = torch::addmm(products.query_bias, x.narrow(1, 0, N).reshape({B * N, F}),
-                                    products.query_kernel)
-                           .view({B * N, H, F});
+  const auto agents = x.narrow(1, 0, N);
+  const auto queries =
+      torch::addmm(products.query_bias, agents.reshape({B * N, F}), products.query_kernel)
+          .view({B * N, H, F});
   // pooled [B·N,H,F+E+1] = [Σ_k α x_s | Σ_k α e | Σ_k α], α the masked softmax of q'·x_s.
   const auto attended =
       graph_slot_attention(queries, slot_rows, graph.senders, graph.edges, graph.mask);
-  return {attended.alpha, attended.pooled};
+  return {attended.alpha, attended.pooled, agents};
 }
 
 torch::Tensor GraphTransformerLayerImpl::attention(const torch::Tensor& x,
@@ -127,10 +128,14 @@ torch::Tensor GraphTransformerLayerImpl::forward(const torch::Tensor& x,
   const int64_t B = x.size(0), N = graph.num_agents();
   const int64_t H = heads_, d = out_dim_, F = input_dim_, E = edge_dim_;
   const WeightProducts products = weight_products();
-  const auto pooled = attend(x, graph, products).pooled;  // [B·N,H,F+E+1]
+  const auto attended = attend(x, graph, products);
   const auto message =
-      torch::mm(pooled.view({B * N, H * (F + E + 1)}), products.value_kernel).view({B, N, d});
-  if (agents_only) return torch::relu(update(x.narrow(1, 0, N)) + message);
+      torch::mm(attended.pooled.view({B * N, H * (F + E + 1)}), products.value_kernel)
+          .view({B, N, d});
+  // The update reads the queries' narrow view of the agents' rows: autograd sums the two
+  // gradients on [B,N,F] and pads the sum to x's shape once, instead of padding each with zeros to
+  // [B,V,F] and adding the two padded tensors (per element the same sum, u + q, then + the slots').
+  if (agents_only) return torch::relu(update(attended.agents) + message);
   // Only the first N rows receive a message: added in place to the update's agent rows (its
   // product's backward needs x and W, not the output), then ReLU in place, without a padded copy.
   auto out = update(x);

@@ -64,6 +64,8 @@ class GraphTransformerLayerImpl : public torch::nn::Module {
   struct Attention {
     torch::Tensor alpha;   // [B·N,H,K]
     torch::Tensor pooled;  // [B·N,H,F+E+1]: Σ_k α x_s, Σ_k α e, Σ_k α per head
+    torch::Tensor
+        agents;  // x.narrow(1, 0, N), the queries' input (a last layer's update reuses it)
   };
   // The products of the weights alone, the same whatever the inputs: the query kernel
   // [F,H·F] and bias [H·F] of q' = x M + c, and the value kernel [H·(F+E+1),d] that projects and

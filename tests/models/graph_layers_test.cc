@@ -282,6 +282,14 @@ TEST(GraphTransformerLayer, GradientsMatchFiniteDifferences) {
       gradcheck_error(
           [&](const torch::Tensor& x) { return (layer->forward(x, g) * weights).sum(); }, g.nodes),
       1e-6);
+  // d/d nodes through a last layer (agents only), whose update and queries read one narrow view
+  const auto agent_weights = weights.narrow(1, 0, 3);
+  EXPECT_LT(gradcheck_error(
+                [&](const torch::Tensor& x) {
+                  return (layer->forward(x, g, /*agents_only=*/true) * agent_weights).sum();
+                },
+                g.nodes),
+            1e-6);
   // d/d edges
   EXPECT_LT(gradcheck_error(
                 [&](const torch::Tensor& e) {
