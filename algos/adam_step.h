@@ -7,8 +7,9 @@
 // LibTorch's step is ~8 ops per parameter (mul_, add_, mul_, addcmul_, sqrt, div, add_, addcdiv_)
 // plus a state lookup keyed by a formatted pointer: with ~30 small parameters per network and
 // three networks stepped 16 times per iteration, ~12k dispatched ops per training iteration for a
-// few hundred thousand multiply-adds. Equal to LibTorch's step within float rounding (its
-// vectorised kernels may fuse a multiply and an add; this loop rounds each as written).
+// few hundred thousand multiply-adds. Rounded as LibTorch's vectorised kernels round (they fuse
+// some multiplies and adds; adam_step.cc says which), so bitwise equal to its step where those
+// kernels run, and equal within float rounding to its non-vectorised build.
 #pragma once
 
 #include <torch/torch.h>

@@ -67,13 +67,21 @@ fs::path find_run(const fs::path& runs_dir) {
 
 // The mean of each time/* key (and of compute/gflop) over the training rows, without the first when
 // there are more.
-std::map<std::string, double> mean_phases(const fs::path& run) {
+// The run's training rows (those with time/update), at least one.
+std::vector<core::MetricsRow> training_rows(const fs::path& run) {
   std::vector<core::MetricsRow> rows;
   for (auto& row : core::read_jsonl_metrics((run / "metrics.jsonl").string())) {
     if (row.has("time/update")) rows.push_back(std::move(row));
   }
   if (rows.empty()) throw core::Error(run.string() + ": no training rows in metrics.jsonl");
-  const size_t first = rows.size() > 1 ? 1 : 0;
+  return rows;
+}
+
+// The first training row is the warm-up, left out when there are more.
+size_t first_timed(const std::vector<core::MetricsRow>& rows) { return rows.size() > 1 ? 1 : 0; }
+
+std::map<std::string, double> mean_phases(const std::vector<core::MetricsRow>& rows) {
+  const size_t first = first_timed(rows);
   std::map<std::string, double> means;
   // Every phase the trainer and the algorithm time in every iteration (time/collect, time/update
   // and its parts); not the evaluations or anything else that runs only now and then.
@@ -90,17 +98,13 @@ std::map<std::string, double> mean_phases(const fs::path& run) {
   return means;
 }
 
-// Each timed iteration's collect + update seconds, the warm-up iteration left out as in
-// mean_phases: a machine that changes speed within a run (a VM's host) shows as a spread here that
-// the mean hides.
-std::vector<double> iteration_seconds(const fs::path& run) {
+// Each timed iteration's collect + update seconds: a machine that changes speed within a run (a
+// VM's host) shows as a spread here that the mean hides.
+std::vector<double> iteration_seconds(const std::vector<core::MetricsRow>& rows) {
   std::vector<double> seconds;
-  for (const auto& row : core::read_jsonl_metrics((run / "metrics.jsonl").string())) {
-    if (!row.has("time/update")) continue;
-    SMARL_CHECK(row.has("time/collect"), run.string() << ": a training row without time/collect");
-    seconds.push_back(row.get("time/collect") + row.get("time/update"));
+  for (size_t i = first_timed(rows); i < rows.size(); ++i) {
+    seconds.push_back(rows[i].get("time/collect") + rows[i].get("time/update"));
   }
-  if (seconds.size() > 1) seconds.erase(seconds.begin());
   return seconds;
 }
 
@@ -192,7 +196,8 @@ Command add_bench_train(CLI::App& bench, const std::vector<std::string>* plugins
                 }
                 const fs::path run = find_run(runs_dir);
                 const auto done = core::Json::parse(core::read_file((run / "done.json").string()));
-                const auto phases = mean_phases(run);
+                const auto training = training_rows(run);
+                const auto phases = mean_phases(training);
                 const double iterations = done.at("iterations").get<double>();
                 const double iteration_s = phases.at("time/collect") + phases.at("time/update");
                 nlohmann::json row = {
@@ -206,7 +211,7 @@ Command add_bench_train(CLI::App& bench, const std::vector<std::string>* plugins
                     {"mean_update_s", phases.at("time/update")},
                     {"iteration_s", iteration_s},
                     {"iterations_per_s", 1.0 / iteration_s}};
-                const std::vector<double> each = iteration_seconds(run);
+                const std::vector<double> each = iteration_seconds(training);
                 row["iteration_s_each"] = each;
                 row["iteration_s_median"] = median_of(each);
                 row["iteration_s_min"] = *std::min_element(each.begin(), each.end());
