@@ -35,6 +35,19 @@ SlotAttention graph_slot_attention(const torch::Tensor& queries, const torch::Te
                                    const torch::Tensor& senders, const torch::Tensor& edges,
                                    const torch::Tensor& mask);
 
+// Which compiled loops the fused op runs (models/slot_attention_loops.h), process-wide: the AVX2
+// copy or the x86-64 baseline one, and the heads in vector lanes for rows of F = 7 (or one head at
+// a time). All four give the same bits; by default AVX2 where the CPU has it, and heads in lanes.
+// For tests and benchmarks that compare them.
+struct SlotAttentionLoops {
+  bool avx2;
+  bool heads_in_lanes;
+};
+bool slot_attention_avx2_available();
+SlotAttentionLoops slot_attention_loops();
+// Throws when avx2 is asked of a CPU or build without it.
+void set_slot_attention_loops(const SlotAttentionLoops& loops);
+
 // The same function from LibTorch ops (bmm, masked softmax, bmm), differentiated by autograd.
 SlotAttention slot_attention_unfused(const torch::Tensor& queries, const torch::Tensor& slots,
                                      const torch::Tensor& edges, const torch::Tensor& mask);

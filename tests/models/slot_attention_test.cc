@@ -183,6 +183,58 @@ TEST(SlotAttention, InPlaceSlotRowsEqualGatheredRowsBitwise) {
   torch::set_num_threads(threads_before);
 }
 
+// The four compiled forms of the loops (the baseline and the AVX2 copy, heads one at a time and
+// in vector lanes) give the same bits, outputs and every gradient: for the widths the
+// heads-in-lanes form takes (F = 7, E = 4, float) with 1 to 4 heads and one beyond its lanes (5),
+// the two other compiled widths and a run-time one, and double.
+TEST(SlotAttention, EveryCompiledCopyOfTheLoopsGivesTheSameBits) {
+  const SlotAttentionLoops default_loops = slot_attention_loops();
+  EXPECT_EQ(default_loops.avx2, slot_attention_avx2_available());
+  EXPECT_TRUE(default_loops.heads_in_lanes);
+  struct Case {
+    int64_t F, H;
+    torch::Dtype dtype;
+  };
+  const Case cases[] = {{7, 1, torch::kFloat32},  {7, 2, torch::kFloat32}, {7, 3, torch::kFloat32},
+                        {7, 4, torch::kFloat32},  {7, 5, torch::kFloat32}, {32, 3, torch::kFloat32},
+                        {13, 3, torch::kFloat32}, {7, 3, torch::kFloat64}};
+  std::vector<SlotAttentionLoops> choices = {{false, false}, {false, true}};
+  if (slot_attention_avx2_available()) {
+    choices.push_back({true, false});
+    choices.push_back({true, true});
+  }
+  for (const Case& c : cases) {
+    SCOPED_TRACE("F " + std::to_string(c.F) + ", H " + std::to_string(c.H));
+    torch::manual_seed(31);
+    const int64_t B = 40, V = 9, N = 3, K = 6;
+    const GraphInputs in = random_graph_inputs(B, V, N, K, c.F, c.H, c.dtype);
+    const auto weights =
+        torch::randn({B * N, c.H, c.F + 4 + 1}, torch::TensorOptions().dtype(c.dtype));
+    std::vector<std::vector<torch::Tensor>> results;
+    for (const SlotAttentionLoops& choice : choices) {
+      set_slot_attention_loops(choice);
+      auto q = in.q.clone().requires_grad_(true), nodes = in.nodes.clone().requires_grad_(true),
+           e = in.e.clone().requires_grad_(true);
+      const auto out = graph_slot_attention(q, nodes, in.senders, e, in.mask);
+      (out.pooled * weights).sum().backward();
+      results.push_back({out.pooled.detach(), out.alpha, q.grad(), nodes.grad(), e.grad()});
+    }
+    set_slot_attention_loops(default_loops);
+    for (size_t v = 1; v < results.size(); ++v) {
+      for (size_t i = 0; i < results[0].size(); ++i) {
+        EXPECT_TRUE(torch::equal(results[0][i], results[v][i]))
+            << "choice " << v << ", output " << i;
+      }
+    }
+    // The heads-in-lanes form against the unfused LibTorch ops, not only against itself.
+    const auto slots = gather_senders(in.nodes, in.senders).view({B * N, K, c.F});
+    const auto unfused =
+        slot_attention_unfused(in.q, slots, in.e.view({B * N, K, 4}), in.mask.view({B * N, K}));
+    EXPECT_LT(max_abs_diff(results.back()[0], unfused.pooled), 2e-5);
+    EXPECT_LT(max_abs_diff(results.back()[1], unfused.alpha), 2e-5);
+  }
+}
+
 TEST(SlotAttention, InPlaceSlotRowsGradientsMatchFiniteDifferences) {
   torch::manual_seed(13);
   const GraphInputs in = random_graph_inputs(3, 5, 2, 4, 3, 2, torch::kFloat64);
