@@ -1,5 +1,6 @@
 #include "models/layer_norm.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -20,23 +21,60 @@ using torch::autograd::variable_list;
 // Rows per block of the parameter gradients' partial sums (and per parallel task).
 constexpr int64_t kBlockRows = 256;
 
+// Rows normalised together: their running sums are independent chains of dependent additions (a
+// row's 64 adds one after another), interleaved so that the CPU works on several at once.
+constexpr int64_t kInterleavedRows = 8;
+
+// y = (x − μ) · rstd · γ + β (then the ReLU) for a row whose μ and rstd are known.
+template <typename T>
+inline void write_row(const T* xr, const T* gamma, const T* beta, T mu, T inv, T* yr, int64_t W,
+                      bool relu) {
+  for (int64_t i = 0; i < W; ++i) yr[i] = (xr[i] - mu) * inv * gamma[i] + beta[i];
+  // LibTorch's relu (clamp_min(y, 0)): y unless 0 > y, so −0 and NaN pass as they are.
+  if (relu) {
+    for (int64_t i = 0; i < W; ++i) yr[i] = T(0) > yr[i] ? T(0) : yr[i];
+  }
+}
+
+// Per row: the running sum of x from 0 in column order, μ = sum / W, the running sum of
+// (x − μ)² likewise, rstd = 1 / sqrt(squares / W + eps). Blocks of kInterleavedRows rows run
+// their sums side by side, each row's in its own order, so the same bits as one row at a time
+// (the rows past the last whole block).
 template <typename T>
 void normalize_rows(const T* x, const T* gamma, const T* beta, T* y, T* mean, T* rstd, int64_t W,
                     double eps, bool relu, int64_t begin, int64_t end) {
-  for (int64_t r = begin; r < end; ++r) {
+  constexpr int64_t L = kInterleavedRows;
+  const T width = static_cast<T>(W), epsilon = static_cast<T>(eps);
+  int64_t r = begin;
+  for (; r + L <= end; r += L) {
+    const T* xb = x + r * W;
+    T sum[L] = {}, mu[L], squares[L] = {};
+    for (int64_t i = 0; i < W; ++i) {
+      for (int64_t l = 0; l < L; ++l) sum[l] += xb[l * W + i];
+    }
+    for (int64_t l = 0; l < L; ++l) mu[l] = sum[l] / width;
+    for (int64_t i = 0; i < W; ++i) {
+      for (int64_t l = 0; l < L; ++l) {
+        const T d = xb[l * W + i] - mu[l];
+        squares[l] += d * d;
+      }
+    }
+    for (int64_t l = 0; l < L; ++l) {
+      const T inv = T(1) / std::sqrt(squares[l] / width + epsilon);
+      write_row(xb + l * W, gamma, beta, mu[l], inv, y + (r + l) * W, W, relu);
+      mean[r + l] = mu[l];
+      rstd[r + l] = inv;
+    }
+  }
+  for (; r < end; ++r) {
     const T* xr = x + r * W;
-    T* yr = y + r * W;
     T sum = T(0);
     for (int64_t i = 0; i < W; ++i) sum += xr[i];
-    const T mu = sum / static_cast<T>(W);
+    const T mu = sum / width;
     T squares = T(0);
     for (int64_t i = 0; i < W; ++i) squares += (xr[i] - mu) * (xr[i] - mu);
-    const T inv = T(1) / std::sqrt(squares / static_cast<T>(W) + static_cast<T>(eps));
-    for (int64_t i = 0; i < W; ++i) yr[i] = (xr[i] - mu) * inv * gamma[i] + beta[i];
-    // LibTorch's relu (clamp_min(y, 0)): y unless 0 > y, so −0 and NaN pass as they are.
-    if (relu) {
-      for (int64_t i = 0; i < W; ++i) yr[i] = T(0) > yr[i] ? T(0) : yr[i];
-    }
+    const T inv = T(1) / std::sqrt(squares / width + epsilon);
+    write_row(xr, gamma, beta, mu, inv, y + r * W, W, relu);
     mean[r] = mu;
     rstd[r] = inv;
   }
@@ -58,35 +96,62 @@ inline T through_relu(T g, T y) {
 
 // One block of rows: ∂x of its rows, and its partial sums of ∂γ and ∂β. With kRelu the incoming
 // gradient is first taken through the ReLU as LibTorch's threshold_backward does: 0 where the
-// forward's output (after the ReLU, `relu_out`) is <= 0.
+// forward's output (after the ReLU, `relu_out`) is <= 0. Per row the running sums of a = g·γ and
+// a·x̂ in column order; per column the running sums of g·x̂ and g over the rows in row order.
+// Groups of kInterleavedRows rows run side by side (each sum in its own order: the same bits as
+// one row at a time).
 template <typename T, bool kRelu>
 void normalize_rows_backward(const T* g, const T* x, const T* gamma, const T* mean, const T* rstd,
                              const T* relu_out, T* gx, T* partial_gamma, T* partial_beta, int64_t W,
                              int64_t begin, int64_t end) {
+  constexpr int64_t L = kInterleavedRows;
+  const T width = static_cast<T>(W);
   std::fill(partial_gamma, partial_gamma + W, T(0));
   std::fill(partial_beta, partial_beta + W, T(0));
-  for (int64_t r = begin; r < end; ++r) {
-    const T* gr = g + r * W;
-    const T* yr = kRelu ? relu_out + r * W : nullptr;
-    const auto grad = [&](int64_t i) { return kRelu ? through_relu(gr[i], yr[i]) : gr[i]; };
+  const auto grad = [&](int64_t r, int64_t i) {
+    return kRelu ? through_relu(g[r * W + i], relu_out[r * W + i]) : g[r * W + i];
+  };
+  // ∂x of row r: rstd (g γ − mean(a) − x̂ mean(a x̂)).
+  const auto write_grad = [&](int64_t r, T sum_a, T sum_ax) {
     const T* xr = x + r * W;
     T* gxr = gx + r * W;
+    const T mu = mean[r], inv = rstd[r];
+    const T mean_a = sum_a / width, mean_ax = sum_ax / width;
+    for (int64_t i = 0; i < W; ++i) {
+      const T xhat = (xr[i] - mu) * inv;
+      gxr[i] = inv * (grad(r, i) * gamma[i] - mean_a - xhat * mean_ax);
+    }
+  };
+  int64_t r = begin;
+  for (; r + L <= end; r += L) {
+    T sum_a[L] = {}, sum_ax[L] = {};
+    for (int64_t i = 0; i < W; ++i) {
+      for (int64_t l = 0; l < L; ++l) {
+        const T xhat = (x[(r + l) * W + i] - mean[r + l]) * rstd[r + l];
+        const T gi = grad(r + l, i);
+        const T a = gi * gamma[i];
+        sum_a[l] += a;
+        sum_ax[l] += a * xhat;
+        partial_gamma[i] += gi * xhat;
+        partial_beta[i] += gi;
+      }
+    }
+    for (int64_t l = 0; l < L; ++l) write_grad(r + l, sum_a[l], sum_ax[l]);
+  }
+  for (; r < end; ++r) {
+    const T* xr = x + r * W;
     const T mu = mean[r], inv = rstd[r];
     T sum_a = T(0), sum_ax = T(0);
     for (int64_t i = 0; i < W; ++i) {
       const T xhat = (xr[i] - mu) * inv;
-      const T gi = grad(i);
+      const T gi = grad(r, i);
       const T a = gi * gamma[i];
       sum_a += a;
       sum_ax += a * xhat;
       partial_gamma[i] += gi * xhat;
       partial_beta[i] += gi;
     }
-    const T mean_a = sum_a / static_cast<T>(W), mean_ax = sum_ax / static_cast<T>(W);
-    for (int64_t i = 0; i < W; ++i) {
-      const T xhat = (xr[i] - mu) * inv;
-      gxr[i] = inv * (grad(i) * gamma[i] - mean_a - xhat * mean_ax);
-    }
+    write_grad(r, sum_a, sum_ax);
   }
 }
 

@@ -55,6 +55,39 @@ TEST(LayerNorm, EqualsLibTorchsWithGradients) {
   }
 }
 
+// Rows are normalised in interleaved blocks of eight (each row its own running sums, in its own
+// order): a block's rows get the same bits as the same rows normalised one at a time (the path of
+// the rows past the last block), output and ∂x, with and without the ReLU, for both floating
+// types and an odd width.
+TEST(LayerNorm, RowsInBlocksGiveTheSameBitsAsOneRowAtATime) {
+  for (const auto dtype : {torch::kFloat32, torch::kFloat64}) {
+    for (const int64_t W : {64, 5}) {
+      for (const bool relu : {false, true}) {
+        SCOPED_TRACE("W " + std::to_string(W) + (relu ? ", relu" : ""));
+        torch::manual_seed(25);
+        const auto options = torch::TensorOptions().dtype(dtype);
+        const int64_t R = 8 * 25 + 3;
+        const auto x0 = torch::randn({R, W}, options) * 3 + 1;
+        const auto w = torch::randn({W}, options), b = torch::randn({W}, options);
+        const auto g = torch::randn({R, W}, options);
+        const auto norm = [&](const torch::Tensor& x) {
+          return relu ? layer_norm_relu(x, w, b, 1e-5) : layer_norm(x, w, b, 1e-5);
+        };
+        auto x = x0.clone().requires_grad_(true);
+        const auto y = norm(x);
+        (y * g).sum().backward();
+        for (int64_t r = 0; r < R; ++r) {
+          auto row = x0.narrow(0, r, 1).clone().requires_grad_(true);
+          const auto y_row = norm(row);
+          (y_row * g.narrow(0, r, 1)).sum().backward();
+          ASSERT_TRUE(torch::equal(y_row, y.narrow(0, r, 1))) << "row " << r;
+          ASSERT_TRUE(torch::equal(row.grad(), x.grad().narrow(0, r, 1))) << "row " << r;
+        }
+      }
+    }
+  }
+}
+
 // The fused ReLU is the same function as torch::relu after the fused LayerNorm, bit for bit, in
 // the output and all three gradients, also where the LayerNorm's output is exactly 0 (a constant
 // row has x̂ = 0, so its outputs are β: 0 in the first 8 columns), where the ReLU's gradient is 0.
