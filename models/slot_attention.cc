@@ -32,20 +32,21 @@ bool cpu_has_avx2() {
 #endif
 }
 
-// The loops that run (set_slot_attention_loops), as bits: 1 avx2, 2 heads in lanes.
+// The loops that run (set_slot_attention_loops), as bits: 1 avx2, 2 heads in lanes, 4 rows in
+// registers.
 std::atomic<int> chosen_loops{-1};  // -1: not chosen yet, the default
 
 SlotAttentionLoops current_loops() {
   const int bits = chosen_loops.load(std::memory_order_relaxed);
-  if (bits < 0) return {cpu_has_avx2(), true};
-  return {(bits & 1) != 0, (bits & 2) != 0};
+  if (bits < 0) return {cpu_has_avx2(), true, true};
+  return {(bits & 1) != 0, (bits & 2) != 0, (bits & 4) != 0};
 }
 
 // Runs the forward or backward loops over receivers [begin, end) of the chosen copy.
 template <typename Arrays>
 void run_forward(const Arrays& arrays, const loops::Sizes& s, int64_t begin, int64_t end) {
   const SlotAttentionLoops chosen = current_loops();
-  const loops::LoopChoice choice{chosen.heads_in_lanes};
+  const loops::LoopChoice choice{chosen.heads_in_lanes, chosen.rows_in_registers};
 #if SMARL_SLOT_LOOPS_AVX2
   if (chosen.avx2) return loops::avx2::forward(arrays, s, choice, begin, end);
 #endif
@@ -55,7 +56,7 @@ void run_forward(const Arrays& arrays, const loops::Sizes& s, int64_t begin, int
 template <typename Arrays>
 void run_backward(const Arrays& arrays, const loops::Sizes& s, int64_t begin, int64_t end) {
   const SlotAttentionLoops chosen = current_loops();
-  const loops::LoopChoice choice{chosen.heads_in_lanes};
+  const loops::LoopChoice choice{chosen.heads_in_lanes, chosen.rows_in_registers};
 #if SMARL_SLOT_LOOPS_AVX2
   if (chosen.avx2) return loops::avx2::backward(arrays, s, choice, begin, end);
 #endif
@@ -143,8 +144,9 @@ SlotAttentionLoops slot_attention_loops() { return current_loops(); }
 void set_slot_attention_loops(const SlotAttentionLoops& loops) {
   SMARL_CHECK(!loops.avx2 || cpu_has_avx2(),
               "slot attention: AVX2 loops asked of a CPU or build without them");
-  chosen_loops.store((loops.avx2 ? 1 : 0) | (loops.heads_in_lanes ? 2 : 0),
-                     std::memory_order_relaxed);
+  chosen_loops.store(
+      (loops.avx2 ? 1 : 0) | (loops.heads_in_lanes ? 2 : 0) | (loops.rows_in_registers ? 4 : 0),
+      std::memory_order_relaxed);
 }
 
 SlotAttention slot_attention_unfused(const torch::Tensor& queries, const torch::Tensor& slots,

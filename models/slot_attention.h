@@ -36,12 +36,14 @@ SlotAttention graph_slot_attention(const torch::Tensor& queries, const torch::Te
                                    const torch::Tensor& mask);
 
 // Which compiled loops the fused op runs (models/slot_attention_loops.h), process-wide: the AVX2
-// copy or the x86-64 baseline one, and the heads in vector lanes for rows of F = 7 (or one head at
-// a time). All four give the same bits; by default AVX2 where the CPU has it, and heads in lanes.
-// For tests and benchmarks that compare them.
+// copy or the x86-64 baseline one, the heads in vector lanes for rows of F = 7 (or one head at a
+// time), and a head's pooled row summed in registers for F = 8, 16, 24, 32 (or in memory). All
+// give the same bits; by default AVX2 where the CPU has it and the other two on. For tests and
+// benchmarks that compare them.
 struct SlotAttentionLoops {
   bool avx2;
   bool heads_in_lanes;
+  bool rows_in_registers;
 };
 bool slot_attention_avx2_available();
 SlotAttentionLoops slot_attention_loops();

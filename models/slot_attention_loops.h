@@ -53,11 +53,13 @@ struct BackwardArrays {
   T* grad_edges;
 };
 
-// How the loops run: heads_in_lanes lets a layer of narrow rows (F = 7, E = 4, float, H <= 4) put
-// its heads in the lanes of one vector instead of running over the heads one by one (the same
-// sums in the same order: the same bits).
+// How the loops run, each form the same sums in the same order (the same bits): heads_in_lanes
+// lets a layer of narrow rows (F = 7, E = 4, float, H <= 4) put its heads in the lanes of one
+// vector instead of running over the heads one by one; rows_in_registers sums a head's pooled row
+// and query gradient (float, F a multiple of 8 up to 32, E = 4) in registers instead of in memory.
 struct LoopChoice {
   bool heads_in_lanes = true;
+  bool rows_in_registers = true;
 };
 
 // Receivers [begin, end), whole groups (multiples of rows.N). One set per instruction set.

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <type_traits>
 #include <vector>
@@ -81,6 +82,38 @@ inline float dot(const float* __restrict a, const float* __restrict b, int64_t n
 }
 #endif
 
+// Vectors of GCC's vector extension (elementwise IEEE operations, as wide as this build's
+// registers allow): one lane per head (HeadLanes), or eight features of a row.
+using HeadLanes = float __attribute__((vector_size(16)));
+using Lanes8 = float __attribute__((vector_size(32)));
+
+// A row of kF floats (a multiple of 8) summed in registers over a receiver's slots: the row in
+// memory was a load and a store per slot, each sum waiting for the last store (perf annotate of
+// the F = 32 forward: a fifth of its samples). add_scaled is y += a·x per element, as
+// add_scaled's loop below, so the same bits.
+template <int64_t kF>
+struct RegisterRow {
+  static_assert(kF > 0 && kF % 8 == 0, "a whole number of 8-float blocks");
+  static constexpr int64_t kBlocks = kF / 8;
+  Lanes8 block[kBlocks] = {};
+  void add_scaled(float a, const float* x) {
+    for (int64_t b = 0; b < kBlocks; ++b) {
+      Lanes8 v;
+      std::memcpy(&v, x + 8 * b, sizeof v);
+      block[b] = block[b] + a * v;
+    }
+  }
+  void store(float* y) const {
+    for (int64_t b = 0; b < kBlocks; ++b) std::memcpy(y + 8 * b, &block[b], sizeof(Lanes8));
+  }
+};
+
+// Rows of this width are summed in registers: float, F a multiple of 8 up to 32 (8 registers of
+// eight floats at most, beside the other operands), E = 4 (one HeadLanes).
+template <typename T, int64_t kF, int64_t kE>
+constexpr bool kRowsInRegisters =
+    std::is_same_v<T, float>&& kF > 0 && kF % 8 == 0 && kF <= 32 && kE == 4;
+
 // y += a x over n values. The rows never overlap; __restrict says so, which lets the compiler
 // vectorise (without it every store may alias the next load).
 template <int64_t kN = 0, typename T>
@@ -123,7 +156,7 @@ inline void prefetch_next_group(const SlotRows<T>& rows, int64_t r, int64_t F, i
 
 template <typename T, int64_t kF, int64_t kE>
 void attend_rows(const T* q, const SlotRows<T>& rows, const T* e, const bool* mask, T* alpha,
-                 T* pooled, const Sizes& s, int64_t begin, int64_t end) {
+                 T* pooled, const Sizes& s, bool rows_in_registers, int64_t begin, int64_t end) {
   const int64_t H = s.H, K = s.K, F = kF > 0 ? kF : s.F, E = kE > 0 ? kE : s.E, C = F + E + 1;
   std::vector<int64_t> slots(K);
   std::vector<const T*> x(K);
@@ -152,6 +185,27 @@ void attend_rows(const T* q, const SlotRows<T>& rows, const T* e, const bool* ma
         weight[j] = std::exp(weight[j] - top);
         sum += weight[j];
       }
+      if constexpr (kRowsInRegisters<T, kF, kE>) {
+        if (rows_in_registers) {
+          RegisterRow<kF> sum_x;
+          HeadLanes sum_e = {};
+          float sum_one = 0.0f;
+          for (int64_t j = 0; j < n; ++j) {
+            const int64_t k = slots[j];
+            const float a = weight[j] / sum;
+            ah[k] = a;
+            sum_x.add_scaled(a, x[j]);
+            HeadLanes ek;
+            std::memcpy(&ek, er + k * E, sizeof ek);
+            sum_e = sum_e + a * ek;
+            sum_one += a;
+          }
+          sum_x.store(ph);
+          std::memcpy(ph + F, &sum_e, sizeof sum_e);
+          ph[F + E] = sum_one;
+          continue;
+        }
+      }
       for (int64_t j = 0; j < n; ++j) {
         const int64_t k = slots[j];
         const T a = weight[j] / sum;
@@ -175,7 +229,7 @@ void attend_rows(const T* q, const SlotRows<T>& rows, const T* e, const bool* ma
 template <typename T, int64_t kF, int64_t kE>
 void attend_rows_backward(const T* grad, const T* q, const SlotRows<T>& rows, const T* e,
                           const bool* mask, const T* alpha, T* grad_q, T* grad_table, T* grad_e,
-                          const Sizes& s, int64_t begin, int64_t end) {
+                          const Sizes& s, bool rows_in_registers, int64_t begin, int64_t end) {
   const int64_t H = s.H, K = s.K, F = kF > 0 ? kF : s.F, E = kE > 0 ? kE : s.E, C = F + E + 1;
   std::vector<int64_t> slots(K);
   std::vector<const T*> x(K);
@@ -205,6 +259,21 @@ void attend_rows_backward(const T* grad, const T* q, const SlotRows<T>& rows, co
         const T g_alpha = dot<kF>(gh, x[j], F) + dot<kE>(gh + F, er + k * E, E) + gh[F + E];
         grad_logit[j] = g_alpha;
         weighted += ah[k] * g_alpha;
+      }
+      if constexpr (kRowsInRegisters<T, kF, kE>) {
+        if (rows_in_registers) {
+          RegisterRow<kF> sum_q;
+          for (int64_t j = 0; j < n; ++j) {
+            const int64_t k = slots[j];
+            const float a = ah[k];
+            const float gl = a * (grad_logit[j] - weighted);
+            sum_q.add_scaled(gl, x[j]);
+            add_scaled_pair<kF>(a, gh, gl, qh, gx.data() + j * F, F);
+            if (ger) add_scaled<kE>(a, gh + F, ger + k * E, E);
+          }
+          sum_q.store(gqh);
+          continue;
+        }
       }
       for (int64_t j = 0; j < n; ++j) {
         const int64_t k = slots[j];
@@ -237,11 +306,6 @@ void with_row_widths(const Sizes& s, Fn&& fn) {
     return fn(integral_constant<int64_t, 32>{}, integral_constant<int64_t, 4>{});
   fn(integral_constant<int64_t, 0>{}, integral_constant<int64_t, 0>{});
 }
-
-// Vectors of GCC's vector extension (elementwise IEEE operations, as wide as this build's
-// registers allow): one lane per head, and two parts of a pooled row.
-using HeadLanes = float __attribute__((vector_size(16)));
-using Lanes8 = float __attribute__((vector_size(32)));
 
 // Rows of F = 7 node features and E = 4 edge features (the first layer of the Lidar and MPE
 // networks), float, H <= 4 heads: attend_rows with the heads in the lanes of one vector. A 7-wide
@@ -403,8 +467,8 @@ void forward_rows(const ForwardArrays<T>& a, const Sizes& s, const LoopChoice& c
     }
   }
   with_row_widths(s, [&](auto kF, auto kE) {
-    attend_rows<T, decltype(kF)::value, decltype(kE)::value>(a.queries, a.rows, a.edges, a.mask,
-                                                             a.alpha, a.pooled, s, begin, end);
+    attend_rows<T, decltype(kF)::value, decltype(kE)::value>(
+        a.queries, a.rows, a.edges, a.mask, a.alpha, a.pooled, s, c.rows_in_registers, begin, end);
   });
 }
 
@@ -419,7 +483,7 @@ void backward_rows(const BackwardArrays<T>& a, const Sizes& s, const LoopChoice&
   with_row_widths(s, [&](auto kF, auto kE) {
     attend_rows_backward<T, decltype(kF)::value, decltype(kE)::value>(
         a.grad, a.queries, a.rows, a.edges, a.mask, a.alpha, a.grad_queries, a.grad_table,
-        a.grad_edges, s, begin, end);
+        a.grad_edges, s, c.rows_in_registers, begin, end);
   });
 }
 

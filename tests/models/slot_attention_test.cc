@@ -191,6 +191,7 @@ TEST(SlotAttention, EveryCompiledCopyOfTheLoopsGivesTheSameBits) {
   const SlotAttentionLoops default_loops = slot_attention_loops();
   EXPECT_EQ(default_loops.avx2, slot_attention_avx2_available());
   EXPECT_TRUE(default_loops.heads_in_lanes);
+  EXPECT_TRUE(default_loops.rows_in_registers);
   struct Case {
     int64_t F, H;
     torch::Dtype dtype;
@@ -198,10 +199,12 @@ TEST(SlotAttention, EveryCompiledCopyOfTheLoopsGivesTheSameBits) {
   const Case cases[] = {{7, 1, torch::kFloat32},  {7, 2, torch::kFloat32}, {7, 3, torch::kFloat32},
                         {7, 4, torch::kFloat32},  {7, 5, torch::kFloat32}, {32, 3, torch::kFloat32},
                         {13, 3, torch::kFloat32}, {7, 3, torch::kFloat64}};
-  std::vector<SlotAttentionLoops> choices = {{false, false}, {false, true}};
-  if (slot_attention_avx2_available()) {
-    choices.push_back({true, false});
-    choices.push_back({true, true});
+  std::vector<SlotAttentionLoops> choices;
+  for (const bool avx2 : {false, true}) {
+    if (avx2 && !slot_attention_avx2_available()) continue;
+    for (const bool lanes : {false, true}) {
+      for (const bool registers : {false, true}) choices.push_back({avx2, lanes, registers});
+    }
   }
   for (const Case& c : cases) {
     SCOPED_TRACE("F " + std::to_string(c.F) + ", H " + std::to_string(c.H));
