@@ -97,9 +97,9 @@ inline T through_relu(T g, T y) {
 // One block of rows: ∂x of its rows, and its partial sums of ∂γ and ∂β. With kRelu the incoming
 // gradient is first taken through the ReLU as LibTorch's threshold_backward does: 0 where the
 // forward's output (after the ReLU, `relu_out`) is <= 0. Per row the running sums of a = g·γ and
-// a·x̂ in column order; per column the running sums of g·x̂ and g over the rows in row order.
-// Groups of kInterleavedRows rows run side by side (each sum in its own order: the same bits as
-// one row at a time).
+// a·x̂ in column order (groups of kInterleavedRows rows side by side, each in its own order); per
+// column the running sums of g·x̂ and g over the rows in row order, one row at a time (a loop over
+// the columns that vectorises). The same bits as one row at a time.
 template <typename T, bool kRelu>
 void normalize_rows_backward(const T* g, const T* x, const T* gamma, const T* mean, const T* rstd,
                              const T* relu_out, T* gx, T* partial_gamma, T* partial_beta, int64_t W,
@@ -111,11 +111,17 @@ void normalize_rows_backward(const T* g, const T* x, const T* gamma, const T* me
   const auto grad = [&](int64_t r, int64_t i) {
     return kRelu ? through_relu(g[r * W + i], relu_out[r * W + i]) : g[r * W + i];
   };
-  // ∂x of row r: rstd (g γ − mean(a) − x̂ mean(a x̂)).
-  const auto write_grad = [&](int64_t r, T sum_a, T sum_ax) {
+  // Row r's terms of the parameters' sums, and its ∂x = rstd (g γ − mean(a) − x̂ mean(a x̂)).
+  const auto finish_row = [&](int64_t r, T sum_a, T sum_ax) {
     const T* xr = x + r * W;
     T* gxr = gx + r * W;
     const T mu = mean[r], inv = rstd[r];
+    for (int64_t i = 0; i < W; ++i) {
+      const T xhat = (xr[i] - mu) * inv;
+      const T gi = grad(r, i);
+      partial_gamma[i] += gi * xhat;
+      partial_beta[i] += gi;
+    }
     const T mean_a = sum_a / width, mean_ax = sum_ax / width;
     for (int64_t i = 0; i < W; ++i) {
       const T xhat = (xr[i] - mu) * inv;
@@ -128,15 +134,12 @@ void normalize_rows_backward(const T* g, const T* x, const T* gamma, const T* me
     for (int64_t i = 0; i < W; ++i) {
       for (int64_t l = 0; l < L; ++l) {
         const T xhat = (x[(r + l) * W + i] - mean[r + l]) * rstd[r + l];
-        const T gi = grad(r + l, i);
-        const T a = gi * gamma[i];
+        const T a = grad(r + l, i) * gamma[i];
         sum_a[l] += a;
         sum_ax[l] += a * xhat;
-        partial_gamma[i] += gi * xhat;
-        partial_beta[i] += gi;
       }
     }
-    for (int64_t l = 0; l < L; ++l) write_grad(r + l, sum_a[l], sum_ax[l]);
+    for (int64_t l = 0; l < L; ++l) finish_row(r + l, sum_a[l], sum_ax[l]);
   }
   for (; r < end; ++r) {
     const T* xr = x + r * W;
@@ -144,14 +147,11 @@ void normalize_rows_backward(const T* g, const T* x, const T* gamma, const T* me
     T sum_a = T(0), sum_ax = T(0);
     for (int64_t i = 0; i < W; ++i) {
       const T xhat = (xr[i] - mu) * inv;
-      const T gi = grad(r, i);
-      const T a = gi * gamma[i];
+      const T a = grad(r, i) * gamma[i];
       sum_a += a;
       sum_ax += a * xhat;
-      partial_gamma[i] += gi * xhat;
-      partial_beta[i] += gi;
     }
-    write_grad(r, sum_a, sum_ax);
+    finish_row(r, sum_a, sum_ax);
   }
 }
 
