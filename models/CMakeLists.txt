@@ -1,4 +1,5 @@
 add_library(smarl_models
+  agent_rows.cc
   agent_value_net.cc
   attention_aggregation.cc
   flop_counter.cc

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "core/errors.h"
+#include "models/agent_rows.h"
 #include "models/gather_rows.h"
 #include "models/init.h"
 #include "models/slot_attention.h"
@@ -95,16 +96,21 @@ GraphTransformerLayerImpl::WeightProducts GraphTransformerLayerImpl::weight_prod
 }
 
 GraphTransformerLayerImpl::Attention GraphTransformerLayerImpl::attend(
-    const torch::Tensor& x, const core::GraphBatch& graph, const WeightProducts& products) {
+    const torch::Tensor& x, const core::GraphBatch& graph, const WeightProducts& products,
+    bool agents_only) {
   const int64_t B = x.size(0), N = graph.num_agents();
   const int64_t H = heads_, F = input_dim_;
   SMARL_CHECK(x.dim() == 3 && x.size(2) == input_dim_,
               "GraphTransformer expects x [B,V," << input_dim_ << "], got " << x.sizes());
-  // The senders' rows are read from x in place, through this view made before the query path:
-  // autograd then adds the query path's gradient into x's before the slots' (the order of a float
-  // sum as when the rows were gathered first, so the same bits).
-  const auto slot_rows = x.reshape({B, x.size(1), F});
-  const auto agents = x.narrow(1, 0, N);
+  // The senders' rows are read from x in place. A last layer reads x twice, its agents' rows and
+  // the table, through one node that sums the two gradients in one pass (models/agent_rows.h);
+  // otherwise through views, the table's made before the query path so that autograd adds the
+  // query path's gradient into x's before the slots' (the order of a float sum as when the rows
+  // were gathered first, so the same bits).
+  const AgentRows rows = agents_only ? split_agent_rows(x, N)
+                                     : AgentRows{torch::Tensor(), x.reshape({B, x.size(1), F})};
+  const auto& slot_rows = rows.table;
+  const auto agents = agents_only ? rows.agents : x.narrow(1, 0, N);
   const auto queries =
       torch::addmm(products.query_bias, agents.reshape({B * N, F}), products.query_kernel)
           .view({B * N, H, F});
@@ -117,7 +123,7 @@ GraphTransformerLayerImpl::Attention GraphTransformerLayerImpl::attend(
 torch::Tensor GraphTransformerLayerImpl::attention(const torch::Tensor& x,
                                                    const core::GraphBatch& graph) {
   const int64_t B = x.size(0), N = graph.num_agents(), K = graph.num_slots();
-  return attend(x, graph, weight_products())
+  return attend(x, graph, weight_products(), /*agents_only=*/false)
       .alpha.view({B, N, heads_, K})
       .permute({0, 1, 3, 2})
       .contiguous();
@@ -128,7 +134,7 @@ torch::Tensor GraphTransformerLayerImpl::forward(const torch::Tensor& x,
   const int64_t B = x.size(0), N = graph.num_agents();
   const int64_t H = heads_, d = out_dim_, F = input_dim_, E = edge_dim_;
   const WeightProducts products = weight_products();
-  const auto attended = attend(x, graph, products);
+  const auto attended = attend(x, graph, products, agents_only);
   const auto message =
       torch::mm(attended.pooled.view({B * N, H * (F + E + 1)}), products.value_kernel)
           .view({B, N, d});

@@ -91,8 +91,9 @@ class GraphTransformerLayerImpl : public torch::nn::Module {
   };
   WeightStamp weight_stamp() const;
 
+  // agents_only: x is read by the agents' rows and the table alone (a last layer).
   Attention attend(const torch::Tensor& x, const core::GraphBatch& graph,
-                   const WeightProducts& products);
+                   const WeightProducts& products, bool agents_only);
 
   std::mutex cache_mutex_;
   WeightStamp cached_stamp_;

@@ -12,6 +12,13 @@
 namespace smarl::models {
 namespace {
 
+// The same bits, signed zeros included (torch::equal takes −0 == +0).
+bool same_bits(const torch::Tensor& a, const torch::Tensor& b) {
+  const auto bits = a.scalar_type() == torch::kFloat64 ? torch::kInt64 : torch::kInt32;
+  return a.sizes() == b.sizes() &&
+         torch::equal(a.contiguous().view(bits), b.contiguous().view(bits));
+}
+
 double max_abs_diff(const torch::Tensor& a, const torch::Tensor& b) {
   return (a - b).abs().max().item<double>();
 }
@@ -225,8 +232,7 @@ TEST(SlotAttention, EveryCompiledCopyOfTheLoopsGivesTheSameBits) {
     set_slot_attention_loops(default_loops);
     for (size_t v = 1; v < results.size(); ++v) {
       for (size_t i = 0; i < results[0].size(); ++i) {
-        EXPECT_TRUE(torch::equal(results[0][i], results[v][i]))
-            << "choice " << v << ", output " << i;
+        EXPECT_TRUE(same_bits(results[0][i], results[v][i])) << "choice " << v << ", output " << i;
       }
     }
     // The heads-in-lanes form against the unfused LibTorch ops, not only against itself.
