@@ -212,13 +212,20 @@ class LayerNormFunction : public torch::autograd::Function<LayerNormFunction> {
         }
       });
     });
-    if (blocks == 0) partial.zero_();
-    // The blocks' partial sums, added in block order.
-    auto grad_gamma = partial[0][0].clone(), grad_beta = partial[1][0].clone();
-    for (int64_t b = 1; b < blocks; ++b) {
-      grad_gamma.add_(partial[0][b]);
-      grad_beta.add_(partial[1][b]);
-    }
+    // The blocks' partial sums, added in block order (the first block's as it is; no blocks: 0).
+    auto grad_gamma = torch::zeros({W}, x.options()), grad_beta = torch::zeros({W}, x.options());
+    AT_DISPATCH_FLOATING_TYPES(x.scalar_type(), "layer_norm_parameter_sums", [&] {
+      const scalar_t* pp = partial.data_ptr<scalar_t>();
+      const int64_t stride = partial.size(1) * W;
+      scalar_t *gg = grad_gamma.data_ptr<scalar_t>(), *gb = grad_beta.data_ptr<scalar_t>();
+      for (int64_t b = 0; b < blocks; ++b) {
+        const scalar_t *pg = pp + b * W, *pb = pp + stride + b * W;
+        for (int64_t i = 0; i < W; ++i) {
+          gg[i] = b == 0 ? pg[i] : gg[i] + pg[i];
+          gb[i] = b == 0 ? pb[i] : gb[i] + pb[i];
+        }
+      }
+    });
     return {gx.view(grads[0].sizes()), grad_gamma, grad_beta, torch::Tensor(), torch::Tensor()};
   }
 };
