@@ -2,6 +2,7 @@ add_library(smarl_models
   agent_rows.cc
   agent_value_net.cc
   attention_aggregation.cc
+  bias_message_relu.cc
   flop_counter.cc
   gather_rows.cc
   global_value_net.cc

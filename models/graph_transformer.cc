@@ -4,6 +4,7 @@
 
 #include "core/errors.h"
 #include "models/agent_rows.h"
+#include "models/bias_message_relu.h"
 #include "models/gather_rows.h"
 #include "models/init.h"
 #include "models/slot_attention.h"
@@ -142,11 +143,11 @@ torch::Tensor GraphTransformerLayerImpl::forward(const torch::Tensor& x,
   // gradients on [B,N,F] and pads the sum to x's shape once, instead of padding each with zeros to
   // [B,V,F] and adding the two padded tensors (per element the same sum, u + q, then + the slots').
   if (agents_only) return torch::relu(update(attended.agents) + message);
-  // Only the first N rows receive a message: added in place to the update's agent rows (its
-  // product's backward needs x and W, not the output), then ReLU in place, without a padded copy.
-  auto out = update(x);
-  out.narrow(1, 0, N).add_(message);
-  return torch::relu_(out);
+  // Only the first N rows receive a message. update(x) of a 3-D x is at::linear's matmul with Wᵀ
+  // and then the bias's add_: the product here, the bias with the message and the ReLU in one
+  // fused pass (models/bias_message_relu.h).
+  auto product = torch::matmul(x, update->weight.t());
+  return bias_message_relu_(product, update->bias, message);
 }
 
 int64_t GraphTransformerLayerImpl::macs(const core::GraphShape& s, bool agents_only) const {

@@ -10,6 +10,7 @@
 #include <ATen/Parallel.h>
 
 #include "core/errors.h"
+#include "models/relu_bits.h"
 
 namespace smarl::models {
 
@@ -30,9 +31,8 @@ template <typename T>
 inline void write_row(const T* xr, const T* gamma, const T* beta, T mu, T inv, T* yr, int64_t W,
                       bool relu) {
   for (int64_t i = 0; i < W; ++i) yr[i] = (xr[i] - mu) * inv * gamma[i] + beta[i];
-  // LibTorch's relu (clamp_min(y, 0)): y unless 0 > y, so −0 and NaN pass as they are.
   if (relu) {
-    for (int64_t i = 0; i < W; ++i) yr[i] = T(0) > yr[i] ? T(0) : yr[i];
+    for (int64_t i = 0; i < W; ++i) yr[i] = relu_value(yr[i]);
   }
 }
 
@@ -78,20 +78,6 @@ void normalize_rows(const T* x, const T* gamma, const T* beta, T* y, T* mean, T*
     mean[r] = mu;
     rstd[r] = inv;
   }
-}
-
-// g where LibTorch's threshold_backward keeps it (not y <= 0: also where y is NaN), else +0, as a
-// bit mask: a float select in these scalar loops compiled to a branch, which a ReLU's random
-// half-zero pattern mispredicts (3× the backward's time).
-template <typename T>
-inline T through_relu(T g, T y) {
-  using Bits = std::conditional_t<sizeof(T) == 4, uint32_t, uint64_t>;
-  static_assert(sizeof(Bits) == sizeof(T), "float or double");
-  Bits bits;
-  std::memcpy(&bits, &g, sizeof bits);
-  bits &= Bits(0) - static_cast<Bits>(!(y <= T(0)));
-  std::memcpy(&g, &bits, sizeof g);
-  return g;
 }
 
 // One block of rows: ∂x of its rows, and its partial sums of ∂γ and ∂β. With kRelu the incoming

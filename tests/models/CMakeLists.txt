@@ -1,5 +1,6 @@
 smarl_test_binary(smarl_models_tests
   agent_rows_test.cc
+  bias_message_relu_test.cc
   gather_rows_test.cc
   graph_layers_test.cc
   layer_norm_test.cc
