@@ -2,7 +2,10 @@
 
 #include <ATen/Parallel.h>
 
+#include <type_traits>
+
 #include "core/errors.h"
+#include "models/avx2_clones.h"
 
 namespace smarl::models {
 
@@ -11,17 +14,35 @@ namespace {
 using torch::autograd::AutogradContext;
 using torch::autograd::variable_list;
 
-// grad_x[b,v] = grad_agents[b,v] + grad_table[b,v] for v < N, 0 + grad_table[b,v] for v >= N.
+// grad_x[b,v] = grad_agents[b,v] + grad_table[b,v] for v < N, 0 + grad_table[b,v] for v >= N,
+// graphs [begin, end).
+template <typename T>
+inline void sum_graph_gradients(const T* agents, const T* table, T* out, int64_t V, int64_t N,
+                                int64_t F, int64_t begin, int64_t end) {
+  for (int64_t b = begin; b < end; ++b) {
+    const T* a = agents + b * N * F;
+    const T* t = table + b * V * F;
+    T* o = out + b * V * F;
+    for (int64_t i = 0; i < N * F; ++i) o[i] = a[i] + t[i];
+    for (int64_t i = N * F; i < V * F; ++i) o[i] = T(0) + t[i];
+  }
+}
+
+// The float loop compiled for the baseline and for AVX2 (models/avx2_clones.h).
+SMARL_AVX2_CLONES void sum_graph_gradients_float(const float* agents, const float* table,
+                                                 float* out, int64_t V, int64_t N, int64_t F,
+                                                 int64_t begin, int64_t end) {
+  sum_graph_gradients(agents, table, out, V, N, F, begin, end);
+}
+
 template <typename T>
 void sum_row_gradients(const T* agents, const T* table, T* out, int64_t B, int64_t V, int64_t N,
                        int64_t F) {
   at::parallel_for(0, B, 64, [&](int64_t begin, int64_t end) {
-    for (int64_t b = begin; b < end; ++b) {
-      const T* a = agents + b * N * F;
-      const T* t = table + b * V * F;
-      T* o = out + b * V * F;
-      for (int64_t i = 0; i < N * F; ++i) o[i] = a[i] + t[i];
-      for (int64_t i = N * F; i < V * F; ++i) o[i] = T(0) + t[i];
+    if constexpr (std::is_same_v<T, float>) {
+      sum_graph_gradients_float(agents, table, out, V, N, F, begin, end);
+    } else {
+      sum_graph_gradients(agents, table, out, V, N, F, begin, end);
     }
   });
 }

@@ -3,7 +3,10 @@
 #include <ATen/ExpandUtils.h>
 #include <ATen/Parallel.h>
 
+#include <type_traits>
+
 #include "core/errors.h"
+#include "models/avx2_clones.h"
 #include "models/relu_bits.h"
 
 namespace smarl::models {
@@ -16,30 +19,63 @@ using torch::autograd::variable_list;
 // Graphs per parallel task.
 constexpr int64_t kGraphGrain = 16;
 
+// Graphs [begin, end): y = relu((product + bias) + message) on the first N rows of each,
+// relu(product
+// + bias) on the others.
+template <typename T>
+inline void forward_graphs(const T* product, const T* bias, const T* message, T* y, int64_t V,
+                           int64_t N, int64_t d, int64_t begin, int64_t end) {
+  for (int64_t b = begin; b < end; ++b) {
+    for (int64_t v = 0; v < V; ++v) {
+      const T* p = product + (b * V + v) * d;
+      T* out = y + (b * V + v) * d;
+      if (v < N) {
+        const T* m = message + (b * N + v) * d;
+        for (int64_t i = 0; i < d; ++i) out[i] = relu_value((p[i] + bias[i]) + m[i]);
+      } else {
+        for (int64_t i = 0; i < d; ++i) out[i] = relu_value(p[i] + bias[i]);
+      }
+    }
+  }
+}
+
+SMARL_AVX2_CLONES void forward_graphs_float(const float* product, const float* bias,
+                                            const float* message, float* y, int64_t V, int64_t N,
+                                            int64_t d, int64_t begin, int64_t end) {
+  forward_graphs(product, bias, message, y, V, N, d, begin, end);
+}
+
+// grad = grad_y through the ReLU (y its output), elements [begin, end).
+template <typename T>
+inline void backward_elements(const T* grad_y, const T* y, T* grad, int64_t begin, int64_t end) {
+  for (int64_t i = begin; i < end; ++i) grad[i] = through_relu(grad_y[i], y[i]);
+}
+
+SMARL_AVX2_CLONES void backward_elements_float(const float* grad_y, const float* y, float* grad,
+                                               int64_t begin, int64_t end) {
+  backward_elements(grad_y, y, grad, begin, end);
+}
+
 template <typename T>
 void forward_rows(const T* product, const T* bias, const T* message, T* y, int64_t B, int64_t V,
                   int64_t N, int64_t d) {
   at::parallel_for(0, B, kGraphGrain, [&](int64_t begin, int64_t end) {
-    for (int64_t b = begin; b < end; ++b) {
-      for (int64_t v = 0; v < V; ++v) {
-        const T* p = product + (b * V + v) * d;
-        T* out = y + (b * V + v) * d;
-        if (v < N) {
-          const T* m = message + (b * N + v) * d;
-          for (int64_t i = 0; i < d; ++i) out[i] = relu_value((p[i] + bias[i]) + m[i]);
-        } else {
-          for (int64_t i = 0; i < d; ++i) out[i] = relu_value(p[i] + bias[i]);
-        }
-      }
+    if constexpr (std::is_same_v<T, float>) {
+      forward_graphs_float(product, bias, message, y, V, N, d, begin, end);
+    } else {
+      forward_graphs(product, bias, message, y, V, N, d, begin, end);
     }
   });
 }
 
-// grad_y [R,d] through the ReLU (y its output) -> grad [R,d].
 template <typename T>
 void backward_rows(const T* grad_y, const T* y, T* grad, int64_t n) {
   at::parallel_for(0, n, 1 << 16, [&](int64_t begin, int64_t end) {
-    for (int64_t i = begin; i < end; ++i) grad[i] = through_relu(grad_y[i], y[i]);
+    if constexpr (std::is_same_v<T, float>) {
+      backward_elements_float(grad_y, y, grad, begin, end);
+    } else {
+      backward_elements(grad_y, y, grad, begin, end);
+    }
   });
 }
 

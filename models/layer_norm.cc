@@ -10,6 +10,7 @@
 #include <ATen/Parallel.h>
 
 #include "core/errors.h"
+#include "models/avx2_clones.h"
 #include "models/relu_bits.h"
 
 namespace smarl::models {
@@ -141,6 +142,48 @@ void normalize_rows_backward(const T* g, const T* x, const T* gamma, const T* me
   }
 }
 
+// One parallel task's rows. For float the loops are SMARL_AVX2_CLONES (models/avx2_clones.h):
+// compiled for the baseline and for AVX2, the same bits.
+SMARL_AVX2_CLONES void normalize_block(const float* x, const float* gamma, const float* beta,
+                                       float* y, float* mean, float* rstd, int64_t W, double eps,
+                                       bool relu, int64_t begin, int64_t end) {
+  normalize_rows(x, gamma, beta, y, mean, rstd, W, eps, relu, begin, end);
+}
+
+// relu_out null: no ReLU.
+SMARL_AVX2_CLONES void normalize_block_backward(const float* g, const float* x, const float* gamma,
+                                                const float* mean, const float* rstd,
+                                                const float* relu_out, float* gx,
+                                                float* partial_gamma, float* partial_beta,
+                                                int64_t W, int64_t begin, int64_t end) {
+  if (relu_out) {
+    normalize_rows_backward<float, true>(g, x, gamma, mean, rstd, relu_out, gx, partial_gamma,
+                                         partial_beta, W, begin, end);
+  } else {
+    normalize_rows_backward<float, false>(g, x, gamma, mean, rstd, relu_out, gx, partial_gamma,
+                                          partial_beta, W, begin, end);
+  }
+}
+
+// The same names for double, not cloned (the training loop runs float).
+void normalize_block(const double* x, const double* gamma, const double* beta, double* y,
+                     double* mean, double* rstd, int64_t W, double eps, bool relu, int64_t begin,
+                     int64_t end) {
+  normalize_rows(x, gamma, beta, y, mean, rstd, W, eps, relu, begin, end);
+}
+void normalize_block_backward(const double* g, const double* x, const double* gamma,
+                              const double* mean, const double* rstd, const double* relu_out,
+                              double* gx, double* partial_gamma, double* partial_beta, int64_t W,
+                              int64_t begin, int64_t end) {
+  if (relu_out) {
+    normalize_rows_backward<double, true>(g, x, gamma, mean, rstd, relu_out, gx, partial_gamma,
+                                          partial_beta, W, begin, end);
+  } else {
+    normalize_rows_backward<double, false>(g, x, gamma, mean, rstd, relu_out, gx, partial_gamma,
+                                           partial_beta, W, begin, end);
+  }
+}
+
 class LayerNormFunction : public torch::autograd::Function<LayerNormFunction> {
  public:
   static variable_list forward(AutogradContext* ctx, const torch::Tensor& input,
@@ -158,7 +201,7 @@ class LayerNormFunction : public torch::autograd::Function<LayerNormFunction> {
       scalar_t *yp = y.data_ptr<scalar_t>(), *mp = mean.data_ptr<scalar_t>(),
                *rp = rstd.data_ptr<scalar_t>();
       at::parallel_for(0, R, kBlockRows, [&](int64_t begin, int64_t end) {
-        normalize_rows(xp, gp, bp, yp, mp, rp, W, eps, relu, begin, end);
+        normalize_block(xp, gp, bp, yp, mp, rp, W, eps, relu, begin, end);
       });
     });
     // With the ReLU the output is saved too (as LibTorch's relu saves its result).
@@ -188,7 +231,10 @@ class LayerNormFunction : public torch::autograd::Function<LayerNormFunction> {
         for (int64_t b = first; b < last; ++b) {
           const int64_t begin = b * kBlockRows, end = std::min(R, (b + 1) * kBlockRows);
           scalar_t *partial_gamma = pp + b * W, *partial_beta = pp + stride + b * W;
-          if (yp) {
+          if constexpr (std::is_same_v<scalar_t, float>) {
+            normalize_block_backward(gp, xp, wp, mp, rp, yp, gxp, partial_gamma, partial_beta, W,
+                                     begin, end);
+          } else if (yp) {
             normalize_rows_backward<scalar_t, true>(gp, xp, wp, mp, rp, yp, gxp, partial_gamma,
                                                     partial_beta, W, begin, end);
           } else {
