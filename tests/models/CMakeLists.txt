@@ -4,6 +4,7 @@ smarl_test_binary(smarl_models_tests
   gather_rows_test.cc
   graph_layers_test.cc
   layer_norm_test.cc
+  network_outputs_test.cc
   networks_test.cc
   policy_description_test.cc
   policy_test.cc
