@@ -103,6 +103,24 @@ struct RegisterRow {
       block[b] = block[b] + a * v;
     }
   }
+  // += a·x + b·z per element, the sum a·x + b·z first (as add_scaled_pair below).
+  void add_scaled_pair(float a, const float* x, float b, const float* z) {
+    for (int64_t i = 0; i < kBlocks; ++i) {
+      Lanes8 u, v;
+      std::memcpy(&u, x + 8 * i, sizeof u);
+      std::memcpy(&v, z + 8 * i, sizeof v);
+      block[i] = block[i] + (a * u + b * v);
+    }
+  }
+  // y += the row, per element.
+  void add_to(float* y) const {
+    for (int64_t b = 0; b < kBlocks; ++b) {
+      Lanes8 v;
+      std::memcpy(&v, y + 8 * b, sizeof v);
+      v = v + block[b];
+      std::memcpy(y + 8 * b, &v, sizeof v);
+    }
+  }
   void store(float* y) const {
     for (int64_t b = 0; b < kBlocks; ++b) std::memcpy(y + 8 * b, &block[b], sizeof(Lanes8));
   }
@@ -233,7 +251,7 @@ void attend_rows_backward(const T* grad, const T* q, const SlotRows<T>& rows, co
   const int64_t H = s.H, K = s.K, F = kF > 0 ? kF : s.F, E = kE > 0 ? kE : s.E, C = F + E + 1;
   std::vector<int64_t> slots(K);
   std::vector<const T*> x(K);
-  std::vector<T> grad_logit(K), gx(K * F);
+  std::vector<T> grad_logit(K), gx(K * F), grad_logit_heads(H * K);
   for (int64_t r = begin; r < end; ++r) {
     const T* group = rows.group(r, F);
     prefetch_next_group(rows, r, F, end);
@@ -244,7 +262,8 @@ void attend_rows_backward(const T* grad, const T* q, const SlotRows<T>& rows, co
     const T* er = e + r * K * E;
     const int64_t n = real_slots(mask + r * K, K, slots.data());
     for (int64_t j = 0; j < n; ++j) x[j] = group + sender[slots[j]] * F;
-    std::fill(gx.begin(), gx.begin() + n * F, T(0));
+    const bool in_registers = kRowsInRegisters<T, kF, kE> && rows_in_registers;
+    if (!in_registers) std::fill(gx.begin(), gx.begin() + n * F, T(0));
     T* ger = grad_e ? grad_e + r * K * E : nullptr;
     if (ger) std::fill(ger, ger + K * E, T(0));
     for (int64_t h = 0; h < H; ++h) {
@@ -262,13 +281,14 @@ void attend_rows_backward(const T* grad, const T* q, const SlotRows<T>& rows, co
       }
       if constexpr (kRowsInRegisters<T, kF, kE>) {
         if (rows_in_registers) {
+          // Each slot's ∂L/∂x is summed over the heads after this loop (gl kept per head).
           RegisterRow<kF> sum_q;
           for (int64_t j = 0; j < n; ++j) {
             const int64_t k = slots[j];
             const float a = ah[k];
             const float gl = a * (grad_logit[j] - weighted);
+            grad_logit_heads[h * K + j] = gl;
             sum_q.add_scaled(gl, x[j]);
-            add_scaled_pair<kF>(a, gh, gl, qh, gx.data() + j * F, F);
             if (ger) add_scaled<kE>(a, gh + F, ger + k * E, E);
           }
           sum_q.store(gqh);
@@ -282,6 +302,22 @@ void attend_rows_backward(const T* grad, const T* q, const SlotRows<T>& rows, co
         add_scaled<kF>(gl, x[j], gqh, F);
         add_scaled_pair<kF>(a, gh, gl, qh, gx.data() + j * F, F);
         if (ger) add_scaled<kE>(a, gh + F, ger + k * E, E);
+      }
+    }
+    if constexpr (kRowsInRegisters<T, kF, kE>) {
+      if (rows_in_registers) {
+        // Slot by slot, ∂L/∂x_k = Σ_h (α_{h,k} g_h[0:F] + ∂L/∂logit_{h,k} q_h) in registers, heads
+        // in order (the sums of the scratch rows below), added to its table row's gradient.
+        for (int64_t j = 0; j < n; ++j) {
+          const int64_t k = slots[j];
+          RegisterRow<kF> sum_x;
+          for (int64_t h = 0; h < H; ++h) {
+            sum_x.add_scaled_pair(alpha[(r * H + h) * K + k], grad + (r * H + h) * C,
+                                  grad_logit_heads[h * K + j], q + (r * H + h) * F);
+          }
+          sum_x.add_to(grad_group + sender[k] * F);
+        }
+        continue;
       }
     }
     // A masked slot's gradient is 0, and adding +0 to a sum that started at +0 leaves its bits.
