@@ -42,8 +42,9 @@ inline void write_row(const T* xr, const T* gamma, const T* beta, T mu, T inv, T
 // their sums side by side, each row's in its own order, so the same bits as one row at a time
 // (the rows past the last whole block).
 template <typename T>
-void normalize_rows(const T* x, const T* gamma, const T* beta, T* y, T* mean, T* rstd, int64_t W,
-                    double eps, bool relu, int64_t begin, int64_t end) {
+SMARL_INLINE_INTO_CLONES void normalize_rows(const T* x, const T* gamma, const T* beta, T* y,
+                                             T* mean, T* rstd, int64_t W, double eps, bool relu,
+                                             int64_t begin, int64_t end) {
   constexpr int64_t L = kInterleavedRows;
   const T width = static_cast<T>(W), epsilon = static_cast<T>(eps);
   int64_t r = begin;
@@ -88,9 +89,11 @@ void normalize_rows(const T* x, const T* gamma, const T* beta, T* y, T* mean, T*
 // column the running sums of g·x̂ and g over the rows in row order, one row at a time (a loop over
 // the columns that vectorises). The same bits as one row at a time.
 template <typename T, bool kRelu>
-void normalize_rows_backward(const T* g, const T* x, const T* gamma, const T* mean, const T* rstd,
-                             const T* relu_out, T* gx, T* partial_gamma, T* partial_beta, int64_t W,
-                             int64_t begin, int64_t end) {
+SMARL_INLINE_INTO_CLONES void normalize_rows_backward(const T* g, const T* x, const T* gamma,
+                                                      const T* mean, const T* rstd,
+                                                      const T* relu_out, T* gx, T* partial_gamma,
+                                                      T* partial_beta, int64_t W, int64_t begin,
+                                                      int64_t end) {
   constexpr int64_t L = kInterleavedRows;
   const T width = static_cast<T>(W);
   std::fill(partial_gamma, partial_gamma + W, T(0));
