@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <cstring>
 #include <type_traits>
 #include <vector>
 
@@ -154,18 +153,26 @@ SMARL_AVX2_CLONES void normalize_block(const float* x, const float* gamma, const
 }
 
 // relu_out null: no ReLU.
+template <typename T>
+SMARL_INLINE_INTO_CLONES void normalize_rows_backward_relu_or_not(
+    const T* g, const T* x, const T* gamma, const T* mean, const T* rstd, const T* relu_out, T* gx,
+    T* partial_gamma, T* partial_beta, int64_t W, int64_t begin, int64_t end) {
+  if (relu_out) {
+    normalize_rows_backward<T, true>(g, x, gamma, mean, rstd, relu_out, gx, partial_gamma,
+                                     partial_beta, W, begin, end);
+  } else {
+    normalize_rows_backward<T, false>(g, x, gamma, mean, rstd, relu_out, gx, partial_gamma,
+                                      partial_beta, W, begin, end);
+  }
+}
+
 SMARL_AVX2_CLONES void normalize_block_backward(const float* g, const float* x, const float* gamma,
                                                 const float* mean, const float* rstd,
                                                 const float* relu_out, float* gx,
                                                 float* partial_gamma, float* partial_beta,
                                                 int64_t W, int64_t begin, int64_t end) {
-  if (relu_out) {
-    normalize_rows_backward<float, true>(g, x, gamma, mean, rstd, relu_out, gx, partial_gamma,
-                                         partial_beta, W, begin, end);
-  } else {
-    normalize_rows_backward<float, false>(g, x, gamma, mean, rstd, relu_out, gx, partial_gamma,
-                                          partial_beta, W, begin, end);
-  }
+  normalize_rows_backward_relu_or_not(g, x, gamma, mean, rstd, relu_out, gx, partial_gamma,
+                                      partial_beta, W, begin, end);
 }
 
 // The same names for double, not cloned (the training loop runs float).
@@ -178,13 +185,8 @@ void normalize_block_backward(const double* g, const double* x, const double* ga
                               const double* mean, const double* rstd, const double* relu_out,
                               double* gx, double* partial_gamma, double* partial_beta, int64_t W,
                               int64_t begin, int64_t end) {
-  if (relu_out) {
-    normalize_rows_backward<double, true>(g, x, gamma, mean, rstd, relu_out, gx, partial_gamma,
-                                          partial_beta, W, begin, end);
-  } else {
-    normalize_rows_backward<double, false>(g, x, gamma, mean, rstd, relu_out, gx, partial_gamma,
-                                           partial_beta, W, begin, end);
-  }
+  normalize_rows_backward_relu_or_not(g, x, gamma, mean, rstd, relu_out, gx, partial_gamma,
+                                      partial_beta, W, begin, end);
 }
 
 class LayerNormFunction : public torch::autograd::Function<LayerNormFunction> {

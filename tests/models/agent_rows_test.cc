@@ -5,16 +5,12 @@
 #include <cmath>
 
 #include "models/agent_rows.h"
+#include "tests/testing/same_bits.h"
 
 namespace smarl::models {
 namespace {
 
-// The same bits, signed zeros included (torch::equal takes −0 == +0).
-bool same_bits(const torch::Tensor& a, const torch::Tensor& b) {
-  const auto bits = a.scalar_type() == torch::kFloat64 ? torch::kInt64 : torch::kInt32;
-  return a.sizes() == b.sizes() &&
-         torch::equal(a.contiguous().view(bits), b.contiguous().view(bits));
-}
+using smarl::testing::same_bits;
 
 // x's gradient through the two reads, fused or as views, for the given upstream gradients (an
 // undefined one: that read's output is not used).

@@ -7,15 +7,12 @@
 #include <limits>
 
 #include "models/bias_message_relu.h"
+#include "tests/testing/same_bits.h"
 
 namespace smarl::models {
 namespace {
 
-bool same_bits(const torch::Tensor& a, const torch::Tensor& b) {
-  const auto bits = a.scalar_type() == torch::kFloat64 ? torch::kInt64 : torch::kInt32;
-  return a.sizes() == b.sizes() &&
-         torch::equal(a.contiguous().view(bits), b.contiguous().view(bits));
-}
+using smarl::testing::same_bits;
 
 struct Result {
   torch::Tensor y, grad_product, grad_bias, grad_message;

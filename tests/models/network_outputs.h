@@ -18,7 +18,8 @@ namespace smarl::models::testing {
 
 // B LidarSpread-shaped graphs (V 31, N 3, K 14: slots 0-2 the agents, 3-5 the goals, 6-13 agent
 // i's hit nodes 6 + 8i .. 13 + 8i, node 30 the pad), random features and masks from the current
-// LibTorch generator.
+// LibTorch generator. The layout of tools/cli/bench_models.cc's graphs, written out here because
+// this header must also compile against cd6aaea to regenerate the stored outputs.
 inline core::GraphBatch fixed_lidar_spread_graphs(int64_t B) {
   const int64_t V = 31, N = 3, K = 14;
   core::GraphBatch g;

@@ -8,16 +8,12 @@
 #include "models/graph_transformer.h"
 #include "models/slot_attention.h"
 #include "tests/models/test_graphs.h"
+#include "tests/testing/same_bits.h"
 
 namespace smarl::models {
 namespace {
 
-// The same bits, signed zeros included (torch::equal takes −0 == +0).
-bool same_bits(const torch::Tensor& a, const torch::Tensor& b) {
-  const auto bits = a.scalar_type() == torch::kFloat64 ? torch::kInt64 : torch::kInt32;
-  return a.sizes() == b.sizes() &&
-         torch::equal(a.contiguous().view(bits), b.contiguous().view(bits));
-}
+using smarl::testing::same_bits;
 
 double max_abs_diff(const torch::Tensor& a, const torch::Tensor& b) {
   return (a - b).abs().max().item<double>();
