@@ -11,6 +11,7 @@ add_library(smarl_envs
   contact/reverse_transport.cc
   contact/transport.cc
   contact/wheel.cc
+  contact/world_arena.cc
   goal_reward.cc
   line_landmarks.cc
   neighbor_grid.cc

@@ -11,6 +11,7 @@
 #include <Eigen/Core>
 
 #include "core/rng.h"
+#include "envs/contact/planar_world.h"
 #include "envs/graph_rows.h"
 #include "envs/render.h"
 
@@ -34,6 +35,9 @@ class ContactTask {
   virtual void step(const float* action) = 0;
   virtual void write_graph(const GraphRows& rows) const = 0;
   virtual RenderScene render() const = 0;
+  // The task's Bullet world.
+  virtual PlanarWorld& world() = 0;
+  virtual const PlanarWorld& world() const = 0;
 };
 
 // The reference's cost margin and clip (spec §0): safe values in [-1, -0.5], unsafe in [0.5, 1].

@@ -1,10 +1,17 @@
 #include "envs/contact/contact_vec_env.h"
 
+#include <unistd.h>
+
 #include <algorithm>
 
 #include "envs/batch_buffers.h"
 
 namespace smarl::envs::contact {
+
+std::size_t l2_cache_bytes() {
+  const long bytes = sysconf(_SC_LEVEL2_CACHE_SIZE);
+  return bytes > 0 ? static_cast<std::size_t>(bytes) : std::size_t{1} << 20;  // unknown: 1 MiB
+}
 
 ContactVecEnv::ContactVecEnv(EnvSpec spec, std::vector<int64_t> node_types,
                              const TaskFactory& make_task, const EnvBuildOptions& options)
@@ -45,13 +52,38 @@ core::GraphBatch ContactVecEnv::reset(const std::vector<uint64_t>& seeds) {
   return graph();
 }
 
+bool ContactVecEnv::prefetches_worlds() const {
+  switch (world_prefetch_) {
+    case WorldPrefetch::kOn:
+      return true;
+    case WorldPrefetch::kOff:
+      return false;
+    case WorldPrefetch::kAuto:
+      break;
+  }
+  static const std::size_t l2 = l2_cache_bytes();
+  // All envs, not one thread's block: the threads share the L3 and the memory bus, and with two
+  // threads at B = 128 (64 worlds each) prefetching still paid 1.06-1.10x (docs/performance.md).
+  return static_cast<std::size_t>(num_envs()) * tasks_[0]->world().memory_bytes() > 4 * l2;
+}
+
 StepResult ContactVecEnv::step(const torch::Tensor& actions) {
   const int64_t count = static_cast<int64_t>(spec_.num_agents) * kActionDim;
+  const bool prefetch = prefetches_worlds();
   return step_envs(pool_, spec_, num_envs(), actions, node_types_,
                    [&](int64_t b, const EnvStepRows& out) {
                      float* clipped = clipped_actions_.data() + b * count;
                      clip_actions(out.action, count, clipped);
                      ContactTask& task = *tasks_[b];
+                     const ContactTask* next =
+                         prefetch && b + 1 < num_envs() ? tasks_[b + 1].get() : nullptr;
+                     if (next != nullptr) {
+                       // The next task's own members (the world's pointers, body indices).
+                       for (int line = 0; line < 4; ++line) {
+                         __builtin_prefetch(reinterpret_cast<const char*>(next) + 64 * line, 0, 2);
+                       }
+                     }
+                     task.world().set_prefetched_while_stepping(next ? &next->world() : nullptr);
                      *out.reward = task.reward();
                      task.write_cost(out.cost);
                      task.step(clipped);

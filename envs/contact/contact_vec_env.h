@@ -6,6 +6,7 @@
 // that completes max_steps steps since reset (a time limit; there is no auto-reset).
 #pragma once
 
+#include <cstddef>
 #include <functional>
 #include <memory>
 #include <typeinfo>
@@ -20,6 +21,16 @@
 #include "envs/vec_env.h"
 
 namespace smarl::envs::contact {
+
+// Whether each world prefetches the next world of its thread's block while it steps
+// (PlanarWorld::set_prefetched_while_stepping). kAuto: when the batch's worlds take more than four
+// times a core's L2 cache, where a world a thread comes back to has left its L2 and most of a
+// step's cache misses are that world's first reads (docs/performance.md); below that the
+// prefetches cost more than they save. Results are the same either way.
+enum class WorldPrefetch { kAuto, kOn, kOff };
+
+// One core's L2 cache in bytes as the OS reports it (1 MiB if it does not).
+std::size_t l2_cache_bytes();
 
 class ContactVecEnv : public VecEnv {
  public:
@@ -43,6 +54,10 @@ class ContactVecEnv : public VecEnv {
   // The graph of the current states of all envs.
   core::GraphBatch graph() const;
 
+  void set_world_prefetch(WorldPrefetch prefetch) { world_prefetch_ = prefetch; }
+  // Whether step() prefetches worlds now (kAuto decided by the worlds' current memory).
+  bool prefetches_worlds() const;
+
   // Env i's task, for hand-built scenes and scripted controllers in tests.
   template <class Task>
   Task& task(int env_index) {
@@ -62,6 +77,7 @@ class ContactVecEnv : public VecEnv {
   std::vector<int> steps_;  // [B] steps since reset
   std::vector<float> clipped_actions_;  // [B,N,2] scratch of step()
   mutable core::ThreadPool pool_;
+  WorldPrefetch world_prefetch_ = WorldPrefetch::kAuto;
 };
 
 }  // namespace smarl::envs::contact

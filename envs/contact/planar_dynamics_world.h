@@ -26,6 +26,8 @@
 
 #include <BulletDynamics/Dynamics/btDiscreteDynamicsWorld.h>
 
+#include "envs/contact/world_arena.h"
+
 namespace smarl::envs::contact {
 
 class PlanarDynamicsWorld : public btDiscreteDynamicsWorld {
@@ -52,7 +54,8 @@ class PlanarDynamicsWorld : public btDiscreteDynamicsWorld {
     btScalar linear_damping = -1, angular_damping = -1, dt = -1;  // the key
     btScalar linear = 1, angular = 1;                             // the powers
   };
-  std::vector<DampingFactors> damping_;  // per m_nonStaticRigidBodies entry
+  std::vector<DampingFactors, ArenaAllocator<DampingFactors>>
+      damping_;  // per m_nonStaticRigidBodies entry
 };
 
 }  // namespace smarl::envs::contact

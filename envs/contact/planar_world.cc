@@ -15,6 +15,7 @@
 #include "envs/contact/compound_pair_algorithm.h"
 #include "envs/contact/frictionless_contact_solver.h"
 #include "envs/contact/planar_dynamics_world.h"
+#include "envs/contact/world_arena.h"
 
 namespace smarl::envs::contact {
 
@@ -35,12 +36,14 @@ void disable_bullet_profiler() {
   });
 }
 
-// Small pools: the defaults (4096 manifolds and algorithms) cost megabytes per world, and a world
-// here holds a handful of bodies (Bullet falls back to the heap beyond the pool).
+// One-element pools: beyond its pools Bullet allocates manifolds and collision algorithms through
+// btAlignedAlloc, which puts them in the world's arena, and the arena reuses freed blocks by size
+// as a pool would. Pools of 64 (Bullet's default is 4096) were 68 kB of a world's 115 kB, mostly
+// never touched, between the objects a step reads.
 btDefaultCollisionConstructionInfo small_pools() {
   btDefaultCollisionConstructionInfo info;
-  info.m_defaultMaxPersistentManifoldPoolSize = 64;
-  info.m_defaultMaxCollisionAlgorithmPoolSize = 64;
+  info.m_defaultMaxPersistentManifoldPoolSize = 1;
+  info.m_defaultMaxCollisionAlgorithmPoolSize = 1;
   return info;
 }
 
@@ -60,6 +63,7 @@ btTransform planar_transform(const Eigen::Vector2f& p, float angle) {
 }  // namespace
 
 struct PlanarWorld::Impl {
+  BT_DECLARE_ALIGNED_ALLOCATOR();  // in the world's arena with the rest of its objects
   struct Body {
     std::vector<std::unique_ptr<btCollisionShape>> shapes;  // the body's shape last
     std::unique_ptr<btRigidBody> body;
@@ -76,7 +80,7 @@ struct PlanarWorld::Impl {
   std::unique_ptr<btSequentialImpulseConstraintSolver> solver;
   const FrictionlessContactSolver* frictionless_solver = nullptr;  // solver, for kPlanar
   std::unique_ptr<btDiscreteDynamicsWorld> world;
-  std::vector<Body> bodies;
+  std::vector<Body, ArenaAllocator<Body>> bodies;
   bool detached = false;  // bodies removed by restart(), re-added by the next step()
   bool bullet_defaults = false;  // BulletPipeline::kBulletDefaults
   float last_dt = 0.0f;
@@ -195,11 +199,22 @@ struct PlanarWorld::Impl {
 
 PlanarWorld::PlanarWorld(BulletPipeline pipeline) {
   disable_bullet_profiler();
+  arena_ = std::make_unique<WorldArena>();
+  WorldArena::Scope scope(arena_.get());
   impl_ = std::make_unique<Impl>(pipeline);
+  // The dispatcher's two tables of collision create functions (2 x 36 x 36 pointers, 20 kB of the
+  // Impl), read only when a pair forms; its other members are its first and last bytes.
+  const char* d = reinterpret_cast<const char*>(&impl_->dispatcher);
+  arena_->skip_in_prefetch(d + 128, d + sizeof(btCollisionDispatcher) - 64);
 }
 PlanarWorld::~PlanarWorld() = default;
 
+std::size_t PlanarWorld::memory_bytes() const { return arena_->bytes_used(); }
+
+void PlanarWorld::prefetch(int part, int parts) const { arena_->prefetch(part, parts); }
+
 int PlanarWorld::add_disc(float radius, Motion motion, const BodyMaterial& material) {
+  WorldArena::Scope scope(arena_.get());
   std::vector<std::unique_ptr<btCollisionShape>> shapes;
   shapes.push_back(std::make_unique<btSphereShape>(radius));
   return impl_->add(std::move(shapes), motion, material);
@@ -207,6 +222,7 @@ int PlanarWorld::add_disc(float radius, Motion motion, const BodyMaterial& mater
 
 int PlanarWorld::add_box(const Eigen::Vector2f& half_extents, Motion motion,
                          const BodyMaterial& material) {
+  WorldArena::Scope scope(arena_.get());
   std::vector<std::unique_ptr<btCollisionShape>> shapes;
   shapes.push_back(box_shape(half_extents));
   return impl_->add(std::move(shapes), motion, material);
@@ -214,6 +230,7 @@ int PlanarWorld::add_box(const Eigen::Vector2f& half_extents, Motion motion,
 
 int PlanarWorld::add_hollow_box(const Eigen::Vector2f& inner_half, float thickness, Motion motion,
                                 const BodyMaterial& material) {
+  WorldArena::Scope scope(arena_.get());
   std::vector<std::unique_ptr<btCollisionShape>> shapes;
   auto compound = std::make_unique<btCompoundShape>(false);
   const float t = 0.5f * thickness;
@@ -272,6 +289,7 @@ void PlanarWorld::set_solver_stopping(const SolverStopping& stopping) {
 }
 
 void PlanarWorld::restart() {
+  WorldArena::Scope scope(arena_.get());
   Impl& w = *impl_;
   if (!w.detached) {
     for (auto it = w.bodies.rbegin(); it != w.bodies.rend(); ++it) {
@@ -286,6 +304,7 @@ void PlanarWorld::restart() {
 }
 
 void PlanarWorld::set_state(int body, const BodyState& s) {
+  WorldArena::Scope scope(arena_.get());
   btRigidBody& b = impl_->body(body);
   const btTransform t = planar_transform(s.position, s.angle);
   b.setWorldTransform(t);
@@ -324,6 +343,7 @@ void PlanarWorld::step_with_forces(const std::vector<int>& bodies, const float* 
                                    float force_scale, float duration, int substeps) {
   const float dt = duration / static_cast<float>(substeps);
   for (int k = 0; k < substeps; ++k) {
+    if (next_ != nullptr) next_->prefetch(k, substeps);
     for (size_t i = 0; i < bodies.size(); ++i) {
       apply_force(bodies[i], force_scale * Eigen::Vector2f(u[2 * i], u[2 * i + 1]));
     }
@@ -332,6 +352,7 @@ void PlanarWorld::step_with_forces(const std::vector<int>& bodies, const float* 
 }
 
 void PlanarWorld::step(float dt) {
+  WorldArena::Scope scope(arena_.get());
   Impl& w = *impl_;
   if (w.detached) {
     for (auto& body : w.bodies) w.world->addRigidBody(body.body.get());

@@ -9,8 +9,12 @@
 // cache) and the constraint solver, and re-adds the bodies in creation order, so contact manifolds,
 // warm-start impulses and pair orders never leak from one episode into the next: a restarted world
 // steps bitwise like a newly built one. Bodies never deactivate.
+//
+// Memory: all of a world's Bullet objects lie in its own WorldArena (world_arena.h), ~50 kB, and
+// a world can prefetch another while it steps (set_prefetched_while_stepping).
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -18,6 +22,8 @@
 #include <Eigen/Core>
 
 namespace smarl::envs::contact {
+
+class WorldArena;  // world_arena.h
 
 enum class Motion {
   kStatic,       // never moves (arena walls)
@@ -111,9 +117,20 @@ class PlanarWorld {
   // impulses over dt).
   Eigen::Vector2f contact_force(int a, int b) const;
 
+  // Bytes of the world's arena handed out so far.
+  std::size_t memory_bytes() const;
+  // Issues cache prefetches for part `part` of `parts` of the world's arena.
+  void prefetch(int part, int parts) const;
+  // While this world steps (step_with_forces), it prefetches `next`, a part before each substep,
+  // so that `next`'s first step reads its objects from the cache: a batch that steps more worlds
+  // than the caches hold names the world it steps next (nullptr: none). No effect on results.
+  void set_prefetched_while_stepping(const PlanarWorld* next) { next_ = next; }
+
  private:
   struct Impl;
+  std::unique_ptr<WorldArena> arena_;  // before impl_: outlives every Bullet object in it
   std::unique_ptr<Impl> impl_;
+  const PlanarWorld* next_ = nullptr;
 };
 
 }  // namespace smarl::envs::contact

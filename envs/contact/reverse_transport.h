@@ -56,6 +56,8 @@ class ReverseTransportTask : public ContactTask {
   void step(const float* action) override;  // [N,2]
   void write_graph(const GraphRows& rows) const override;
   RenderScene render() const override;
+  PlanarWorld& world() override { return world_; }
+  const PlanarWorld& world() const override { return world_; }
 
   // Replaces the state and restarts the world (what reset does after sampling).
   void set_scene(const ReverseTransportScene& scene);

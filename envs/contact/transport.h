@@ -55,6 +55,8 @@ class TransportTask : public ContactTask {
   void step(const float* action) override;  // [N,2]
   void write_graph(const GraphRows& rows) const override;
   RenderScene render() const override;
+  PlanarWorld& world() override { return world_; }
+  const PlanarWorld& world() const override { return world_; }
 
   void set_scene(const TransportScene& scene);
   TransportScene scene() const;

@@ -57,6 +57,8 @@ class WheelTask : public ContactTask {
   void step(const float* action) override;  // [N,2]
   void write_graph(const GraphRows& rows) const override;
   RenderScene render() const override;
+  PlanarWorld& world() override { return world_; }
+  const PlanarWorld& world() const override { return world_; }
 
   void set_scene(const WheelScene& scene);
   WheelScene scene() const;  // angle wrapped to (-pi, pi]

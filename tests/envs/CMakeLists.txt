@@ -7,5 +7,6 @@ smarl_test_binary(smarl_envs_tests
   mpe_env_test.cc
   planar_world_test.cc
   render_test.cc
+  world_arena_test.cc
 )
 target_link_libraries(smarl_envs_tests PRIVATE smarl_envs)

@@ -3,12 +3,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <cstdlib>
-
-#include <LinearMath/btAlignedAllocator.h>
 
 #include "core/rng.h"
 #include "envs/builtin_envs.h"
+#include "envs/contact/world_arena.h"
 #include "envs/lidar/lidar_envs.h"
 #include "envs/neighbor_grid.h"
 #include "envs/node_goal_sampler.h"
@@ -42,26 +40,18 @@ TEST(ObstacleWorld, BeamHitsABoxFaceAtTheKnownDistance) {
   EXPECT_EQ(world.cast_ray({0.5f, 0.5f}, {0.0f, 0.5f}), kNoHit);
 }
 
-// Bytes requested from Bullet's allocator (btAlignedAlloc and Bullet's aligned new) while `body`
-// runs; Bullet's own malloc and free are back afterwards, also when `body` throws.
-std::size_t bullet_bytes_requested = 0;
-void* counting_alloc(std::size_t size) {
-  bullet_bytes_requested += size;
-  return std::malloc(size);
-}
-void counting_free(void* p) { std::free(p); }
-
+// Bytes Bullet allocated (btAlignedAlloc and Bullet's aligned new) while `body` runs, counted by
+// routing them to an arena of their own (with 16 bytes of header per block and blocks freed
+// during `body` reused); `body` must free all of them.
 template <typename Body>
 std::size_t bullet_bytes_while(Body body) {
-  struct Hook {
-    Hook() {
-      bullet_bytes_requested = 0;
-      btAlignedAllocSetCustom(&counting_alloc, &counting_free);
-    }
-    ~Hook() { btAlignedAllocSetCustom(nullptr, nullptr); }
-  } hook;
-  body();
-  return bullet_bytes_requested;
+  contact::WorldArena arena;
+  {
+    contact::WorldArena::Scope scope(&arena);
+    body();
+  }
+  EXPECT_EQ(arena.live_blocks(), 0);
+  return arena.bytes_used();
 }
 
 // The LiDAR world only asks its broadphase for boxes: it must not allocate the contact pools a
@@ -75,7 +65,7 @@ TEST(ObstacleWorld, AllocatesNoContactPools) {
     world.set_obstacles(random_rectangles(rng, 8, 1.5f));
     (void)world.inside_any({0.75f, 0.75f});  // a broadphase query
   });
-  EXPECT_GT(bytes, 0u);  // the hook saw Bullet's allocations
+  EXPECT_GT(bytes, 0u);  // the arena saw Bullet's allocations
   EXPECT_LT(bytes, 256u * 1024u) << bytes << " bytes";
 }
 

@@ -8,10 +8,11 @@
 // Five cases: a bare Bullet world ("bare": btDiscreteDynamicsWorld and its solver, Bullet's
 // defaults, pipeline "stock") with its default collision configuration (sphere-box pairs through
 // GJK) and with its analytic sphere-box algorithm registered; the contact envs' PlanarWorld
-// (analytic pairs, small pools, box margin 0.001, no gyroscopic solve; envs/contact/planar_world.h)
-// through Bullet's own world and solver with Bullet's default world settings ("bullet_defaults")
-// and with PlanarWorld's (islands not split, static AABBs not recomputed each step, the envs'
-// solver stopping: "stock"), and through PlanarDynamicsWorld and FrictionlessContactSolver
+// (analytic pairs, its objects in its own arena, box margin 0.001, no gyroscopic solve;
+// envs/contact/planar_world.h) through Bullet's own world and solver with Bullet's default world
+// settings ("bullet_defaults") and with PlanarWorld's (islands not split, static AABBs not
+// recomputed each step, the envs' solver stopping: "stock"), and through PlanarDynamicsWorld and
+// FrictionlessContactSolver
 // ("planar", what the envs use). The last two step the same trajectory bit for bit.
 //
 // --worlds W steps W copies of a world in turn, --substeps S (20: an env step of Transport) each,
