@@ -1,6 +1,7 @@
 #include "envs/contact/compound_pair_algorithm.h"
 
 #include <cstring>
+#include <memory>
 #include <new>
 
 #include <BulletCollision/CollisionDispatch/btCollisionObjectWrapper.h>
@@ -11,14 +12,7 @@
 namespace smarl::envs::contact {
 
 namespace {
-thread_local CompoundPairAlgorithm::Calls calls;
-// The collision-detection passes open on this thread, and the current one's number (changed when a
-// pass opens and when it closes, so frames formed in one pass are never taken in another).
-thread_local int open_passes = 0;
-thread_local uint64_t pass_number = 0;
-// processCollision calls of this class on the thread's stack: a compound child of a compound runs
-// one inside its parent's child loop, and must not replace the parent's frames in the cache.
-thread_local int nesting = 0;
+constexpr int kCachedFrames = 4;  // a few compounds per world; the oldest entry makes room
 
 bool same_bits(const btTransform& a, const btTransform& b) {
   for (int r = 0; r < 3; ++r) {
@@ -30,40 +24,74 @@ bool same_bits(const btTransform& a, const btTransform& b) {
 }
 }  // namespace
 
-CompoundPairAlgorithm::Calls CompoundPairAlgorithm::calls_on_this_thread() { return calls; }
+// This thread's state. A shared library's thread_locals go through __tls_get_addr (the general
+// dynamic model: 14 calls in child_frames when each variable was its own, 1.2% of a
+// ReverseTransport step), so the state is one heap object reached through an initial-exec pointer
+// (one load from the thread pointer; 8 bytes, which also fits the static TLS a later dlopen gets).
+struct CompoundPairAlgorithm::ThreadState {
+  Calls calls;
+  // The collision-detection passes open on this thread, and the current one's number (changed
+  // when a pass opens and when it closes, so frames formed in one pass are never taken in
+  // another).
+  int open_passes = 0;
+  uint64_t pass_number = 0;
+  // processCollision calls of this class on the thread's stack: a compound child of a compound
+  // runs one inside its parent's child loop, and must not replace the parent's frames in the cache.
+  int nesting = 0;
+  ChildFrames frames[kCachedFrames];
+  int next_frames = 0;
+};
+
+namespace {
+[[gnu::tls_model("initial-exec")]] thread_local CompoundPairAlgorithm::ThreadState* t_state =
+    nullptr;
+
+CompoundPairAlgorithm::ThreadState& thread_state() {
+  if (t_state == nullptr) {
+    // Owned (and freed at thread exit) by a thread_local read only here.
+    thread_local std::unique_ptr<CompoundPairAlgorithm::ThreadState> owner =
+        std::make_unique<CompoundPairAlgorithm::ThreadState>();
+    t_state = owner.get();
+  }
+  return *t_state;
+}
+}  // namespace
+
+CompoundPairAlgorithm::Calls CompoundPairAlgorithm::calls_on_this_thread() {
+  return thread_state().calls;
+}
 
 CompoundPairAlgorithm::CollisionPass::CollisionPass() {
-  ++open_passes;
-  ++pass_number;
+  ThreadState& s = thread_state();
+  ++s.open_passes;
+  ++s.pass_number;
 }
 
 CompoundPairAlgorithm::CollisionPass::~CollisionPass() {
-  --open_passes;
-  ++pass_number;
+  ThreadState& s = thread_state();
+  --s.open_passes;
+  ++s.pass_number;
 }
 
 const CompoundPairAlgorithm::ChildFrames& CompoundPairAlgorithm::child_frames(
     const btCollisionObjectWrapper* compound_wrap, int n, ChildFrames& scratch) {
-  // A few compounds per world; the oldest entry makes room.
-  constexpr int kEntries = 4;
-  thread_local ChildFrames entries[kEntries];
-  thread_local int next_entry = 0;
+  ThreadState& s = thread_state();
   const auto* compound = static_cast<const btCompoundShape*>(compound_wrap->getCollisionShape());
   const btTransform& compound_transform = compound_wrap->getWorldTransform();
-  const bool cached = open_passes > 0 && nesting == 1;
+  const bool cached = s.open_passes > 0 && s.nesting == 1;
   if (cached) {
-    for (const ChildFrames& e : entries) {
-      if (e.pass == pass_number && e.object == compound_wrap->getCollisionObject() &&
+    for (const ChildFrames& e : s.frames) {
+      if (e.pass == s.pass_number && e.object == compound_wrap->getCollisionObject() &&
           e.shape == compound && e.children == n &&
           same_bits(e.compound_transform, compound_transform)) {
-        ++calls.child_frames_reused;
+        ++s.calls.child_frames_reused;
         return e;
       }
     }
   }
-  ChildFrames& e = cached ? entries[next_entry] : scratch;
-  if (cached) next_entry = (next_entry + 1) % kEntries;
-  e.pass = cached ? pass_number : 0;  // a pass's number is never 0
+  ChildFrames& e = cached ? s.frames[s.next_frames] : scratch;
+  if (cached) s.next_frames = (s.next_frames + 1) % kCachedFrames;
+  e.pass = cached ? s.pass_number : 0;  // a pass's number is never 0
   e.object = compound_wrap->getCollisionObject();
   e.shape = compound;
   e.children = n;
@@ -118,12 +146,14 @@ void CompoundPairAlgorithm::processCollision(const btCollisionObjectWrapper* bod
     return;
   }
   if (n == 0) return;
-  ++calls.own_path;
+  ThreadState& s = thread_state();
+  ++s.calls.own_path;
   struct Nested {
-    Nested() { ++nesting; }
+    explicit Nested(int& n) : nesting(n) { ++nesting; }
     ~Nested() { --nesting; }
-  } nested;
-  if (m_isSwapped) ++calls.compound_second;
+    int& nesting;
+  } nested(s.nesting);
+  if (m_isSwapped) ++s.calls.compound_second;
   refresh_child_manifolds(result);
 
   // The other body's AABB and each child's world transform and AABB, once (the children's shared

@@ -93,6 +93,9 @@ class CompoundPairAlgorithm : public btCompoundCollisionAlgorithm {
                                          ChildFrames& scratch);
 
   btManifoldArray manifolds_;  // scratch of refresh_child_manifolds, kept to reuse its storage
+
+ public:
+  struct ThreadState;  // the .cc's per-thread counters, pass and frame cache
 };
 
 }  // namespace smarl::envs::contact

@@ -14,7 +14,9 @@ constexpr std::size_t kHeader = 16;  // [size][owner | 1] just before every aren
 constexpr std::size_t kChunkBytes = 64 * 1024;
 constexpr std::size_t kLine = 64;
 
-thread_local WorldArena* t_arena = nullptr;  // the open scope's arena
+// The open scope's arena. initial-exec: one load from the thread pointer instead of a
+// __tls_get_addr call (the shared library's default) at every Bullet allocation and scope.
+[[gnu::tls_model("initial-exec")]] thread_local WorldArena* t_arena = nullptr;
 
 std::size_t round_up(std::size_t n, std::size_t to) { return (n + to - 1) / to * to; }
 
