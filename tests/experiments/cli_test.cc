@@ -146,6 +146,47 @@ TEST_F(Cli, BenchEnvEpisodesStepsWholeEpisodesAndReportsTheBulletSubstepCost) {
   EXPECT_THAT(out.output, HasSubstr("--episodes"));
 }
 
+// bench env --rounds R: every case's episodes in turn, R times; a case's figures are its median
+// round, and the 2-thread case's speed-up is the 1-thread case's seconds over its own, round by
+// round. --rounds without --episodes (or with 0 episodes) exits 2.
+TEST_F(Cli, BenchEnvRoundsAlternateTheCasesAndTakeTheMedianRound) {
+  auto out = run_smarl(
+      "bench env --env Transport --agents 2 --batch 2 --threads 1,2 --episodes 1 --rounds 3");
+  ASSERT_EQ(out.exit_code, 0) << out.output;
+  const auto rows = printed_json(out.output).at("results");
+  ASSERT_EQ(rows.size(), 2u);
+  std::vector<std::vector<double>> rounds;
+  for (const auto& row : rows) {
+    EXPECT_EQ(row.at("rounds").get<int>(), 3);
+    EXPECT_EQ(row.at("episodes").get<int>(), 1);
+    auto each = row.at("env_steps_per_s_rounds").get<std::vector<double>>();
+    ASSERT_EQ(each.size(), 3u);
+    rounds.push_back(each);
+    std::sort(each.begin(), each.end());
+    EXPECT_DOUBLE_EQ(row.at("env_steps_per_s").get<double>(), each[1]);
+    EXPECT_DOUBLE_EQ(row.at("real_time_s").get<double>(), 2 / each[1]);
+    EXPECT_DOUBLE_EQ(row.at("agent_steps_per_s").get<double>(), 2 * 2 * each[1] / 2);
+    EXPECT_DOUBLE_EQ(row.at("us_per_substep_per_env").get<double>(),
+                     row.at("real_time_s").get<double>() * 1e6 / (2 * 20));
+  }
+  EXPECT_EQ(rows[0].at("threads").get<int>(), 1);
+  EXPECT_FALSE(rows[0].contains("speedup_median"));
+  EXPECT_EQ(rows[1].at("threads").get<int>(), 2);
+  EXPECT_EQ(rows[1].at("speedup_over_threads").get<int>(), 1);
+  auto speedup = rows[1].at("speedup_rounds").get<std::vector<double>>();
+  ASSERT_EQ(speedup.size(), 3u);
+  for (int r = 0; r < 3; ++r) EXPECT_NEAR(speedup[r], rounds[1][r] / rounds[0][r], 1e-12);
+  std::sort(speedup.begin(), speedup.end());
+  EXPECT_DOUBLE_EQ(rows[1].at("speedup_median").get<double>(), speedup[1]);
+
+  out = run_smarl("bench env --env Transport --rounds 2");
+  EXPECT_EQ(out.exit_code, 2);
+  EXPECT_THAT(out.output, HasSubstr("--episodes"));
+  out = run_smarl("bench env --env Transport --rounds 2 --episodes 0");
+  EXPECT_EQ(out.exit_code, 2);
+  EXPECT_THAT(out.output, HasSubstr("--episodes"));
+}
+
 // Out-of-range values of the benchmarks' and eval's flags exit 2 with the flag named (bench env
 // --batch 0 used to reach an internal check and exit 3).
 TEST_F(Cli, OutOfRangeFlagsExitTwoNamingTheFlag) {
@@ -154,6 +195,7 @@ TEST_F(Cli, OutOfRangeFlagsExitTwoNamingTheFlag) {
       {"bench env --agents 0", "--agents"},
       {"bench env --threads 0", "--threads"},
       {"bench env --min-time -1", "--min-time"},
+      {"bench env --rounds -1 --episodes 1", "--rounds"},
       {"bench env --max-agents 0", "--max-agents"},
       {"bench models --batch 0", "--batch"},
       {"bench models --density 1.5", "--density"},
