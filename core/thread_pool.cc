@@ -1,10 +1,29 @@
 #include "core/thread_pool.h"
 
 #include <algorithm>
+#include <chrono>
 
 #include "core/cpu_set.h"
 
 namespace smarl::core {
+
+namespace {
+// Spins until done() or kSpinSeconds have passed; whether done() became true.
+template <class Done>
+bool spin_until(const Done& done) {
+  const auto until =
+      std::chrono::steady_clock::now() + std::chrono::duration<double>(ThreadPool::kSpinSeconds);
+  while (true) {
+    for (int i = 0; i < 64; ++i) {
+      if (done()) return true;
+#if defined(__x86_64__) || defined(__i386__)
+      __builtin_ia32_pause();
+#endif
+    }
+    if (std::chrono::steady_clock::now() >= until) return done();
+  }
+}
+}  // namespace
 
 int usable_cores() {
   const auto cpus = affinity_cpus();
@@ -43,9 +62,9 @@ void ThreadPool::parallel_for(int64_t n, const BlockFn& fn) {
     std::lock_guard<std::mutex> lock(mutex_);
     job_ = &fn;
     job_n_ = n;
-    pending_ = num_threads_ - 1;
+    pending_.store(num_threads_ - 1);
     std::fill(errors_.begin(), errors_.end(), nullptr);
-    ++generation_;
+    generation_.fetch_add(1);
   }
   start_cv_.notify_all();
   const auto [begin, end] = block(n, num_threads_, 0);
@@ -54,8 +73,9 @@ void ThreadPool::parallel_for(int64_t n, const BlockFn& fn) {
   } catch (...) {
     errors_[0] = std::current_exception();
   }
+  spin_until([this] { return pending_.load(std::memory_order_acquire) == 0; });
   std::unique_lock<std::mutex> lock(mutex_);
-  done_cv_.wait(lock, [this] { return pending_ == 0; });
+  done_cv_.wait(lock, [this] { return pending_.load() == 0; });
   job_ = nullptr;
   for (auto& error : errors_) {
     if (error) std::rethrow_exception(error);
@@ -67,11 +87,12 @@ void ThreadPool::worker_loop(int worker) {
   while (true) {
     const BlockFn* job;
     int64_t n;
+    spin_until([&] { return generation_.load(std::memory_order_acquire) != seen; });
     {
       std::unique_lock<std::mutex> lock(mutex_);
-      start_cv_.wait(lock, [&] { return stop_ || generation_ != seen; });
+      start_cv_.wait(lock, [&] { return stop_ || generation_.load() != seen; });
       if (stop_) return;
-      seen = generation_;
+      seen = generation_.load();
       job = job_;
       n = job_n_;
     }
@@ -83,7 +104,7 @@ void ThreadPool::worker_loop(int worker) {
     }
     {
       std::lock_guard<std::mutex> lock(mutex_);
-      if (--pending_ == 0) done_cv_.notify_one();
+      if (pending_.fetch_sub(1) == 1) done_cv_.notify_one();
     }
   }
 }

@@ -1,8 +1,15 @@
 // A fixed pool of worker threads with a deterministic static partition: parallel_for(n, fn) splits
 // [0, n) into `num_threads` contiguous blocks, block w always covering the same items, so work that
 // writes only its own items gives bitwise the same result for every thread count.
+//
+// Hand-off: a worker that finished a block spins for up to kSpinSeconds on the job counter before
+// it sleeps on the condition variable, and the calling thread spins as long for the workers'
+// blocks to finish before it sleeps. On a VM, waking a thread whose CPU has gone idle took
+// 170-290 us per parallel_for (a contact env's step at B = 128 on two threads: 0.15 s of its
+// 1.47 s); a step that follows the last within the window now costs no wake-up.
 #pragma once
 
+#include <atomic>
 #include <condition_variable>
 #include <cstdint>
 #include <exception>
@@ -38,6 +45,9 @@ class ThreadPool {
   // The block [begin, end) of worker w when n items are split over `workers`.
   static std::pair<int64_t, int64_t> block(int64_t n, int workers, int w);
 
+  // How long a thread spins for the next job, or for the other blocks, before it sleeps.
+  static constexpr double kSpinSeconds = 200e-6;
+
  private:
   void worker_loop(int worker);
 
@@ -47,8 +57,9 @@ class ThreadPool {
   std::condition_variable start_cv_, done_cv_;
   const BlockFn* job_ = nullptr;
   int64_t job_n_ = 0;
-  uint64_t generation_ = 0;
-  int pending_ = 0;
+  // Written under mutex_; also read without it while spinning.
+  std::atomic<uint64_t> generation_{0};
+  std::atomic<int> pending_{0};
   bool stop_ = false;
   std::vector<std::exception_ptr> errors_;
 };

@@ -1,8 +1,11 @@
 #include "core/thread_pool.h"
 
 #include <atomic>
+#include <chrono>
 #include <numeric>
 #include <stdexcept>
+#include <thread>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -79,6 +82,25 @@ TEST(ThreadPool, RethrowsLowestWorkerErrorAfterAllBlocks) {
   });
   total = partial[0] + partial[1];
   EXPECT_EQ(total, 45);
+}
+
+// Jobs that come while the workers still spin for the next one and jobs that come after they went
+// to sleep (gaps of 0 and of several spin windows, in turn) each run every block exactly once,
+// with each worker's own items, and a slow worker block is waited for past the caller's spin.
+TEST(ThreadPool, JobsInsideAndAfterTheSpinWindowEachRunEveryItemOnce) {
+  ThreadPool pool(3);
+  const auto gap = std::chrono::duration<double>(4 * ThreadPool::kSpinSeconds);
+  std::vector<int> counts(30);
+  for (int round = 0; round < 12; ++round) {
+    std::fill(counts.begin(), counts.end(), 0);
+    pool.parallel_for(30, [&](int64_t begin, int64_t end, int worker) {
+      EXPECT_EQ(ThreadPool::block(30, 3, worker), (std::pair<int64_t, int64_t>{begin, end}));
+      if (round % 4 == 3 && worker == 2) std::this_thread::sleep_for(gap);  // caller sleeps too
+      for (int64_t i = begin; i < end; ++i) ++counts[i];
+    });
+    for (int c : counts) ASSERT_EQ(c, 1) << "round " << round;
+    if (round % 2 == 1) std::this_thread::sleep_for(gap);  // the workers go to sleep
+  }
 }
 
 }  // namespace
