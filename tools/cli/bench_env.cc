@@ -113,40 +113,51 @@ struct EnvCase {
   }
 };
 
-// The cases of the grid in --threads, --agents, --batch order; a skipped case has no env.
+// One case of the grid; skipped (no env, the reason in labels["skipped"]) above --max-agents or
+// where the env rejects its config.
+EnvCase make_case(const EnvBenchOptions& o, const envs::EnvEntry& entry, int threads, int n,
+                  int b) {
+  EnvCase c;
+  c.batch = b;
+  c.labels = {{"env", o.env}, {"B", b}, {"N", n}, {"threads", threads}};
+  if (static_cast<int64_t>(b) * n > o.max_agents) {
+    c.labels["skipped"] = "B x N above --max-agents";
+    return c;
+  }
+  c.config = scaled_config(entry.defaults(), n);
+  try {
+    entry.validate(c.config, "env");
+    c.env = entry.make(c.config, envs::EnvBuildOptions{b, threads});
+  } catch (const core::ConfigError& e) {
+    c.labels["skipped"] = e.what();
+    return c;
+  }
+  for (const char* key : {"area_size", "num_obstacles"}) {
+    if (c.config.contains(key)) c.labels[key] = c.config[key];
+  }
+  torch::manual_seed(0);
+  c.actions = torch::rand({b, c.env->spec().num_agents, c.env->spec().action_dim}) * 2 - 1;
+  return c;
+}
+
+// Every case of the grid at once, in --threads, --agents, --batch order.
 std::vector<EnvCase> make_cases(const EnvBenchOptions& o, Registries& registries) {
   const auto& entry = registries.envs.get(o.env);
   std::vector<EnvCase> cases;
   for (int threads : o.threads) {
     for (int n : o.agents) {
-      for (int b : o.batch) {
-        EnvCase c;
-        c.batch = b;
-        c.labels = {{"env", o.env}, {"B", b}, {"N", n}, {"threads", threads}};
-        if (static_cast<int64_t>(b) * n > o.max_agents) {
-          c.labels["skipped"] = "B x N above --max-agents";
-          cases.push_back(std::move(c));
-          continue;
-        }
-        c.config = scaled_config(entry.defaults(), n);
-        try {
-          entry.validate(c.config, "env");
-          c.env = entry.make(c.config, envs::EnvBuildOptions{b, threads});
-        } catch (const core::ConfigError& e) {
-          c.labels["skipped"] = e.what();
-          cases.push_back(std::move(c));
-          continue;
-        }
-        for (const char* key : {"area_size", "num_obstacles"}) {
-          if (c.config.contains(key)) c.labels[key] = c.config[key];
-        }
-        torch::manual_seed(0);
-        c.actions = torch::rand({b, c.env->spec().num_agents, c.env->spec().action_dim}) * 2 - 1;
-        cases.push_back(std::move(c));
-      }
+      for (int b : o.batch) cases.push_back(make_case(o, entry, threads, n, b));
     }
   }
   return cases;
+}
+
+// us_per_substep_per_env for an env with a `substeps` key (the Bullet envs).
+void add_substep_figure(const EnvCase& c, double step_s, nlohmann::json& row) {
+  if (!c.config.contains("substeps")) return;
+  const int substeps = c.config["substeps"].get<int>();
+  row["substeps"] = substeps;
+  row["us_per_substep_per_env"] = step_s * 1e6 / (static_cast<double>(c.batch) * substeps);
 }
 
 // The per-step figures of a case that took `step_s` seconds per env step of the batch.
@@ -155,11 +166,7 @@ void add_step_figures(const EnvCase& c, double step_s, nlohmann::json& row) {
   row["real_time_s"] = step_s;
   row["env_steps_per_s"] = b / step_s;
   row["agent_steps_per_s"] = b * n / step_s;
-  if (c.config.contains("substeps")) {
-    const int substeps = c.config["substeps"].get<int>();
-    row["substeps"] = substeps;
-    row["us_per_substep_per_env"] = step_s * 1e6 / (b * substeps);
-  }
+  add_substep_figure(c, step_s, row);
 }
 
 // --rounds: every case's episodes in turn, R times; medians over the rounds.
@@ -220,40 +227,17 @@ nlohmann::json run_env_bench(const EnvBenchOptions& o, Registries& registries) {
   for (int threads : o.threads) {
     for (int n : o.agents) {
       for (int b : o.batch) {
-        nlohmann::json labels = {{"env", o.env}, {"B", b}, {"N", n}, {"threads", threads}};
-        if (static_cast<int64_t>(b) * n > o.max_agents) {
-          labels["skipped"] = "B x N above --max-agents";
-          rows.push_back(labels);
+        EnvCase c = make_case(o, entry, threads, n, b);  // one env alive at a time
+        if (!c.env) {
+          rows.push_back(c.labels);
           continue;
         }
-        const core::Json config = scaled_config(entry.defaults(), n);
-        std::unique_ptr<envs::VecEnv> env;
-        try {
-          entry.validate(config, "env");
-          env = entry.make(config, envs::EnvBuildOptions{b, threads});
-        } catch (const core::ConfigError& e) {
-          labels["skipped"] = e.what();
-          rows.push_back(labels);
-          continue;
-        }
-        for (const char* key : {"area_size", "num_obstacles"}) {
-          if (config.contains(key)) labels[key] = config[key];
-        }
-        uint64_t next_seed = 1000;
-        const auto reset_all = [&] {
-          std::vector<uint64_t> seeds(b);
-          for (auto& seed : seeds) seed = next_seed++;
-          env->reset(seeds);
-        };
-        reset_all();
-        torch::manual_seed(0);
-        const torch::Tensor actions =
-            torch::rand({b, env->spec().num_agents, env->spec().action_dim}) * 2 - 1;
-        const int64_t episode_steps = env->spec().max_steps;
+        c.reset_all();
+        const int64_t episode_steps = c.env->spec().max_steps;
         bench::BenchOptions bench_options{o.min_time_s};
         if (o.episodes > 0) {
           bench_options.iterations = static_cast<int64_t>(o.episodes) * episode_steps;
-          labels["episodes"] = o.episodes;
+          c.labels["episodes"] = o.episodes;
         }
         std::vector<bench::BenchCase> cases = {
             {"env/" + o.env + "/B=" + std::to_string(b) + "/N=" + std::to_string(n) +
@@ -263,10 +247,10 @@ nlohmann::json run_env_bench(const EnvBenchOptions& o, Registries& registries) {
                for (auto _ : state) {
                  if (o.episodes > 0 && step > 0 && step % episode_steps == 0) {
                    state.PauseTiming();
-                   reset_all();
+                   c.reset_all();
                    state.ResumeTiming();
                  }
-                 auto result = env->step(actions);
+                 auto result = c.env->step(c.actions);
                  benchmark::DoNotOptimize(result.reward.data_ptr());
                  ++step;
                }
@@ -275,16 +259,11 @@ nlohmann::json run_env_bench(const EnvBenchOptions& o, Registries& registries) {
                state.counters["agent_steps_per_s"] = benchmark::Counter(
                    static_cast<double>(b) * n, benchmark::Counter::kIsIterationInvariantRate);
              },
-             labels}};
+             c.labels}};
         nlohmann::json row = bench::run_bench_cases(cases, bench_options).at(0);
-        if (config.contains("substeps")) {
-          const int substeps = config["substeps"].get<int>();
-          row["substeps"] = substeps;
-          row["us_per_substep_per_env"] =
-              row["real_time_s"].get<double>() * 1e6 / (static_cast<double>(b) * substeps);
-        }
+        add_substep_figure(c, row["real_time_s"].get<double>(), row);
         // The ray casts alone: every agent's LiDAR recast from the current states.
-        if (auto* lidar = dynamic_cast<envs::lidar::LidarVecEnv*>(env.get())) {
+        if (auto* lidar = dynamic_cast<envs::lidar::LidarVecEnv*>(c.env.get())) {
           const double ray_s = seconds_per_call([&] { lidar->recast_lidar(); }, o.min_time_s);
           row["ray_cast_s"] = ray_s;
           row["ray_cast_fraction"] = ray_s / row["real_time_s"].get<double>();
