@@ -136,6 +136,9 @@ struct EnvStepRows {
   float* cost;          // [N,H] its cost of the pre-step state
   bool* done;           // whether this step completes max_steps steps since reset
   GraphRows graph;      // its rows of the post-step graph (node_type row already written)
+  // The env this thread steps after this one (-1: none), e.g. to prefetch its state: another
+  // thread's envs may be stepping (and allocating) at the same time.
+  int64_t next_env = -1;
 };
 
 // step(actions) of a batched env: actions [B,N,A] checked, then step_env(b, rows) for every env
@@ -155,7 +158,8 @@ StepResult step_envs(core::ThreadPool& pool, const EnvSpec& spec, int64_t num_en
   pool.parallel_for(num_envs, [&](int64_t begin, int64_t end, int) {
     for (int64_t b = begin; b < end; ++b) {
       step_env(b, EnvStepRows{action + b * actions_per_env, reward + b, cost + b * costs_per_env,
-                              done + b, env_rows(result.graph, spec, b, node_types)});
+                              done + b, env_rows(result.graph, spec, b, node_types),
+                              b + 1 < end ? b + 1 : -1});
     }
   });
   return result;

@@ -75,8 +75,9 @@ StepResult ContactVecEnv::step(const torch::Tensor& actions) {
                      float* clipped = clipped_actions_.data() + b * count;
                      clip_actions(out.action, count, clipped);
                      ContactTask& task = *tasks_[b];
+                     // This thread's next env only: another thread may be resetting its own.
                      const ContactTask* next =
-                         prefetch && b + 1 < num_envs() ? tasks_[b + 1].get() : nullptr;
+                         prefetch && out.next_env >= 0 ? tasks_[out.next_env].get() : nullptr;
                      if (next != nullptr) {
                        // The next task's own members (the world's pointers, body indices).
                        for (int line = 0; line < 4; ++line) {

@@ -1,8 +1,14 @@
 #include "envs/contact/planar_dynamics_world.h"
 
+#include <cstring>
+
+#include <BulletCollision/BroadphaseCollision/btBroadphaseInterface.h>
 #include <BulletCollision/CollisionDispatch/btSimulationIslandManager.h>
+#include <BulletCollision/CollisionShapes/btBoxShape.h>
+#include <BulletCollision/CollisionShapes/btSphereShape.h>
 #include <BulletDynamics/ConstraintSolver/btConstraintSolver.h>
 #include <BulletDynamics/Dynamics/btRigidBody.h>
+#include <LinearMath/btAabbUtil2.h>
 
 #include "envs/contact/compound_pair_algorithm.h"
 
@@ -25,6 +31,59 @@ void integrate(btRigidBody& body, btScalar dt, btTransform& out) {
     out.setBasis(btMatrix3x3::getIdentity());
   } else {
     body.predictIntegratedTransform(dt, out);
+  }
+}
+
+bool same_rows(const btMatrix3x3& a, const btMatrix3x3& b) {
+  for (int r = 0; r < 3; ++r) {
+    if (std::memcmp(&a[r][0], &b[r][0], 3 * sizeof(btScalar)) != 0) return false;
+  }
+  return true;
+}
+
+// Bullet's proceedToTransform (setCenterOfMassTransform) for a dynamic body. Its last step,
+// updateInertiaTensor, writes R diag(1/I) R^T: for a new basis R that is bit for bit the identity
+// (integrate's non-turning case) that is diag(1/I) with +0 off the diagonal, exactly, so it is
+// skipped when the body already holds those bits (perf: updateInertiaTensor was 1.3% of a
+// ReverseTransport substep). The members are written through references, as Bullet's own code
+// does (the setters would also bump the object's update revision, which Bullet never reads).
+void proceed(btRigidBody& body, const btTransform& next) {
+  const btVector3& inverse_inertia = body.getInvInertiaDiagLocal();
+  const btMatrix3x3 diagonal(inverse_inertia.x(), 0, 0, 0, inverse_inertia.y(), 0, 0, 0,
+                             inverse_inertia.z());
+  if (!same_rows(next.getBasis(), btMatrix3x3::getIdentity()) ||
+      !same_rows(body.getInvInertiaTensorWorld(), diagonal)) {
+    body.proceedToTransform(next);
+    return;
+  }
+  body.getInterpolationWorldTransform() = next;
+  const_cast<btVector3&>(body.getInterpolationLinearVelocity()) = body.getLinearVelocity();
+  const_cast<btVector3&>(body.getInterpolationAngularVelocity()) = body.getAngularVelocity();
+  body.getWorldTransform() = next;
+}
+
+// An AABB as Bullet's shapes compute it, without their virtual calls, for the shapes a planar
+// world moves: a sphere (btSphereShape::getAabb: the centre +- the radius, its margin) and a box
+// (btBoxShape::getAabb: btTransformAabb of its half extents and margin). Returns false for any
+// other shape.
+bool shape_aabb(const btCollisionShape& shape, const btTransform& t, btVector3& min,
+                btVector3& max) {
+  switch (shape.getShapeType()) {
+    case SPHERE_SHAPE_PROXYTYPE: {
+      const btScalar r = static_cast<const btSphereShape&>(shape).getRadius();
+      const btVector3 extent(r, r, r);
+      min = t.getOrigin() - extent;
+      max = t.getOrigin() + extent;
+      return true;
+    }
+    case BOX_SHAPE_PROXYTYPE: {
+      const auto& box = static_cast<const btBoxShape&>(shape);
+      btTransformAabb(box.getHalfExtentsWithoutMargin(), box.btConvexInternalShape::getMargin(), t,
+                      min, max);
+      return true;
+    }
+    default:
+      return false;
   }
 }
 
@@ -88,7 +147,43 @@ void PlanarDynamicsWorld::integrateTransforms(btScalar dt) {
     body.setHitFraction(1);
     if (!body.isActive() || body.isStaticOrKinematicObject()) continue;
     integrate(body, dt, predicted);
-    body.proceedToTransform(predicted);
+    proceed(body, predicted);
+  }
+}
+
+// Bullet's updateAabbs (btCollisionWorld::updateAabbs and updateSingleAabb) with the AABBs of
+// spheres and boxes formed inline (shape_aabb above); other shapes and the overflow report take
+// Bullet's own updateSingleAabb. Perf: updateSingleAabb and the shapes' getAabb were ~4% of a
+// ReverseTransport substep.
+void PlanarDynamicsWorld::updateAabbs() {
+  const btVector3 threshold(gContactBreakingThreshold, gContactBreakingThreshold,
+                            gContactBreakingThreshold);
+  const bool continuous = getDispatchInfo().m_useContinuous;
+  for (int i = 0; i < m_collisionObjects.size(); ++i) {
+    btCollisionObject* object = m_collisionObjects[i];
+    if (!m_forceUpdateAllAabbs && !object->isActive()) continue;
+    const btCollisionShape& shape = *object->getCollisionShape();
+    btVector3 min, max;
+    if (!shape_aabb(shape, object->getWorldTransform(), min, max)) {
+      updateSingleAabb(object);
+      continue;
+    }
+    min -= threshold;
+    max += threshold;
+    if (continuous && object->getInternalType() == btCollisionObject::CO_RIGID_BODY &&
+        !object->isStaticOrKinematicObject()) {
+      btVector3 min2, max2;
+      shape_aabb(shape, object->getInterpolationWorldTransform(), min2, max2);
+      min2 -= threshold;
+      max2 += threshold;
+      min.setMin(min2);
+      max.setMax(max2);
+    }
+    if (!object->isStaticObject() && !((max - min).length2() < btScalar(1e12))) {
+      updateSingleAabb(object);  // Bullet's overflow report
+      continue;
+    }
+    m_broadphasePairCache->setAabb(object->getBroadphaseHandle(), min, max, m_dispatcher1);
   }
 }
 

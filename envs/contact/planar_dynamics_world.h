@@ -18,6 +18,9 @@
 //   substep (powf and applyDamping ~2.6% of a Transport substep); the factors are kept per body
 //   while its damping and dt stay the same. Bodies must have Bullet's additional damping off
 //   (btRigidBody keeps that flag hidden; PlanarWorld never turns it on).
+// - Moving bodies keep the inertia tensor they hold while their basis stays the identity (Bullet
+//   recomputes it at every substep), and spheres' and boxes' AABBs are formed without Bullet's
+//   virtual calls: the same values, bit for bit (the .cc says why).
 // - Each collision-detection pass runs as a CompoundPairAlgorithm::CollisionPass, so a compound's
 //   pairs share its children's frames (compound_pair_algorithm.h).
 #pragma once
@@ -36,6 +39,7 @@ class PlanarDynamicsWorld : public btDiscreteDynamicsWorld {
                       btConstraintSolver* solver, btCollisionConfiguration* configuration);
   void solveConstraints(btContactSolverInfo& info) override;  // public in Bullet's world too
   void performDiscreteCollisionDetection() override;
+  void updateAabbs() override;
 
  protected:
   void predictUnconstraintMotion(btScalar dt) override;

@@ -132,25 +132,46 @@ void WorldArena::skip_in_prefetch(const void* begin, const void* end) {
   const std::uintptr_t first = round_up(reinterpret_cast<std::uintptr_t>(begin), kLine) / kLine;
   const std::uintptr_t last = reinterpret_cast<std::uintptr_t>(end) / kLine;
   if (first < last) skipped_.emplace_back(first, last);
+  runs_bytes_ = static_cast<std::size_t>(-1);
 }
 
-void WorldArena::prefetch(int part, int parts) const {
-  // Spread the lines of all chunks evenly over `parts` calls.
-  std::size_t lines = 0;
-  for (const Chunk& chunk : chunks_) lines += (chunk.used + kLine - 1) / kLine;
-  const std::size_t from = lines * part / parts, to = lines * (part + 1) / parts;
-  std::size_t seen = 0;
+void WorldArena::build_line_runs() const {
+  line_runs_.clear();
+  run_lines_ = 0;
   for (const Chunk& chunk : chunks_) {
     const std::size_t n = (chunk.used + kLine - 1) / kLine;
-    const std::size_t lo = std::max(from, seen), hi = std::min(to, seen + n);
-    for (std::size_t l = lo; l < hi; ++l) {
-      const char* line = chunk.begin + (l - seen) * kLine;
+    for (std::size_t l = 0; l < n; ++l) {
+      const char* line = chunk.begin + l * kLine;  // chunks are page-aligned
       const std::uintptr_t index = reinterpret_cast<std::uintptr_t>(line) / kLine;
       bool skip = false;
       for (const auto& [first, last] : skipped_) skip |= index >= first && index < last;
-      if (!skip) __builtin_prefetch(line, 0, 2);
+      if (skip) continue;
+      if (!line_runs_.empty() &&
+          line_runs_.back().begin + line_runs_.back().lines * kLine == line) {
+        ++line_runs_.back().lines;
+      } else {
+        line_runs_.push_back({line, 1});
+      }
+      ++run_lines_;
     }
-    seen += n;
+  }
+  runs_bytes_ = bytes_used();
+}
+
+std::size_t WorldArena::prefetched_lines() const {
+  if (bytes_used() != runs_bytes_) build_line_runs();
+  return run_lines_;
+}
+
+void WorldArena::prefetch(int part, int parts) const {
+  if (bytes_used() != runs_bytes_) build_line_runs();
+  // Spread the lines evenly over `parts` calls.
+  const std::size_t from = run_lines_ * part / parts, to = run_lines_ * (part + 1) / parts;
+  std::size_t seen = 0;
+  for (const LineRun& run : line_runs_) {
+    const std::size_t lo = std::max(from, seen), hi = std::min(to, seen + run.lines);
+    for (std::size_t l = lo; l < hi; ++l) __builtin_prefetch(run.begin + (l - seen) * kLine, 0, 2);
+    seen += run.lines;
     if (seen >= to) break;
   }
 }

@@ -70,7 +70,12 @@ class WorldArena {
   std::int64_t live_blocks() const { return live_blocks_; }
 
   // Issues a prefetch (into L2) for part `part` of `parts` of the cache lines handed out so far.
+  // Not thread-safe against the arena's own allocations: call it from the thread that steps the
+  // world (it keeps a cache of the lines to prefetch).
   void prefetch(int part, int parts) const;
+
+  // Lines one round of prefetch(0 .. parts - 1) issues: those handed out, less the skipped ones.
+  std::size_t prefetched_lines() const;
 
   // Leaves [begin, end) out of prefetch(): bytes of an arena block that a step seldom reads.
   void skip_in_prefetch(const void* begin, const void* end);
@@ -94,6 +99,18 @@ class WorldArena {
   std::vector<FreeList> free_lists_;
   std::int64_t live_blocks_ = 0;
   std::vector<std::pair<std::uintptr_t, std::uintptr_t>> skipped_;  // line ranges [first, last)
+
+  // The lines prefetch() issues, as runs of consecutive lines with the skipped ranges cut out,
+  // built when first needed after the arena grew or a range was skipped (so prefetch() is a plain
+  // loop of prefetches).
+  struct LineRun {
+    const char* begin;
+    std::size_t lines;
+  };
+  void build_line_runs() const;
+  mutable std::vector<LineRun> line_runs_;
+  mutable std::size_t run_lines_ = 0;                              // lines in line_runs_
+  mutable std::size_t runs_bytes_ = static_cast<std::size_t>(-1);  // bytes_used() they are for
 };
 
 }  // namespace smarl::envs::contact

@@ -3,6 +3,12 @@
 
 #include <torch/torch.h>
 
+#include <algorithm>
+#include <mutex>
+#include <utility>
+
+#include "core/thread_pool.h"
+#include "envs/batch_buffers.h"
 #include "envs/builtin_envs.h"
 
 namespace smarl::envs {
@@ -182,6 +188,31 @@ TEST_P(EnvConformance, RenderFrameIsAnRgbImage) {
 INSTANTIATE_TEST_SUITE_P(AllRegisteredEnvs, EnvConformance,
                          ::testing::ValuesIn(builtin_registry().ids()),
                          [](const auto& info) { return info.param; });
+
+// step_envs tells each env which env its thread steps next: the next one of the same block, none
+// at a block's end (so an env may prefetch it without touching another thread's envs).
+TEST(StepEnvs, NamesTheNextEnvOfTheSameThreadBlock) {
+  const EnvSpec spec = make("MPESpread", 1, 1)->spec();
+  const int64_t num_envs = 7;
+  core::ThreadPool pool(2);
+  const std::vector<int64_t> node_types(spec.num_nodes, 0);
+  std::mutex mutex;
+  std::vector<std::pair<int64_t, int64_t>> seen;  // (env, next)
+  step_envs(pool, spec, num_envs, torch::zeros({num_envs, spec.num_agents, spec.action_dim}),
+            node_types, [&](int64_t b, const EnvStepRows& rows) {
+              const std::lock_guard<std::mutex> lock(mutex);
+              seen.emplace_back(b, rows.next_env);
+            });
+  std::sort(seen.begin(), seen.end());
+  ASSERT_EQ(seen.size(), 7u);
+  // Blocks of 7 envs over 2 workers, as ThreadPool::block splits them.
+  const auto first = core::ThreadPool::block(num_envs, 2, 0);
+  for (int64_t b = 0; b < num_envs; ++b) {
+    EXPECT_EQ(seen[b].first, b);
+    const bool block_end = b + 1 == first.second || b + 1 == num_envs;
+    EXPECT_EQ(seen[b].second, block_end ? -1 : b + 1) << "env " << b;
+  }
+}
 
 }  // namespace
 }  // namespace smarl::envs

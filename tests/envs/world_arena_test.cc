@@ -101,6 +101,28 @@ TEST(WorldArena, StdContainersWithTheArenaAllocatorLieInTheArena) {
   EXPECT_EQ(arena.live_blocks(), 0);
 }
 
+// prefetch() issues the lines handed out so far less the skipped ones, and sees the arena grow.
+TEST(WorldArena, PrefetchesTheLinesHandedOutLessTheSkippedOnes) {
+  WorldArena arena;
+  WorldArena::Scope scope(&arena);
+  // Two blocks of 1000 bytes (1008 rounded), each after its 16-byte header: 2048 bytes, 32 lines
+  // of the page-aligned chunk.
+  char* a = static_cast<char*>(btAlignedAlloc(1000, 16));
+  char* b = static_cast<char*>(btAlignedAlloc(1000, 16));
+  EXPECT_EQ(arena.bytes_used(), 2048u);
+  EXPECT_EQ(arena.prefetched_lines(), 32u);
+  // Block b spans [1040, 2048) of the chunk: whole lines 17 .. 31 (15 lines) lie inside it.
+  arena.skip_in_prefetch(b, b + 1008);
+  EXPECT_EQ(arena.prefetched_lines(), 32u - 15u);
+  for (int parts : {1, 3, 20}) {  // any split still covers the same lines
+    for (int part = 0; part < parts; ++part) arena.prefetch(part, parts);
+  }
+  char* c = static_cast<char*>(btAlignedAlloc(2032, 16));  // 16 + 2032 more: 4096 bytes in all
+  EXPECT_EQ(arena.bytes_used(), 4096u);
+  EXPECT_EQ(arena.prefetched_lines(), 64u - 15u);
+  for (char* p : {a, b, c}) btAlignedFree(p);
+}
+
 // A world's Bullet objects all lie in its own arena: with a sentinel arena open around the world's
 // whole life (building, stepping, a restart, contacts forming and ending, destruction), nothing
 // lands in the sentinel, and the world's arena holds the objects.
