@@ -1,5 +1,7 @@
 #include "envs/contact/frictionless_contact_solver.h"
 
+#include <algorithm>
+
 #include <BulletCollision/NarrowPhaseCollision/btPersistentManifold.h>
 
 namespace smarl::envs::contact {
@@ -101,15 +103,87 @@ btScalar FrictionlessContactSolver::solveGroupCacheFriendlyFinish(btCollisionObj
   return 0;
 }
 
+bool FrictionlessContactSolver::contact_rows_only(int num_constraints,
+                                                  const btContactSolverInfo& info) {
+  return num_constraints == 0 && m_tmpSolverNonContactConstraintPool.size() == 0 &&
+         m_tmpSolverContactFrictionConstraintPool.size() == 0 &&
+         m_tmpSolverContactRollingFrictionConstraintPool.size() == 0 &&
+         !(info.m_solverMode & SOLVER_RANDMIZE_ORDER) &&
+         m_maxOverrideNumSolverIterations <= info.m_numIterations &&
+         m_resolveSingleConstraintRowLowerLimit == getScalarConstraintRowSolverLowerLimit();
+}
+
+namespace {
+// Bullet's scalar row solver for a contact row (gResolveSingleConstraintRowLowerLimit_scalar_
+// reference in btSequentialImpulseConstraintSolver.cpp): the same expressions in the same order.
+// Returns the row's residual.
+inline btScalar solve_contact_row(btSolverBody& a, btSolverBody& b, const btSolverConstraint& c) {
+  btScalar delta = c.m_rhs - btScalar(c.m_appliedImpulse) * c.m_cfm;
+  const btScalar delta_vel_a = c.m_contactNormal1.dot(a.internalGetDeltaLinearVelocity()) +
+                               c.m_relpos1CrossNormal.dot(a.internalGetDeltaAngularVelocity());
+  const btScalar delta_vel_b = c.m_contactNormal2.dot(b.internalGetDeltaLinearVelocity()) +
+                               c.m_relpos2CrossNormal.dot(b.internalGetDeltaAngularVelocity());
+  delta -= delta_vel_a * c.m_jacDiagABInv;
+  delta -= delta_vel_b * c.m_jacDiagABInv;
+  const btScalar applied = c.m_appliedImpulse;
+  const btScalar sum = applied + delta;
+  // A branch, as Bullet's: well predicted here, where a select put the clamp on every row's
+  // critical path (a bitwise select measured 0.93x).
+  if (sum < c.m_lowerLimit) {
+    delta = c.m_lowerLimit - applied;
+    c.m_appliedImpulse = c.m_lowerLimit;
+  } else {
+    c.m_appliedImpulse = sum;
+  }
+  a.internalApplyImpulse(c.m_contactNormal1 * a.internalGetInvMass(), c.m_angularComponentA, delta);
+  b.internalApplyImpulse(c.m_contactNormal2 * b.internalGetInvMass(), c.m_angularComponentB, delta);
+  return delta * (1. / c.m_jacDiagABInv);  // in double, as Bullet's
+}
+}  // namespace
+
+btScalar FrictionlessContactSolver::sweep_contact_rows() {
+  btScalar residual = 0;
+  btSolverBody* bodies = &m_tmpSolverBodyPool[0];
+  for (int j = 0; j < m_tmpSolverContactConstraintPool.size(); ++j) {
+    const btSolverConstraint& row = m_tmpSolverContactConstraintPool[j];  // order j: not shuffled
+    const btScalar r =
+        solve_contact_row(bodies[row.m_solverBodyIdA], bodies[row.m_solverBodyIdB], row);
+    residual = btMax(residual, r * r);
+  }
+  return residual;
+}
+
+// Bullet's iterations (btSequentialImpulseConstraintSolver::solveGroupCacheFriendlyIterations),
+// with sweep_contact_rows for solveSingleIteration where it applies, and counted.
 btScalar FrictionlessContactSolver::solveGroupCacheFriendlyIterations(
     btCollisionObject** bodies, int num_bodies, btPersistentManifold** manifolds, int num_manifolds,
     btTypedConstraint** constraints, int num_constraints, const btContactSolverInfo& info,
     btIDebugDraw* debug_drawer) {
-  const btScalar result = btSequentialImpulseConstraintSolver::solveGroupCacheFriendlyIterations(
-      bodies, num_bodies, manifolds, num_manifolds, constraints, num_constraints, info,
-      debug_drawer);
-  sweeps_ += m_analyticsData.m_numIterationsUsed;  // written by Bullet's loop as it stops
-  return result;
+  if (!contact_rows_only(num_constraints, info) || m_tmpSolverContactConstraintPool.size() == 0) {
+    const btScalar result = btSequentialImpulseConstraintSolver::solveGroupCacheFriendlyIterations(
+        bodies, num_bodies, manifolds, num_manifolds, constraints, num_constraints, info,
+        debug_drawer);
+    sweeps_ += m_analyticsData.m_numIterationsUsed;  // written by Bullet's loop as it stops
+    return result;
+  }
+  solveGroupCacheFriendlySplitImpulseIterations(bodies, num_bodies, manifolds, num_manifolds,
+                                                constraints, num_constraints, info, debug_drawer);
+  const int max_iterations = std::max(m_maxOverrideNumSolverIterations, info.m_numIterations);
+  for (int iteration = 0; iteration < max_iterations; ++iteration) {
+    m_leastSquaresResidual = sweep_contact_rows();
+    if (m_leastSquaresResidual <= info.m_leastSquaresResidualThreshold ||
+        iteration >= max_iterations - 1) {
+      m_analyticsData.m_numSolverCalls++;
+      m_analyticsData.m_numIterationsUsed = iteration + 1;
+      m_analyticsData.m_islandId = num_bodies > 0 ? bodies[0]->getCompanionId() : -2;
+      m_analyticsData.m_numBodies = num_bodies;
+      m_analyticsData.m_numContactManifolds = num_manifolds;
+      m_analyticsData.m_remainingLeastSquaresResidual = m_leastSquaresResidual;
+      break;
+    }
+  }
+  sweeps_ += m_analyticsData.m_numIterationsUsed;
+  return 0;
 }
 
 }  // namespace smarl::envs::contact

@@ -9,6 +9,13 @@
 // friction of any kind and lets Bullet convert every other contact as before, so the bodies move
 // the same bit for bit (tests/envs/planar_world_test.cc: without friction, with friction, and
 // with both kinds of pair in one solve).
+//
+// Its sweeps over the rows: when a solve has contact rows only (no joints, no friction rows, no
+// random order) and Bullet's scalar row solver is the active one (every build without Bullet's
+// SSE paths, such as Linux's), each sweep runs as a plain loop over the rows with that row
+// solver's arithmetic written inline, instead of an indirect call per row; the same operations in
+// the same order, so the same impulses bit for bit (perf: the row calls were
+// ~10% of a ReverseTransport substep). Otherwise Bullet's own sweeps.
 #pragma once
 
 #include <cstdint>
@@ -39,6 +46,11 @@ class FrictionlessContactSolver : public btSequentialImpulseConstraintSolver {
  private:
   // The normal rows of one manifold, as Bullet's convertContact writes them.
   void convert_normal_rows(btPersistentManifold& manifold, const btContactSolverInfo& info);
+  // Whether this solve's sweeps can take sweep_contact_rows (see the header comment).
+  bool contact_rows_only(int num_constraints, const btContactSolverInfo& info);
+  // One sweep over the contact rows, as Bullet's solveSingleIteration makes it for such a solve:
+  // the largest squared residual.
+  btScalar sweep_contact_rows();
 
   int64_t normal_only_contacts_ = 0;
   int64_t sweeps_ = 0;

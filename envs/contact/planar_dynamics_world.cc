@@ -11,6 +11,7 @@
 #include <LinearMath/btAabbUtil2.h>
 
 #include "envs/contact/compound_pair_algorithm.h"
+#include "envs/contact/shape_aabb.h"
 
 namespace smarl::envs::contact {
 
@@ -60,31 +61,6 @@ void proceed(btRigidBody& body, const btTransform& next) {
   const_cast<btVector3&>(body.getInterpolationLinearVelocity()) = body.getLinearVelocity();
   const_cast<btVector3&>(body.getInterpolationAngularVelocity()) = body.getAngularVelocity();
   body.getWorldTransform() = next;
-}
-
-// An AABB as Bullet's shapes compute it, without their virtual calls, for the shapes a planar
-// world moves: a sphere (btSphereShape::getAabb: the centre +- the radius, its margin) and a box
-// (btBoxShape::getAabb: btTransformAabb of its half extents and margin). Returns false for any
-// other shape.
-bool shape_aabb(const btCollisionShape& shape, const btTransform& t, btVector3& min,
-                btVector3& max) {
-  switch (shape.getShapeType()) {
-    case SPHERE_SHAPE_PROXYTYPE: {
-      const btScalar r = static_cast<const btSphereShape&>(shape).getRadius();
-      const btVector3 extent(r, r, r);
-      min = t.getOrigin() - extent;
-      max = t.getOrigin() + extent;
-      return true;
-    }
-    case BOX_SHAPE_PROXYTYPE: {
-      const auto& box = static_cast<const btBoxShape&>(shape);
-      btTransformAabb(box.getHalfExtentsWithoutMargin(), box.btConvexInternalShape::getMargin(), t,
-                      min, max);
-      return true;
-    }
-    default:
-      return false;
-  }
 }
 
 }  // namespace
@@ -152,7 +128,7 @@ void PlanarDynamicsWorld::integrateTransforms(btScalar dt) {
 }
 
 // Bullet's updateAabbs (btCollisionWorld::updateAabbs and updateSingleAabb) with the AABBs of
-// spheres and boxes formed inline (shape_aabb above); other shapes and the overflow report take
+// spheres and boxes formed inline (shape_aabb.h); other shapes and the overflow report take
 // Bullet's own updateSingleAabb. Perf: updateSingleAabb and the shapes' getAabb were ~4% of a
 // ReverseTransport substep.
 void PlanarDynamicsWorld::updateAabbs() {

@@ -23,6 +23,7 @@
 #include "envs/contact/compound_pair_algorithm.h"
 #include "envs/contact/frictionless_contact_solver.h"
 #include "envs/contact/planar_world.h"
+#include "envs/contact/shape_aabb.h"
 
 namespace smarl::envs::contact {
 namespace {
@@ -316,6 +317,30 @@ TEST_P(PlanarPipeline, StopsEarlyAboutAsCloseToAConvergedSolveAsTenFullSweeps) {
 }
 
 // Settings the solver cannot take are refused; kBulletDefaults keeps Bullet's.
+// shape_aabb gives Bullet's own getAabb bits for spheres and boxes, turned and moved, and declines
+// other shapes.
+TEST(ShapeAabb, MatchesBulletsGetAabbBitForBit) {
+  btSphereShape sphere(0.0537f);
+  btBoxShape box(btVector3(0.31f, 0.0123f, 0.1f));
+  box.setMargin(0.0071f);
+  btCompoundShape compound;
+  btTransform t(btQuaternion(btVector3(0, 0, 1), 0.7311f), btVector3(0.123f, -0.456f, 0.0f));
+  for (const btCollisionShape* shape :
+       {static_cast<btCollisionShape*>(&sphere), static_cast<btCollisionShape*>(&box)}) {
+    btVector3 bullet_min, bullet_max, min, max;
+    shape->getAabb(t, bullet_min, bullet_max);
+    ASSERT_TRUE(shape_aabb(*shape, t, min, max));
+    EXPECT_EQ(std::memcmp(&min[0], &bullet_min[0], 3 * sizeof(btScalar)), 0) << shape->getName();
+    EXPECT_EQ(std::memcmp(&max[0], &bullet_max[0], 3 * sizeof(btScalar)), 0) << shape->getName();
+  }
+  // The box turned by 0.7311 rad is wider than its half extents (0.31 + 0.0071 margin) along x.
+  btVector3 min, max;
+  ASSERT_TRUE(shape_aabb(box, t, min, max));
+  EXPECT_GT(max.x() - 0.123f, 0.3171f * std::cos(0.7311f));
+  EXPECT_LT(max.x() - 0.123f, 0.3171f);
+  EXPECT_FALSE(shape_aabb(compound, t, min, max));
+}
+
 TEST(PlanarWorld, RefusesSolverStoppingItCannotTake) {
   PlanarWorld world;
   EXPECT_THROW(world.set_solver_stopping({0, 0.0f}), std::exception);
