@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include <BulletCollision/NarrowPhaseCollision/btPersistentManifold.h>
+#include <BulletDynamics/Dynamics/btRigidBody.h>
 
 namespace smarl::envs::contact {
 
@@ -51,6 +52,7 @@ void FrictionlessContactSolver::convert_normal_rows(btPersistentManifold& manifo
   const btSolverBody& body_b = m_tmpSolverBodyPool[id_b];
   // Two static bodies get no response (as in Bullet's convertContact).
   if (body_a.m_invMass.fuzzyZero() && body_b.m_invMass.fuzzyZero()) return;
+  const btScalar inv_time_step = btScalar(1) / info.m_timeStep;  // as setupContactConstraint's
   for (int j = 0; j < manifold.getNumContacts(); ++j) {
     btManifoldPoint& cp = manifold.getContactPoint(j);
     if (cp.getDistance() > manifold.getContactProcessingThreshold()) continue;
@@ -62,10 +64,141 @@ void FrictionlessContactSolver::convert_normal_rows(btPersistentManifold& manifo
         cp.getPositionWorldOnA() - object_a->getWorldTransform().getOrigin();
     const btVector3 rel_pos_b =
         cp.getPositionWorldOnB() - object_b->getWorldTransform().getOrigin();
-    btScalar relaxation;
-    setupContactConstraint(row, id_a, id_b, cp, info, relaxation, rel_pos_a, rel_pos_b);
+    setup_normal_row(row, id_a, id_b, cp, info, inv_time_step, rel_pos_a, rel_pos_b);
     row.m_frictionIndex = -1;  // no friction row: solveGroupCacheFriendlyFinish below knows
     ++normal_only_contacts_;
+  }
+}
+
+// btSequentialImpulseConstraintSolver::setupContactConstraint, statement for statement (its
+// contact CFM / ERP and stiffness-damping branches included), so the row and the warm-start
+// impulses are the same bits; only 1 / dt comes from the caller. perf: setupContactConstraint was
+// ~9% of a ReverseTransport substep, much of it waiting on its two divides.
+void FrictionlessContactSolver::setup_normal_row(btSolverConstraint& row, int id_a, int id_b,
+                                                 btManifoldPoint& cp,
+                                                 const btContactSolverInfo& info,
+                                                 btScalar inv_time_step, const btVector3& rel_pos1,
+                                                 const btVector3& rel_pos2) {
+  btSolverBody* body_a = &m_tmpSolverBodyPool[id_a];
+  btSolverBody* body_b = &m_tmpSolverBodyPool[id_b];
+  btRigidBody* rb0 = body_a->m_originalBody;
+  btRigidBody* rb1 = body_b->m_originalBody;
+  const btScalar relaxation = info.m_sor;
+  btScalar cfm = info.m_globalCfm;
+  btScalar erp = info.m_erp2;
+  if ((cp.m_contactPointFlags & BT_CONTACT_FLAG_HAS_CONTACT_CFM) ||
+      (cp.m_contactPointFlags & BT_CONTACT_FLAG_HAS_CONTACT_ERP)) {
+    if (cp.m_contactPointFlags & BT_CONTACT_FLAG_HAS_CONTACT_CFM) cfm = cp.m_contactCFM;
+    if (cp.m_contactPointFlags & BT_CONTACT_FLAG_HAS_CONTACT_ERP) erp = cp.m_contactERP;
+  } else if (cp.m_contactPointFlags & BT_CONTACT_FLAG_CONTACT_STIFFNESS_DAMPING) {
+    btScalar denom =
+        info.m_timeStep * cp.m_combinedContactStiffness1 + cp.m_combinedContactDamping1;
+    if (denom < SIMD_EPSILON) denom = SIMD_EPSILON;
+    cfm = btScalar(1) / denom;
+    erp = (info.m_timeStep * cp.m_combinedContactStiffness1) / denom;
+  }
+  cfm *= inv_time_step;
+
+  const btVector3 torque_axis0 = rel_pos1.cross(cp.m_normalWorldOnB);
+  row.m_angularComponentA =
+      rb0 ? rb0->getInvInertiaTensorWorld() * torque_axis0 * rb0->getAngularFactor()
+          : btVector3(0, 0, 0);
+  const btVector3 torque_axis1 = rel_pos2.cross(cp.m_normalWorldOnB);
+  row.m_angularComponentB =
+      rb1 ? rb1->getInvInertiaTensorWorld() * -torque_axis1 * rb1->getAngularFactor()
+          : btVector3(0, 0, 0);
+  {
+    btVector3 vec;
+    btScalar denom0 = 0.f;
+    btScalar denom1 = 0.f;
+    if (rb0) {
+      vec = (row.m_angularComponentA).cross(rel_pos1);
+      denom0 = rb0->getInvMass() + cp.m_normalWorldOnB.dot(vec);
+    }
+    if (rb1) {
+      vec = (-row.m_angularComponentB).cross(rel_pos2);
+      denom1 = rb1->getInvMass() + cp.m_normalWorldOnB.dot(vec);
+    }
+    row.m_jacDiagABInv = relaxation / (denom0 + denom1 + cfm);
+  }
+  if (rb0) {
+    row.m_contactNormal1 = cp.m_normalWorldOnB;
+    row.m_relpos1CrossNormal = torque_axis0;
+  } else {
+    row.m_contactNormal1.setZero();
+    row.m_relpos1CrossNormal.setZero();
+  }
+  if (rb1) {
+    row.m_contactNormal2 = -cp.m_normalWorldOnB;
+    row.m_relpos2CrossNormal = -torque_axis1;
+  } else {
+    row.m_contactNormal2.setZero();
+    row.m_relpos2CrossNormal.setZero();
+  }
+
+  btScalar restitution = 0.f;
+  const btScalar penetration = cp.getDistance() + info.m_linearSlop;
+  {
+    const btVector3 vel1 = rb0 ? rb0->getVelocityInLocalPoint(rel_pos1) : btVector3(0, 0, 0);
+    const btVector3 vel2 = rb1 ? rb1->getVelocityInLocalPoint(rel_pos2) : btVector3(0, 0, 0);
+    const btVector3 vel = vel1 - vel2;
+    const btScalar rel_vel = cp.m_normalWorldOnB.dot(vel);
+    row.m_friction = cp.m_combinedFriction;
+    restitution =
+        restitutionCurve(rel_vel, cp.m_combinedRestitution, info.m_restitutionVelocityThreshold);
+    if (restitution <= btScalar(0.)) restitution = 0.f;
+  }
+
+  if (info.m_solverMode & SOLVER_USE_WARMSTARTING) {
+    row.m_appliedImpulse = cp.m_appliedImpulse * info.m_warmstartingFactor;
+    if (rb0) {
+      body_a->internalApplyImpulse(row.m_contactNormal1 * body_a->internalGetInvMass(),
+                                   row.m_angularComponentA, row.m_appliedImpulse);
+    }
+    if (rb1) {
+      body_b->internalApplyImpulse(-row.m_contactNormal2 * body_b->internalGetInvMass(),
+                                   -row.m_angularComponentB, -(btScalar)row.m_appliedImpulse);
+    }
+  } else {
+    row.m_appliedImpulse = 0.f;
+  }
+  row.m_appliedPushImpulse = 0.f;
+  {
+    const btVector3 external_force_a =
+        body_a->m_originalBody ? body_a->m_externalForceImpulse : btVector3(0, 0, 0);
+    const btVector3 external_torque_a =
+        body_a->m_originalBody ? body_a->m_externalTorqueImpulse : btVector3(0, 0, 0);
+    const btVector3 external_force_b =
+        body_b->m_originalBody ? body_b->m_externalForceImpulse : btVector3(0, 0, 0);
+    const btVector3 external_torque_b =
+        body_b->m_originalBody ? body_b->m_externalTorqueImpulse : btVector3(0, 0, 0);
+    const btScalar vel1_dot_n =
+        row.m_contactNormal1.dot(body_a->m_linearVelocity + external_force_a) +
+        row.m_relpos1CrossNormal.dot(body_a->m_angularVelocity + external_torque_a);
+    const btScalar vel2_dot_n =
+        row.m_contactNormal2.dot(body_b->m_linearVelocity + external_force_b) +
+        row.m_relpos2CrossNormal.dot(body_b->m_angularVelocity + external_torque_b);
+    const btScalar rel_vel = vel1_dot_n + vel2_dot_n;
+    btScalar positional_error = 0.f;
+    btScalar velocity_error = restitution - rel_vel;
+    if (penetration > 0) {
+      positional_error = 0;
+      velocity_error -= penetration * inv_time_step;
+    } else {
+      positional_error = -penetration * erp * inv_time_step;
+    }
+    const btScalar penetration_impulse = positional_error * row.m_jacDiagABInv;
+    const btScalar velocity_impulse = velocity_error * row.m_jacDiagABInv;
+    if (!info.m_splitImpulse || (penetration > info.m_splitImpulsePenetrationThreshold)) {
+      row.m_rhs = penetration_impulse + velocity_impulse;
+      row.m_rhsPenetration = 0.f;
+    } else {
+      row.m_rhs = velocity_impulse;
+      row.m_rhsPenetration = penetration_impulse;
+    }
+    row.m_cfm = cfm * row.m_jacDiagABInv;
+    row.m_lowerLimit = 0;
+    row.m_upperLimit = 1e10f;
   }
 }
 

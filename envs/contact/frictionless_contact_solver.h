@@ -46,6 +46,11 @@ class FrictionlessContactSolver : public btSequentialImpulseConstraintSolver {
  private:
   // The normal rows of one manifold, as Bullet's convertContact writes them.
   void convert_normal_rows(btPersistentManifold& manifold, const btContactSolverInfo& info);
+  // Bullet's setupContactConstraint for such a row, the same expressions in the same order, with
+  // 1 / dt formed once per solve by the caller (inv_time_step) instead of once per row.
+  void setup_normal_row(btSolverConstraint& row, int id_a, int id_b, btManifoldPoint& cp,
+                        const btContactSolverInfo& info, btScalar inv_time_step,
+                        const btVector3& rel_pos1, const btVector3& rel_pos2);
   // Whether this solve's sweeps can take sweep_contact_rows (see the header comment).
   bool contact_rows_only(int num_constraints, const btContactSolverInfo& info);
   // One sweep over the contact rows, as Bullet's solveSingleIteration makes it for such a solve:

@@ -148,7 +148,7 @@ void PlanarDynamicsWorld::updateAabbs() {
     max += threshold;
     if (continuous && object->getInternalType() == btCollisionObject::CO_RIGID_BODY &&
         !object->isStaticOrKinematicObject()) {
-      btVector3 min2, max2;
+      btVector3 min2(0, 0, 0), max2(0, 0, 0);  // always written: the same shape as above
       shape_aabb(shape, object->getInterpolationWorldTransform(), min2, max2);
       min2 -= threshold;
       max2 += threshold;
