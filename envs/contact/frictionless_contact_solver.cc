@@ -299,6 +299,7 @@ btScalar FrictionlessContactSolver::solveGroupCacheFriendlyIterations(
     sweeps_ += m_analyticsData.m_numIterationsUsed;  // written by Bullet's loop as it stops
     return result;
   }
+  ++own_sweep_solves_;
   solveGroupCacheFriendlySplitImpulseIterations(bodies, num_bodies, manifolds, num_manifolds,
                                                 constraints, num_constraints, info, debug_drawer);
   const int max_iterations = std::max(m_maxOverrideNumSolverIterations, info.m_numIterations);

@@ -30,6 +30,8 @@ class FrictionlessContactSolver : public btSequentialImpulseConstraintSolver {
   int64_t normal_only_contacts() const { return normal_only_contacts_; }
   // Sweeps over the rows (Bullet's solver iterations) in every solve since construction.
   int64_t sweeps() const { return sweeps_; }
+  // Solves since construction whose sweeps ran as this class's own loop (sweep_contact_rows).
+  int64_t own_sweep_solves() const { return own_sweep_solves_; }
 
  protected:
   void convertContacts(btPersistentManifold** manifolds, int num_manifolds,
@@ -59,6 +61,7 @@ class FrictionlessContactSolver : public btSequentialImpulseConstraintSolver {
 
   int64_t normal_only_contacts_ = 0;
   int64_t sweeps_ = 0;
+  int64_t own_sweep_solves_ = 0;
 };
 
 }  // namespace smarl::envs::contact

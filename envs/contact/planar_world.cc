@@ -273,6 +273,11 @@ int64_t PlanarWorld::solver_sweeps() const {
   return solver ? solver->sweeps() : 0;
 }
 
+int64_t PlanarWorld::own_sweep_solves() const {
+  const auto* solver = impl_->frictionless_solver;
+  return solver ? solver->own_sweep_solves() : 0;
+}
+
 void PlanarWorld::set_solver_stopping(const SolverStopping& stopping) {
   SMARL_CHECK(stopping.iterations >= 1,
               "the contact solver needs at least 1 iteration, got " << stopping.iterations);

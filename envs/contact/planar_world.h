@@ -93,6 +93,9 @@ class PlanarWorld {
   // 0 with kStock. PlanarDynamicsWorld solves once a step; a step that falls back to Bullet's
   // island passes (planar_dynamics_world.h) also counts the one sweep of Bullet's empty batch.
   int64_t solver_sweeps() const;
+  // Solves since construction whose sweeps ran as FrictionlessContactSolver's own loop over the
+  // contact rows (kPlanar, a solve with contact rows only; 0 with kStock).
+  int64_t own_sweep_solves() const;
 
   // Applies from the next step on; kBulletDefaults keeps Bullet's defaults and refuses others.
   void set_solver_stopping(const SolverStopping& stopping);

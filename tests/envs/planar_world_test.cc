@@ -112,6 +112,7 @@ struct Trajectory {
   float max_contact_force = 0.0f;
   int64_t normal_only_rows = 0;
   int64_t solver_sweeps = 0;
+  int64_t own_sweep_solves = 0;
 };
 
 Trajectory run(const Scene& scene, BulletPipeline pipeline, const Friction& friction, int substeps,
@@ -147,6 +148,7 @@ Trajectory run(const Scene& scene, BulletPipeline pipeline, const Friction& fric
   }
   out.normal_only_rows = world.normal_only_contact_rows();
   out.solver_sweeps = world.solver_sweeps();
+  out.own_sweep_solves = world.own_sweep_solves();
   return out;
 }
 
@@ -215,6 +217,8 @@ TEST_P(PlanarPipeline, StepsBitwiseLikeBulletsOwnWorldAndSolver) {
   EXPECT_GT(stock.max_contact_force, 0.1f);  // the scene has contacts to solve
   EXPECT_GT(planar.normal_only_rows, 400);   // ... and kPlanar solved them without friction rows
   EXPECT_EQ(stock.normal_only_rows, 0);
+  EXPECT_GT(planar.own_sweep_solves, 100);  // ... and swept them with its own loop
+  EXPECT_EQ(stock.own_sweep_solves, 0);
   expect_same_motion(planar, stock);
 }
 
@@ -222,6 +226,7 @@ TEST_P(PlanarPipeline, WithFrictionTakesBulletsRowsAndStillMatches) {
   const Friction everywhere{0.5f, 0.5f};
   const auto [planar, stock] = run_both(everywhere);
   EXPECT_EQ(planar.normal_only_rows, 0);
+  EXPECT_EQ(planar.own_sweep_solves, 0);  // friction rows: Bullet's sweeps
   expect_same_motion(planar, stock);
   EXPECT_GT(friction_effect(stock), 1e-3f);  // the rows were solved, not skipped
 }
