@@ -26,5 +26,12 @@ add_library(smarl_envs
   mpe/mpe_sampling.cc
   mpe/mpe_vec_env.cc
 )
+# The contact pipeline's copies of Bullet's arithmetic must round as Bullet's library does: no
+# fused multiply-adds (GCC contracts a * b + c wherever the target has FMA), and the bitwise tests
+# against Bullet's own classes check it.
+set_source_files_properties(
+  contact/compound_pair_algorithm.cc contact/frictionless_contact_solver.cc
+  contact/planar_dynamics_world.cc
+  PROPERTIES COMPILE_OPTIONS "-ffp-contract=off" SKIP_PRECOMPILE_HEADERS ON)
 target_link_libraries(smarl_envs PUBLIC smarl_core smarl::bullet Eigen3::Eigen PkgConfig::CAIRO)
 smarl_target_settings(smarl_envs)

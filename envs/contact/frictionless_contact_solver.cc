@@ -241,7 +241,8 @@ bool FrictionlessContactSolver::contact_rows_only(int num_constraints,
   return num_constraints == 0 && m_tmpSolverNonContactConstraintPool.size() == 0 &&
          m_tmpSolverContactFrictionConstraintPool.size() == 0 &&
          m_tmpSolverContactRollingFrictionConstraintPool.size() == 0 &&
-         !(info.m_solverMode & SOLVER_RANDMIZE_ORDER) &&
+         !(info.m_solverMode &
+           (SOLVER_RANDMIZE_ORDER | SOLVER_INTERLEAVE_CONTACT_AND_FRICTION_CONSTRAINTS)) &&
          m_maxOverrideNumSolverIterations <= info.m_numIterations &&
          m_resolveSingleConstraintRowLowerLimit == getScalarConstraintRowSolverLowerLimit();
 }

@@ -49,7 +49,7 @@ class FrictionlessContactSolver : public btSequentialImpulseConstraintSolver {
   // The normal rows of one manifold, as Bullet's convertContact writes them.
   void convert_normal_rows(btPersistentManifold& manifold, const btContactSolverInfo& info);
   // Bullet's setupContactConstraint for such a row, the same expressions in the same order, with
-  // 1 / dt formed once per solve by the caller (inv_time_step) instead of once per row.
+  // 1 / dt formed once per manifold by the caller (inv_time_step) instead of once per row.
   void setup_normal_row(btSolverConstraint& row, int id_a, int id_b, btManifoldPoint& cp,
                         const btContactSolverInfo& info, btScalar inv_time_step,
                         const btVector3& rel_pos1, const btVector3& rel_pos2);

@@ -20,7 +20,8 @@
 //   (btRigidBody keeps that flag hidden; PlanarWorld never turns it on).
 // - Moving bodies keep the inertia tensor they hold while their basis stays the identity (Bullet
 //   recomputes it at every substep), and spheres' and boxes' AABBs are formed without Bullet's
-//   virtual calls: the same values, bit for bit (the .cc says why).
+//   virtual calls: the same values, bit for bit (the .cc says why), for Bullet's own sphere and
+//   box classes (shape_aabb.h).
 // - Each collision-detection pass runs as a CompoundPairAlgorithm::CollisionPass, so a compound's
 //   pairs share its children's frames (compound_pair_algorithm.h).
 #pragma once

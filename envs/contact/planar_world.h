@@ -122,7 +122,8 @@ class PlanarWorld {
 
   // Bytes of the world's arena handed out so far.
   std::size_t memory_bytes() const;
-  // Issues cache prefetches for part `part` of `parts` of the world's arena.
+  // Issues cache prefetches for part `part` of `parts` of the world's arena. Not to be called while
+  // another thread steps this world or prefetches it (WorldArena::prefetch keeps a cache).
   void prefetch(int part, int parts) const;
   // While this world steps (step_with_forces), it prefetches `next`, a part before each substep,
   // so that `next`'s first step reads its objects from the cache: a batch that steps more worlds

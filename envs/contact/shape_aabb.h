@@ -2,7 +2,9 @@
 // calls (getAabb, and getMargin inside it), for the shapes a planar world moves and tests often:
 // a sphere (btSphereShape::getAabb: the centre +- its margin, the radius) and a box
 // (btBoxShape::getAabb: btTransformAabb of its half extents and margin). Returns false, and leaves
-// min and max alone, for any other shape.
+// min and max alone, for any other shape type. It goes by the shape type alone: a subclass of
+// btSphereShape or btBoxShape that overrides getAabb or getMargin would get its base's AABB (a
+// typeid test cost 0.7% of a ReverseTransport step); PlanarWorld makes only Bullet's own classes.
 #pragma once
 
 #include <BulletCollision/CollisionShapes/btBoxShape.h>

@@ -163,17 +163,19 @@ std::size_t WorldArena::prefetched_lines() const {
   return run_lines_;
 }
 
-void WorldArena::prefetch(int part, int parts) const {
+std::size_t WorldArena::prefetch(int part, int parts) const {
   if (bytes_used() != runs_bytes_) build_line_runs();
   // Spread the lines evenly over `parts` calls.
   const std::size_t from = run_lines_ * part / parts, to = run_lines_ * (part + 1) / parts;
-  std::size_t seen = 0;
+  std::size_t seen = 0, issued = 0;
   for (const LineRun& run : line_runs_) {
     const std::size_t lo = std::max(from, seen), hi = std::min(to, seen + run.lines);
     for (std::size_t l = lo; l < hi; ++l) __builtin_prefetch(run.begin + (l - seen) * kLine, 0, 2);
+    issued += hi > lo ? hi - lo : 0;
     seen += run.lines;
     if (seen >= to) break;
   }
+  return issued;
 }
 
 }  // namespace smarl::envs::contact

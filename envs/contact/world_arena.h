@@ -69,10 +69,11 @@ class WorldArena {
   // Blocks allocated and not yet freed.
   std::int64_t live_blocks() const { return live_blocks_; }
 
-  // Issues a prefetch (into L2) for part `part` of `parts` of the cache lines handed out so far.
-  // Not thread-safe against the arena's own allocations: call it from the thread that steps the
-  // world (it keeps a cache of the lines to prefetch).
-  void prefetch(int part, int parts) const;
+  // Issues a prefetch (into L2) for part `part` of `parts` of the cache lines handed out so far
+  // (less the skipped ones) and returns how many it issued. Although const, it builds a cache of
+  // those lines: no other thread may allocate in this arena or prefetch it at the same time (a
+  // batch has the thread that steps a world prefetch the next world of its own block).
+  std::size_t prefetch(int part, int parts) const;
 
   // Lines one round of prefetch(0 .. parts - 1) issues: those handed out, less the skipped ones.
   std::size_t prefetched_lines() const;

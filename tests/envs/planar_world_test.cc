@@ -22,6 +22,7 @@
 #include "envs/contact/agent_bodies.h"
 #include "envs/contact/compound_pair_algorithm.h"
 #include "envs/contact/frictionless_contact_solver.h"
+#include "envs/contact/planar_dynamics_world.h"
 #include "envs/contact/planar_world.h"
 #include "envs/contact/shape_aabb.h"
 
@@ -237,6 +238,8 @@ TEST_P(PlanarPipeline, MixedPairsInOneSolveStillMatch) {
   const Friction mixed{0.0f, 0.5f};
   const auto [planar, stock] = run_both(mixed);
   EXPECT_GT(planar.normal_only_rows, 0);
+  // Solves with a disc-disc contact take Bullet's sweeps (friction rows), the others kPlanar's own.
+  EXPECT_GT(planar.own_sweep_solves, 0);
   expect_same_motion(planar, stock);
   EXPECT_GT(friction_effect(stock), 1e-4f);  // the discs' rows acted (disc-disc contacts)
 }
@@ -317,11 +320,11 @@ TEST_P(PlanarPipeline, StopsEarlyAboutAsCloseToAConvergedSolveAsTenFullSweeps) {
   EXPECT_LT(early_error, 3.0f * full_error + 5e-6f);
   EXPECT_LT(early.solver_sweeps, 0.75 * full.solver_sweeps);
   EXPECT_GT(converged.solver_sweeps / substeps, 20.0);  // the 200-sweep limit took effect
-  // The early stop is Bullet's own loop, so kPlanar and kStock still step alike bit for bit.
+  // The early stop is Bullet's test (in kPlanar's own sweep loop), so kPlanar and kStock still
+  // step alike bit for bit.
   expect_same_motion(early, run_scene(BulletPipeline::kStock, Friction{}, envs));
 }
 
-// Settings the solver cannot take are refused; kBulletDefaults keeps Bullet's.
 // shape_aabb gives Bullet's own getAabb bits for spheres and boxes, turned and moved, and declines
 // other shapes.
 TEST(ShapeAabb, MatchesBulletsGetAabbBitForBit) {
@@ -346,6 +349,62 @@ TEST(ShapeAabb, MatchesBulletsGetAabbBitForBit) {
   EXPECT_FALSE(shape_aabb(compound, t, min, max));
 }
 
+// PlanarDynamicsWorld::updateAabbs hands the broadphase the bits Bullet's updateAabbs does, for
+// moving spheres and turned boxes (its inline AABBs, the swept union with the predicted transform),
+// a compound (Bullet's own path) and a static box.
+TEST(PlanarDynamicsWorld, UpdatesAabbsBitwiseLikeBullet) {
+  btSphereShape sphere(0.05f), sphere2(0.04f);
+  btBoxShape box(btVector3(0.2f, 0.03f, 0.1f));
+  btCompoundShape compound;
+  compound.addChildShape(btTransform(btQuaternion::getIdentity(), btVector3(0.1f, 0, 0)), &box);
+  auto aabbs = [&](bool planar) {
+    btDefaultCollisionConfiguration configuration;
+    btCollisionDispatcher dispatcher(&configuration);
+    btDbvtBroadphase broadphase;
+    btSequentialImpulseConstraintSolver solver;
+    std::unique_ptr<btDiscreteDynamicsWorld> world;
+    if (planar) {
+      world =
+          std::make_unique<PlanarDynamicsWorld>(&dispatcher, &broadphase, &solver, &configuration);
+    } else {
+      world = std::make_unique<btDiscreteDynamicsWorld>(&dispatcher, &broadphase, &solver,
+                                                        &configuration);
+    }
+    const btCollisionShape* shapes[] = {&sphere, &box, &compound, &sphere2, &box};
+    std::vector<std::unique_ptr<btRigidBody>> bodies;
+    for (int i = 0; i < 5; ++i) {
+      const btScalar mass = i == 4 ? 0 : 1;  // the last box static
+      btRigidBody::btRigidBodyConstructionInfo info(mass, nullptr,
+                                                    const_cast<btCollisionShape*>(shapes[i]));
+      bodies.push_back(std::make_unique<btRigidBody>(info));
+      btRigidBody& b = *bodies.back();
+      b.setWorldTransform(btTransform(btQuaternion(btVector3(0, 0, 1), 0.3f * i + 0.123f),
+                                      btVector3(0.37f * i - 0.6f, 0.11f * i, 0)));
+      // A predicted transform elsewhere: the AABB is the union of both.
+      b.setInterpolationWorldTransform(btTransform(btQuaternion(btVector3(0, 0, 1), 0.2f * i),
+                                                   btVector3(0.37f * i - 0.55f, 0.1f * i, 0)));
+      world->addRigidBody(&b);
+    }
+    world->setForceUpdateAllAabbs(true);  // the static box too
+    world->updateAabbs();
+    std::vector<btVector3> out;
+    for (auto& b : bodies) {
+      out.push_back(b->getBroadphaseHandle()->m_aabbMin);
+      out.push_back(b->getBroadphaseHandle()->m_aabbMax);
+    }
+    for (auto& b : bodies) world->removeRigidBody(b.get());
+    return out;
+  };
+  const std::vector<btVector3> planar = aabbs(true), bullet = aabbs(false);
+  ASSERT_EQ(planar.size(), bullet.size());
+  for (size_t i = 0; i < planar.size(); ++i) {
+    EXPECT_EQ(std::memcmp(&planar[i][0], &bullet[i][0], 3 * sizeof(btScalar)), 0) << i;
+  }
+  // The swept union is wider than the sphere's own AABB at its world transform (0.05 + 0.02).
+  EXPECT_GT(planar[1].x() - planar[0].x(), 2 * 0.07f + 0.04f);
+}
+
+// Settings the solver cannot take are refused; kBulletDefaults keeps Bullet's.
 TEST(PlanarWorld, RefusesSolverStoppingItCannotTake) {
   PlanarWorld world;
   EXPECT_THROW(world.set_solver_stopping({0, 0.0f}), std::exception);

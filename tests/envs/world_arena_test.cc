@@ -114,12 +114,16 @@ TEST(WorldArena, PrefetchesTheLinesHandedOutLessTheSkippedOnes) {
   // Block b spans [1040, 2048) of the chunk: whole lines 17 .. 31 (15 lines) lie inside it.
   arena.skip_in_prefetch(b, b + 1008);
   EXPECT_EQ(arena.prefetched_lines(), 32u - 15u);
-  for (int parts : {1, 3, 20}) {  // any split still covers the same lines
-    for (int part = 0; part < parts; ++part) arena.prefetch(part, parts);
+  for (int parts : {1, 3, 20}) {  // any split issues every line once: 17 in all
+    std::size_t issued = 0;
+    for (int part = 0; part < parts; ++part) issued += arena.prefetch(part, parts);
+    EXPECT_EQ(issued, 17u) << parts << " parts";
   }
+  EXPECT_EQ(arena.prefetch(1, 2), 17u - 17u / 2);          // the second half of an odd count
   char* c = static_cast<char*>(btAlignedAlloc(2032, 16));  // 16 + 2032 more: 4096 bytes in all
   EXPECT_EQ(arena.bytes_used(), 4096u);
   EXPECT_EQ(arena.prefetched_lines(), 64u - 15u);
+  EXPECT_EQ(arena.prefetch(0, 1), 64u - 15u);
   for (char* p : {a, b, c}) btAlignedFree(p);
 }
 
